@@ -1,0 +1,52 @@
+# gmm-grasp: `make book` builds the HTML book, `make test` runs the test suite.
+# Both bootstrap .venv from environment.lock first (only when it is missing or the lock changed).
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-from-lock
+KERNEL := gmm-grasp
+UV_VERSION := 0.13.15
+
+.PHONY: all install book test test-fast bench lock clean distclean
+
+all: book
+
+# The venv is rebuilt from scratch whenever the lock (or the package metadata) changes, so what
+# runs is exactly what environment.lock pins: --require-hashes refuses anything unpinned.
+$(STAMP): environment.lock pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "gmm-grasp needs Python 3.11 (set PYTHON=python3.11)")'
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r environment.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(BIN)/python -m ipykernel install --sys-prefix --name $(KERNEL) --display-name "Python (gmm-grasp)"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+book: $(STAMP)
+	$(BIN)/gmm-grasp book
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
+
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do [ -e "$$b" ] || continue; echo "== $$b"; $(BIN)/python "$$b" || exit 1; done
+
+# Regenerate environment.lock from pyproject.toml (all extras, every wheel's sha256).
+lock:
+	$(PYTHON) -m venv .tools
+	.tools/bin/python -m pip install --quiet uv==$(UV_VERSION)
+	.tools/bin/uv pip compile pyproject.toml --extra test --generate-hashes \
+	    --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
+	    --output-file environment.lock
+
+clean:
+	rm -rf book/_build book/chapters results output
+
+distclean: clean
+	rm -rf $(VENV) .tools

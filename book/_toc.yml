@@ -1,0 +1,11 @@
+# Each `chapters/<stem>` entry is the papermill-executed copy of notebooks/<stem>.ipynb.
+format: jb-book
+root: intro
+parts:
+  - caption: The replication
+    chapters:
+      - file: chapters/01_data
+  - caption: Back matter
+    chapters:
+      - file: errata
+      - file: bibliography

@@ -1,0 +1,177 @@
+"""UR3 forward kinematics with the standard Denavit-Hartenberg model, vectorized.
+
+The paper gives the robot's targets as six joint angles (Table 1: base, shoulder, elbow,
+wrist 1, wrist 2, wrist 3, in rad). To say where such a vector puts the gripper we need the
+arm's forward kinematics; this module is the single place that defines it.
+
+Frames and units
+----------------
+* Every pose is a homogeneous transform of shape ``(..., 4, 4)``, translations in metres.
+* Poses are expressed in the **UR controller's base frame** (the frame the teach pendant
+  calls "Base"): origin on the base mounting flange, z up along the base joint axis, and
+  the arm stretched along **-x** at q = 0 (a2 and a3 are negative).
+* The result frame is the **tool flange**, "tool0" in ROS-Industrial's URDF: z is the tool
+  axis pointing out of the flange.
+
+The pybullet URDF puts its root 180 deg about z from this frame; the conversion lives in
+:mod:`gmm_grasp.robot_assets`, and the test-suite checks this module against pybullet's own
+forward kinematics of that URDF.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "DHParameters",
+    "UR3_DH",
+    "N_JOINTS",
+    "dh_transform",
+    "ur3_fk",
+    "flange_position",
+    "tool_axis",
+]
+
+N_JOINTS = 6
+
+
+class DHParameters(NamedTuple):
+    """Standard (distal) Denavit-Hartenberg parameters of a 6-joint serial arm.
+
+    Joint i's transform is ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, with theta_i the
+    joint angle. Lengths in metres, angles in radians, one entry per joint in controller
+    order (base, shoulder, elbow, wrist 1, wrist 2, wrist 3).
+    """
+
+    d: tuple[float, float, float, float, float, float]
+    a: tuple[float, float, float, float, float, float]
+    alpha: tuple[float, float, float, float, float, float]
+
+
+class _UR3Parameters(DHParameters):
+    """Standard DH parameters of the UR3 (CB3 series), in metres and radians.
+
+    Source: Universal Robots, "DH Parameters for calculations of kinematics and dynamics"
+    (support article, https://www.universal-robots.com/articles/ur/application-installation/
+    dh-parameters-for-calculations-of-kinematics-and-dynamics/):
+    d1 = 0.1519, a2 = -0.24365, a3 = -0.21325, d4 = 0.11235, d5 = 0.08535, d6 = 0.0819,
+    alpha = (pi/2, 0, 0, pi/2, -pi/2, 0).
+
+    The paper's robot is a UR3; the UR3e has different values (d1 = 0.15185, d4 = 0.13105,
+    d6 = 0.0921, ...). ROS-Industrial's ur3 URDF (shipped by example-robot-data) encodes the
+    same numbers; its three y offsets 0.1198 - 0.0925 + 0.08505 sum to d4.
+    """
+
+    __slots__ = ()
+
+
+UR3_DH: DHParameters = _UR3Parameters(
+    d=(0.1519, 0.0, 0.0, 0.11235, 0.08535, 0.0819),
+    a=(0.0, -0.24365, -0.21325, 0.0, 0.0, 0.0),
+    alpha=(np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0),
+)
+"""UR3 standard DH parameters published by Universal Robots (see ``UR3_DH.__doc__``)."""
+
+
+def dh_transform(theta: ArrayLike, d: float, a: float, alpha: float) -> NDArray[np.float64]:
+    """Standard DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``.
+
+    Parameters
+    ----------
+    theta : array_like, shape (...)
+        Joint angle(s) in rad.
+    d, a : float
+        Offset along the previous z and length along the new x, in metres.
+    alpha : float
+        Twist about the new x, in rad.
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 4)
+    """
+    theta = np.asarray(theta, dtype=float)
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0] = ct
+    T[..., 0, 1] = -st * ca
+    T[..., 0, 2] = st * sa
+    T[..., 0, 3] = a * ct
+    T[..., 1, 0] = st
+    T[..., 1, 1] = ct * ca
+    T[..., 1, 2] = -ct * sa
+    T[..., 1, 3] = a * st
+    T[..., 2, 1] = sa
+    T[..., 2, 2] = ca
+    T[..., 2, 3] = d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def _validated_joints(q: ArrayLike) -> NDArray[np.float64]:
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"joint angles must be numeric, got {q!r}") from exc
+    if q.ndim == 0 or q.shape[-1] != N_JOINTS:
+        raise ValueError(
+            f"joint angles must have shape (..., {N_JOINTS}) "
+            f"(base, shoulder, elbow, wrist 1, wrist 2, wrist 3), got shape {q.shape}"
+        )
+    if not np.all(np.isfinite(q)):
+        bad = np.argwhere(~np.isfinite(q))
+        raise ValueError(
+            f"joint angles must be finite; {len(bad)} non-finite value(s), first at index "
+            f"{tuple(int(i) for i in bad[0])}"
+        )
+    return q
+
+
+def ur3_fk(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
+    """Tool-flange pose of the UR3 in the UR controller's base frame.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 6)
+        Joint angles in rad, in controller order: base, shoulder, elbow, wrist 1, wrist 2,
+        wrist 3 (the column order of the paper's Table 1). Any leading shape; lists work.
+    dh : DHParameters, optional
+        Defaults to :data:`UR3_DH`; pass perturbed parameters to study calibration errors.
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 4)
+        Homogeneous transform base -> flange ("tool0"); translation in metres, the third
+        column of the rotation is the tool axis.
+
+    Raises
+    ------
+    ValueError
+        If the last axis of ``q`` is not 6 or any value is NaN or infinite.
+
+    Examples
+    --------
+    >>> T = ur3_fk([0, 0, 0, 0, 0, 0])
+    >>> T[:3, 3].round(5).tolist()
+    [-0.4569, -0.19425, 0.06655]
+    """
+    q = _validated_joints(q)
+    T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    # Loop over the six joints only; each step is one batched matmul over all samples.
+    for i in range(N_JOINTS):
+        T = T @ dh_transform(q[..., i], dh.d[i], dh.a[i], dh.alpha[i])
+    return T
+
+
+def flange_position(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
+    """Flange origin in the UR base frame, shape (..., 3), metres. See :func:`ur3_fk`."""
+    return np.ascontiguousarray(ur3_fk(q, dh)[..., :3, 3])
+
+
+def tool_axis(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
+    """Flange z axis (unit vector, pointing out of the flange) in the UR base frame, shape
+    (..., 3). A vertical top-down grasp has ``tool_axis(q) ~ (0, 0, -1)``."""
+    return np.ascontiguousarray(ur3_fk(q, dh)[..., :3, 2])

@@ -1,0 +1,96 @@
+"""Headline numbers of a chapter: glued for the book's prose and written to a results JSON.
+
+A notebook makes one :class:`Results` for its stem and calls :meth:`Results.record` for every
+number its prose quotes. Each call
+
+* glues the value (``myst_nb.glue``) under ``key`` so the Markdown can paste it with
+  ``{glue:text}`key:.1f```, and other pages with ``{glue:text}`path/to/nb.ipynb::key:.1f```;
+* stores the value in ``results/<stem>.json`` (relative to the working directory, which the
+  pipeline sets to a staging folder) so researchers can compare runs without parsing HTML.
+
+The file is rewritten atomically after every record, so it always parses.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def to_plain(value: Any) -> Any:
+    """Convert numpy scalars/arrays (recursively) into JSON-ready Python values.
+
+    NaN and infinity are refused: a headline number that is not finite is a bug upstream.
+    """
+    if isinstance(value, dict):
+        return {str(k): to_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_plain(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, Integral):
+        return int(value)
+    if isinstance(value, Real):
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"result value {value} is not finite")
+        return value
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"cannot record a value of type {type(value).__name__}")
+
+
+class Results:
+    """Collects the headline numbers of one notebook (``stem``, e.g. ``"01_data"``)."""
+
+    def __init__(self, stem: str, directory: str | Path = "results", *, glue: bool = True):
+        if not stem or "/" in stem:
+            raise ValueError(f"invalid notebook stem {stem!r}")
+        self.stem = stem
+        self.path = Path(directory) / f"{stem}.json"
+        self.values: dict[str, Any] = {}
+        self._glue = glue
+
+    def record(self, key: str, value: Any) -> Any:
+        """Glue ``value`` under ``key`` and store it in the results JSON; return ``value``.
+
+        Scalars are glued as plain Python numbers (their ``text/plain`` is then a literal that
+        myst-nb formats with a format spec); lists and dicts are stored but glued as JSON text.
+        """
+        plain = to_plain(value)
+        if key in self.values and self.values[key] != plain:
+            raise ValueError(f"result {key!r} recorded twice with different values")
+        self.values[key] = plain
+        if self._glue:
+            from myst_nb import glue  # imported lazily: only notebooks need it
+
+            glue(key, plain if not isinstance(plain, (list, dict)) else json.dumps(plain), display=False)
+        self._write()
+        return value
+
+    def _write(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.stem}.", suffix=".json")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump({"notebook": self.stem, "results": self.values}, fh, indent=2, sort_keys=True)
+                fh.write("\n")
+            os.replace(tmp, self.path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+
+def load_results(path: str | Path) -> dict[str, Any]:
+    """Read a results JSON written by :class:`Results` and return its ``results`` mapping."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    return data["results"]

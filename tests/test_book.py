@@ -1,0 +1,99 @@
+"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML."""
+
+import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from gmm_grasp.pipeline import BOOK_DIR, build_book
+
+pytestmark = pytest.mark.slow
+
+
+class _Collector(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.scripts, self.text = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.imgs.append(attrs.get("src", ""))
+        if tag == "script" and attrs.get("src"):
+            self.scripts.append(attrs["src"])
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def _parse(path: Path) -> _Collector:
+    c = _Collector()
+    c.feed(path.read_text(encoding="utf-8"))
+    return c
+
+
+@pytest.fixture(scope="module")
+def built_book(tmp_path_factory):
+    root = tmp_path_factory.mktemp("book")
+    book = root / "book"
+    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+    timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
+    return book / "_build" / "html", root / "results", timing
+
+
+def test_index_and_chapter_exist(built_book):
+    html, results, _ = built_book
+    assert (html / "index.html").is_file()
+    assert (html / "intro.html").is_file()
+    assert (html / "chapters" / "01_data.html").is_file()
+    assert (results / "01_data.json").is_file()
+
+
+def test_chapter1_has_real_figures(built_book):
+    html, _, _ = built_book
+    page = html / "chapters" / "01_data.html"
+    imgs = [src for src in _parse(page).imgs if not src.startswith("data:") and "logo" not in src]
+    assert len(imgs) >= 4, imgs  # Fig. 6, plan view, residuals, Table 2 check
+    for src in imgs:
+        target = (page.parent / src).resolve()
+        assert target.is_file() and target.stat().st_size > 10_000, src  # real PNGs, not icons
+
+
+def test_math_is_served_locally(built_book):
+    html, _, _ = built_book
+    for page in (html / "intro.html", html / "chapters" / "01_data.html"):
+        scripts = _parse(page).scripts
+        mathjax = [s for s in scripts if "mathjax" in s.lower()]
+        assert mathjax and all(not re.match(r"https?://", s) for s in mathjax), mathjax
+        for s in mathjax:
+            assert (page.parent / s.split("?")[0]).resolve().is_file()
+    assert (html / "_static" / "mathjax" / "output" / "chtml.js").is_file()
+
+
+def test_no_external_scripts_or_styles(built_book):
+    html, _, _ = built_book
+    text = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
+    external = re.findall(r'<(?:script|link)[^>]+(?:src|href)="(https?://[^"]+)"', text)
+    assert external == []
+
+
+def test_glued_numbers_reach_the_prose(built_book):
+    html, results, _ = built_book
+    import json
+
+    values = json.loads((results / "01_data.json").read_text())["results"]
+    intro = re.sub(r"\s+", " ", "".join(_parse(html / "intro.html").text))
+    assert f"{values['camera_rms_px']:.2f} px" in intro
+    assert f"{values['table2_check_mean_mm']:.2f} mm" in intro
+    chapter = re.sub(r"\s+", " ", "".join(_parse(html / "chapters" / "01_data.html").text))
+    assert f"{values['flange_height_mean_mm']:.1f} mm" in chapter
+    assert "{glue" not in chapter and "{glue" not in intro  # every role was resolved
+
+
+def test_exercises_have_solutions(built_book):
+    html, _, _ = built_book
+    text = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
+    assert text.count('class="admonition exercise') + text.count("exercise admonition") >= 2
+    assert "solution" in text

@@ -1,0 +1,64 @@
+"""Every figure function produces a figure from the real tables, with the data actually drawn."""
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from gmm_grasp import plots
+from gmm_grasp.data import load_table1, load_table2
+from gmm_grasp.kinematics import flange_position
+from gmm_grasp.workspace import fit_camera, position_error
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return load_table1(), load_table2()
+
+
+def _scatter_offsets(ax):
+    return np.concatenate([c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets")])
+
+
+def _render(fig: Figure) -> None:
+    fig.canvas.draw()  # a figure that cannot be drawn is no figure
+    assert fig.canvas.get_width_height()[0] > 100
+
+
+def test_fig6_has_one_row_per_joint_wrist3_on_top(tables):
+    train, new = tables
+    fig = plots.fig6_joint_angles(train, new)
+    _render(fig)
+    axes = np.array(fig.axes).reshape(6, 2)
+    assert axes[0, 0].get_ylabel().startswith("wrist 3") and axes[-1, 0].get_ylabel().startswith("base")
+    # the bottom-left panel plots the base angle against pixel x, both tables
+    pts = _scatter_offsets(axes[-1, 0])
+    expected = np.r_[np.c_[train.pixels[:, 0], train.joints[:, 0]], np.c_[new.pixels[:, 0], new.joints[:, 0]]]
+    np.testing.assert_allclose(pts, expected)
+    # the top-right panel plots wrist 3 against pixel y
+    np.testing.assert_allclose(_scatter_offsets(axes[0, 1])[: len(train)], np.c_[train.pixels[:, 1], train.joints[:, 5]])
+
+
+def test_flange_plan_view_draws_flange_mm_and_pixels(tables):
+    train, new = tables
+    xyz1, xyz2 = flange_position(train.joints), flange_position(new.joints)
+    fig = plots.flange_plan_view(xyz1, train.pixels, xyz2, new.pixels, sample_numbers=(train.sample, new.sample))
+    _render(fig)
+    ax_xy, ax_px = fig.axes[:2]
+    np.testing.assert_allclose(_scatter_offsets(ax_xy)[:12], xyz1[:, :2] * 1000)
+    np.testing.assert_allclose(_scatter_offsets(ax_px)[:12], train.pixels)
+    assert ax_px.get_ylim()[0] > ax_px.get_ylim()[1]  # image rows grow downwards
+    assert len(ax_xy.texts) == 18
+
+
+def test_camera_residuals_and_table2_check(tables):
+    train, new = tables
+    fit = fit_camera(train, focal_px=1818.0)
+    fig = plots.camera_residuals(fit.pixels, fit.residuals_px)
+    _render(fig)
+    quiver = [c for c in fig.axes[0].collections if c.__class__.__name__ == "Quiver"][0]
+    np.testing.assert_allclose(quiver.U, fit.residuals_px[:, 0])
+    dd = position_error(fit.camera, new.pixels, new.joints, fit.plane_z)
+    fig2 = plots.table2_check(new.sample, dd, new.delta_d_mm)
+    _render(fig2)
+    heights = [p.get_height() for p in fig2.axes[0].patches]
+    np.testing.assert_allclose(heights, np.r_[new.delta_d_mm, dd])
