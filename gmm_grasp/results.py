@@ -77,6 +77,12 @@ class Results:
         self._write()
         return value
 
+    def record_many(self, values: dict[str, Any]) -> dict[str, Any]:
+        """:meth:`record` every item of ``values``; return ``values``."""
+        for key, value in values.items():
+            self.record(key, value)
+        return values
+
     def _write(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.stem}.", suffix=".json")

@@ -97,3 +97,35 @@ def test_exercises_have_solutions(built_book):
     text = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
     assert text.count('class="admonition exercise') + text.count("exercise admonition") >= 2
     assert "solution" in text
+
+
+def _chromium() -> str | None:
+    import os
+
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found is None and os.environ.get("CI"):
+        pytest.fail("chromium is not installed: .ci/run must install Debian's chromium package")
+    return found
+
+
+def test_math_typesets_in_a_browser_without_network(built_book, tmp_path):
+    """Load the chapter from disk in headless Chromium (no network) and count typeset formulas."""
+    import subprocess
+
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("chromium not installed (CI installs it)")
+    html, _, _ = built_book
+    page = html / "chapters" / "01_data.html"
+    n_math = page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"')
+    assert n_math > 5
+    proc = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=15000",
+         "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # every formula the page contains has been turned into MathJax output by the local MathJax
+    assert proc.stdout.count("<mjx-container") >= n_math

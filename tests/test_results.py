@@ -57,3 +57,9 @@ def test_glue_emits_a_plain_literal(tmp_path, monkeypatch):
     res.record("rate", np.float64(0.5))
     res.record("grid", np.array([1, 2]))
     assert glued == {"rate": 0.5, "grid": "[1, 2]"} and type(glued["rate"]) is float
+
+
+def test_record_many_records_every_item(tmp_path):
+    res = Results("x", tmp_path, glue=False)
+    assert res.record_many({"a": 1, "b": np.float64(2.5)}) == {"a": 1, "b": 2.5}
+    assert load_results(tmp_path / "x.json") == {"a": 1, "b": 2.5}
