@@ -144,22 +144,9 @@ def test_rigid_transforms():
 def test_paper_table1_is_top_down_grid():
     # Table 1 of the paper (base..wrist 3, rad). A sign or order error in the DH model would
     # not turn these hand-taught grasps into vertical ones at one height on a regular grid.
-    q = np.array(
-        [
-            [-0.134, -1.730, -2.022, -0.965, 1.573, 0.007],
-            [0.003, -1.661, -2.103, -0.951, 1.574, 0.145],
-            [0.149, -1.609, -2.161, -0.944, 1.575, 0.291],
-            [0.130, -1.768, -1.976, -0.970, 1.574, 0.271],
-            [0.003, -1.810, -1.920, -0.985, 1.573, 0.145],
-            [-0.118, -1.868, -1.841, -1.008, 1.572, 0.023],
-            [-0.105, -2.004, -1.639, -1.073, 1.571, 0.036],
-            [0.003, -1.953, -1.717, -1.045, 1.572, 0.144],
-            [0.116, -1.917, -1.772, -1.026, 1.573, 0.257],
-            [0.062, -1.861, -1.852, -1.003, 1.573, 0.204],
-            [-0.055, -1.907, -1.785, -1.024, 1.572, 0.086],
-            [-0.062, -1.767, -1.977, -0.973, 1.573, 0.079],
-        ]
-    )
+    from gmm_grasp.data import load_table1
+
+    q = load_table1().joints
     axis = tool_axis(q)
     tilt_deg = np.degrees(np.arccos(-axis[:, 2]))
     assert tilt_deg.max() < 0.5
