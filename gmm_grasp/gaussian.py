@@ -94,3 +94,40 @@ def condition(
     mean_out = mean[free] + (values - mean[given]) @ gain.T
     cov_out = cov[np.ix_(free, free)] - gain @ cross.T
     return mean_out, (cov_out + cov_out.T) / 2
+
+
+def log_pdf(X: ArrayLike, mean: ArrayLike, cov: ArrayLike) -> NDArray[np.float64]:
+    """Log-density of a multivariate normal at the rows of ``X`` (eqs. 8-9 with the normaliser fixed).
+
+    ``log N(x; μ, Σ) = −½ [D log 2π + log|Σ| + (x − μ)ᵀ Σ⁻¹ (x − μ)]``, computed from the Cholesky
+    factor ``Σ = L Lᵀ``: ``log|Σ| = 2 Σ log L_ii`` and the quadratic form is ``‖L⁻¹(x − μ)‖²``
+    (one triangular solve, no inverse). The paper's eq. 8 prints the one-dimensional normaliser
+    ``1/√(2π|Σ|)``; the D-dimensional one is ``1/√((2π)^D |Σ|)`` (see the errata).
+
+    Parameters
+    ----------
+    X : (..., D)
+    mean : (D,)
+    cov : (D, D) symmetric positive definite
+
+    Returns
+    -------
+    (...,) log-densities
+    """
+    from scipy.linalg import solve_triangular
+
+    X = np.asarray(X, dtype=float)
+    mean = np.asarray(mean, dtype=float)
+    cov = np.asarray(cov, dtype=float)
+    D = mean.shape[0]
+    if X.shape[-1:] != (D,) or cov.shape != (D, D):
+        raise ValueError(f"X (..., {D}), mean ({D},) and cov ({D}, {D}) must agree; got {X.shape}, {cov.shape}")
+    try:
+        L = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        raise ValueError("cov is not positive definite") from None
+    centred = (X - mean).reshape(-1, D)
+    z = solve_triangular(L, centred.T, lower=True)
+    quad = np.sum(z**2, axis=0).reshape(X.shape[:-1])
+    log_det = 2.0 * np.sum(np.log(np.diag(L)))
+    return -0.5 * (D * np.log(2 * np.pi) + log_det + quad)

@@ -158,12 +158,31 @@ def ur3_fk(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
     >>> T[:3, 3].round(5).tolist()
     [-0.4569, -0.19425, 0.06655]
     """
-    q = _validated_joints(q)
+    return _link_frames(_validated_joints(q), dh)[-1]
+
+
+def _link_frames(q: NDArray[np.float64], dh: DHParameters) -> list[NDArray[np.float64]]:
+    """Frames 0..6 of the DH chain (base, after joint 1, ..., flange), each (..., 4, 4)."""
     T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    frames = [T]
     # Loop over the six joints only; each step is one batched matmul over all samples.
     for i in range(N_JOINTS):
         T = T @ dh_transform(q[..., i], dh.d[i], dh.a[i], dh.alpha[i])
-    return T
+        frames.append(T)
+    return frames
+
+
+def position_jacobian(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
+    """∂(flange position)/∂q, shape (..., 3, 6), metres per radian.
+
+    Geometric Jacobian of a revolute chain: column i is ``z_{i} × (p_flange − p_{i})`` with
+    ``z_i, p_i`` the axis and origin of DH frame i (the axis joint i+1 turns about). Used to
+    carry a joint-space covariance (eq. 18) into a positional one: ``J Σ_a Jᵀ``.
+    """
+    frames = _link_frames(_validated_joints(q), dh)
+    p_end = frames[-1][..., :3, 3]
+    cols = [np.cross(F[..., :3, 2], p_end - F[..., :3, 3]) for F in frames[:-1]]
+    return np.stack(cols, axis=-1)
 
 
 def flange_position(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:

@@ -134,3 +134,181 @@ def table2_check(sample_numbers: ArrayLike, recomputed_mm: ArrayLike, printed_mm
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3, axis="y")
     return fig
+
+
+# ----------------------------------------------------------------------------- chapter 2: EM
+
+def _ellipse(ax, mean, cov, *, n_std=2.0, **kwargs):
+    """Draw the n_std-sigma ellipse of a 2-D Gaussian."""
+    from matplotlib.patches import Ellipse
+
+    vals, vecs = np.linalg.eigh(np.asarray(cov, float))
+    angle = np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1]))
+    w, h = 2 * n_std * np.sqrt(np.maximum(vals[::-1], 0))
+    ax.add_patch(Ellipse(mean, w, h, angle=angle, fill=False, **kwargs))
+
+
+def em_iterations(X: ArrayLike, history: list, iterations: list[int], *, true_params=None) -> Figure:
+    """EM on a 2-D example: data and each component's 2σ ellipse after the chosen iterations.
+
+    ``history`` is ``GaussianMixture.history_``: one ``(weights, means, covariances)`` per
+    iteration (index 0 = the initialisation). ``true_params`` (optional) is drawn dashed.
+    """
+    X = np.asarray(X, float)
+    iterations = [i for i in iterations if i < len(history)]
+    fig = Figure(figsize=(3.2 * len(iterations), 3.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(iterations), sharex=True, sharey=True))
+    colors = [f"C{k}" for k in range(len(history[0][0]))]
+    for ax, it in zip(axes, iterations):
+        weights, means, covs = history[it]
+        ax.scatter(X[:, 0], X[:, 1], s=4, color="0.6")
+        for k, (m, c) in enumerate(zip(means, covs)):
+            _ellipse(ax, m, c, color=colors[k], linewidth=2)
+            ax.plot(*m, "x", color=colors[k], markersize=8, mew=2)
+        if true_params is not None:
+            for m, c in zip(true_params[1], true_params[2]):
+                _ellipse(ax, m, c, color="k", linestyle="--", linewidth=1)
+        ax.set_title("initialisation" if it == 0 else f"after iteration {it}")
+        ax.set_aspect("equal", adjustable="datalim")
+    fig.suptitle("EM on a two-dimensional example: 2σ ellipses of each component")
+    return fig
+
+
+def convergence(curves: dict[str, ArrayLike]) -> Figure:
+    """Mean log-likelihood per sample against the iteration, one line per labelled run."""
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    for label, ll in curves.items():
+        ll = np.asarray(ll, float)
+        ax.plot(np.arange(1, len(ll) + 1), ll, marker="o", markersize=3, label=label)
+    ax.set(xlabel="iteration", ylabel="mean log-likelihood per sample", title="EM convergence")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def information_criteria(n_components: ArrayLike, bic: ArrayLike, aic: ArrayLike | None = None,
+                         *, n_parameters: ArrayLike | None = None, n_samples: int | None = None) -> Figure:
+    """BIC (and AIC) against the number of components; optionally the parameter count vs n."""
+    k = np.asarray(n_components)
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(k, bic, marker="o", label="BIC")
+    if aic is not None:
+        ax.plot(k, aic, marker="s", label="AIC")
+    ax.set(xlabel="number of components K", ylabel="criterion (lower is better)")
+    ax.set_xticks(k)
+    if n_parameters is not None and n_samples is not None:
+        ax2 = ax.twinx()
+        ax2.bar(k, n_parameters, alpha=0.15, color="k", label="free parameters")
+        ax2.axhline(n_samples, color="k", linestyle=":", label=f"samples (n = {n_samples})")
+        ax2.set_ylabel("count")
+        ax2.legend(loc="lower right", fontsize="small")
+    ax.legend(loc="upper left", fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def components_on_pixel_plane(pixels: ArrayLike, responsibilities: ArrayLike, means_px: ArrayLike,
+                              covs_px: ArrayLike, *, labels: ArrayLike | None = None) -> Figure:
+    """Which mixture component claims each sample, drawn on the pixel plane.
+
+    ``means_px`` (K, 2) and ``covs_px`` (K, 2, 2) are the components' pixel marginals; samples
+    are coloured by their most responsible component, with the responsibility as marker size.
+    """
+    pixels = np.asarray(pixels, float)
+    resp = np.asarray(responsibilities, float)
+    k_best = resp.argmax(axis=1)
+    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for k in range(resp.shape[1]):
+        sel = k_best == k
+        ax.scatter(pixels[sel, 0], pixels[sel, 1], s=30 + 70 * resp[sel, k], color=f"C{k}",
+                   label=f"component {k + 1} (weight of samples {resp[:, k].sum():.1f})")
+        _ellipse(ax, means_px[k], covs_px[k], color=f"C{k}", linewidth=1.5)
+    if labels is not None:
+        for n, p in zip(np.asarray(labels), pixels):
+            ax.annotate(str(n), p, textcoords="offset points", xytext=(4, 3), fontsize=7)
+    ax.set(xlabel="pixel x", ylabel="pixel y", title="Mixture components on the pixel plane (2σ of the pixel marginal)")
+    ax.invert_yaxis()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+# ---------------------------------------------------------------------- chapter 3: conditioning
+
+def fig7_pixel_plane(train_pixels: ArrayLike, test_pixels: ArrayLike, success: ArrayLike, *,
+                     trained_vertices: ArrayLike | None = None, title: str | None = None) -> Figure:
+    """Fig. 7: training samples (squares) and test points, successes and failures, on the pixel plane.
+
+    A legend names every symbol, because the paper's Fig. 7 and Figs. 10-12 use opposite
+    conventions for hollow and solid circles.
+    """
+    train = np.asarray(train_pixels, float)
+    test = np.asarray(test_pixels, float)
+    ok = np.asarray(success, bool)
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    if trained_vertices is not None:
+        v = np.asarray(trained_vertices, float)
+        ax.fill(v[:, 0], v[:, 1], color="tab:blue", alpha=0.08, label="trained area (hull of Table 1)")
+    ax.scatter(train[:, 0], train[:, 1], marker="s", s=45, color="tab:blue", label="training sample")
+    ax.scatter(test[ok, 0], test[ok, 1], s=40, facecolors="none", edgecolors="tab:green", linewidths=1.5,
+               label=f"test point, grasped ({ok.sum()})")
+    ax.scatter(test[~ok, 0], test[~ok, 1], s=40, color="tab:red", label=f"test point, missed ({(~ok).sum()})")
+    ax.set(xlabel="pixel x", ylabel="pixel y",
+           title=title or "Pixel plane: training samples and test points (cf. paper Fig. 7)")
+    ax.invert_yaxis()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small", loc="best")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def error_map(xx: ArrayLike, yy: ArrayLike, delta_d_mm: ArrayLike, train_pixels: ArrayLike, *,
+              tolerance_mm: float, new_pixels: ArrayLike | None = None) -> Figure:
+    """Δd (mm) of a model's prediction over a pixel grid, with the tolerance contour."""
+    dd = np.asarray(delta_d_mm, float)
+    fig = Figure(figsize=(8, 4.8), layout="constrained")
+    ax = fig.subplots()
+    levels = np.unique(np.r_[0, np.linspace(0, max(dd.max(), tolerance_mm * 1.01), 12)])
+    cs = ax.contourf(xx, yy, dd, levels=levels, cmap="magma_r")
+    ax.contour(xx, yy, dd, levels=[tolerance_mm], colors="k", linewidths=2)
+    fig.colorbar(cs, ax=ax, label="position error Δd (mm)")
+    train = np.asarray(train_pixels, float)
+    ax.scatter(train[:, 0], train[:, 1], marker="s", s=30, color="tab:blue", label="training sample")
+    if new_pixels is not None:
+        new = np.asarray(new_pixels, float)
+        ax.scatter(new[:, 0], new[:, 1], marker="o", s=30, color="tab:orange", label="Table 2 pixel")
+    ax.plot([], [], color="k", linewidth=2, label=f"Δd = {tolerance_mm:g} mm")
+    ax.set(xlabel="pixel x", ylabel="pixel y", title="Position error of the prediction over the pixel plane")
+    ax.invert_yaxis()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small", loc="lower right")
+    return fig
+
+
+def error_vs_distance(distance_px: ArrayLike, delta_d_mm: ArrayLike, *, tolerance_mm: float,
+                      std_curves_mm: dict[str, tuple[ArrayLike, ArrayLike]] | None = None) -> Figure:
+    """Position error (and predicted positional uncertainty) against distance from the trained area.
+
+    ``std_curves_mm`` maps a label to ``(distance_px, std_mm)`` for predictive standard deviations.
+    """
+    dist = np.asarray(distance_px, float)
+    dd = np.asarray(delta_d_mm, float)
+    fig = Figure(figsize=(7.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ok = dd < tolerance_mm
+    ax.scatter(dist[ok], dd[ok], s=12, color="tab:green", label="Δd < tolerance")
+    ax.scatter(dist[~ok], dd[~ok], s=12, color="tab:red", label="Δd ≥ tolerance")
+    ax.axhline(tolerance_mm, color="k", linestyle="--", linewidth=1, label=f"tolerance {tolerance_mm:g} mm")
+    for i, (label, (d_curve, s_curve)) in enumerate((std_curves_mm or {}).items()):
+        order = np.argsort(np.asarray(d_curve))
+        ax.plot(np.asarray(d_curve)[order], np.asarray(s_curve)[order], color=f"C{i + 4}", linewidth=2, label=label)
+    ax.set(xlabel="distance from the trained area (px)", ylabel="mm",
+           title="Error grows outside the trained area; eq. 18's uncertainty does not")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig

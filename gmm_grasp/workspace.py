@@ -205,3 +205,19 @@ def lens_sensitivity(train: SampleSet, new: SampleSet, focal_lengths_mm: ArrayLi
             "mean Table 2 Δd recomputed (mm)": float(dd.mean()),
         })
     return rows
+
+
+def positional_std_mm(joints: ArrayLike, joint_cov: ArrayLike) -> NDArray[np.float64]:
+    """Horizontal positional uncertainty (mm) of the tool implied by a joint-space covariance.
+
+    Linearises the forward kinematics at ``joints`` (..., 6): ``Σ_pos = J Σ_a Jᵀ`` with the
+    position Jacobian ``J`` (..., 3, 6), and returns ``sqrt(Σ_xx + Σ_yy)``, the root of the
+    expected squared horizontal deviation — the same quantity as Δd (eq. 22), so the two can be
+    compared directly. ``joint_cov`` is (..., 6, 6) rad².
+    """
+    from gmm_grasp.kinematics import position_jacobian
+
+    J = position_jacobian(joints)[..., :2, :]
+    cov = np.asarray(joint_cov, float)
+    pos_cov = J @ cov @ np.swapaxes(J, -1, -2)
+    return np.sqrt(np.trace(pos_cov, axis1=-2, axis2=-1)) * 1000

@@ -100,3 +100,21 @@ def test_condition_refuses_bad_input(args, message):
 def test_fit_mle_refuses_bad_input(X):
     with pytest.raises(ValueError):
         fit_mle(X)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), d=st.integers(1, 8))
+def test_log_pdf_equals_scipy(seed, d):
+    from gmm_grasp.gaussian import log_pdf
+
+    rng = np.random.default_rng(seed)
+    mean, cov = rng.normal(size=d), _spd(rng, d)
+    X = rng.normal(size=(3, 4, d))
+    np.testing.assert_allclose(log_pdf(X, mean, cov), multivariate_normal(mean, cov).logpdf(X), rtol=1e-10, atol=1e-10)
+
+
+def test_log_pdf_refuses_non_spd():
+    from gmm_grasp.gaussian import log_pdf
+
+    with pytest.raises(ValueError, match="not positive definite"):
+        log_pdf(np.zeros((1, 2)), np.zeros(2), np.array([[1.0, 2.0], [2.0, 1.0]]))

@@ -267,3 +267,26 @@ def test_pybullet_check_is_sensitive(ur3_sim):
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, size=(5, 6))
     theirs = np.stack([_pybullet_flange_in_base(cid, body, qi) for qi in q])
     assert np.abs(ur3_fk(q, ur3e)[:, :3, 3] - theirs[:, :3, 3]).max() > 1e-2
+
+
+def test_position_jacobian_matches_finite_differences():
+    from gmm_grasp.kinematics import position_jacobian
+
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, size=(20, 6))
+    J = position_jacobian(q)
+    assert J.shape == (20, 3, 6)
+    eps = 1e-6
+    for j in range(6):
+        dq = np.zeros(6)
+        dq[j] = eps
+        fd = (flange_position(q + dq) - flange_position(q - dq)) / (2 * eps)
+        np.testing.assert_allclose(J[..., j], fd, atol=1e-8)
+
+
+def test_position_jacobian_base_column_is_a_rotation_about_z():
+    from gmm_grasp.kinematics import position_jacobian
+
+    q = np.array([0.3, -1.8, -1.9, -1.0, 1.57, 0.1])
+    p = flange_position(q)
+    np.testing.assert_allclose(position_jacobian(q)[:, 0], [-p[1], p[0], 0.0], atol=1e-12)
+    np.testing.assert_allclose(position_jacobian(q)[:, 5], 0.0, atol=1e-12)  # wrist 3 spins the flange in place

@@ -107,3 +107,18 @@ def test_lens_sensitivity_moves_the_camera_not_the_table_map():
     assert heights[1] > 1.6 * heights[0]  # a longer lens sits further away
     dd = [r["mean Table 2 Δd recomputed (mm)"] for r in rows]
     assert abs(dd[1] - dd[0]) < 1.0
+
+
+def test_positional_std_matches_monte_carlo():
+    from gmm_grasp.workspace import positional_std_mm
+
+    q = load_table1().joints[4]
+    cov = np.diag([1e-6, 4e-6, 4e-6, 1e-6, 1e-6, 1e-6])
+    rng = np.random.default_rng(0)
+    draws = rng.multivariate_normal(q, cov, size=20000)
+    dxy = flange_position(draws)[:, :2] - flange_position(q)[:2]
+    mc = np.sqrt(np.mean(np.sum(dxy**2, axis=1))) * 1000
+    assert positional_std_mm(q, cov) == pytest.approx(mc, rel=0.03)
+    # vectorised over leading shapes
+    assert positional_std_mm(np.stack([q, q]), np.stack([cov, 4 * cov])) == pytest.approx(
+        [mc, 2 * mc], rel=0.03)
