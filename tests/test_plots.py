@@ -62,3 +62,45 @@ def test_camera_residuals_and_table2_check(tables):
     _render(fig2)
     heights = [p.get_height() for p in fig2.axes[0].patches]
     np.testing.assert_allclose(heights, np.r_[new.delta_d_mm, dd])
+
+
+@pytest.fixture(scope="module")
+def prior_predictions(tables):
+    from gmm_grasp.areas import ConvexArea, pixel_grid
+    from gmm_grasp.gaussian import condition, fit_mle
+
+    train, new = tables
+    fit = fit_camera(train, focal_px=1818.0)
+    mean, cov = fit_mle(train.X)
+    xx, yy = pixel_grid(150, 800, 30, 360, 25)
+    grid = np.stack([xx, yy], axis=-1)
+    joints, _ = condition(mean, cov, [6, 7], grid)
+    dd = position_error(fit.camera, grid, joints, fit.plane_z)
+    return xx, yy, grid, dd, ConvexArea.hull(train.pixels)
+
+
+def test_fig7_marks_successes_and_failures(tables, prior_predictions):
+    train, _ = tables
+    _, _, grid, dd, hull = prior_predictions
+    test_px, ok = grid.reshape(-1, 2), (dd < 10).ravel()
+    fig = plots.fig7_pixel_plane(train.pixels, test_px, ok, trained_vertices=hull.vertices)
+    _render(fig)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert f"test point, grasped ({ok.sum()})" in labels and f"test point, missed ({(~ok).sum()})" in labels
+    assert 0 < ok.sum() < ok.size  # the real model both succeeds and fails on this grid
+
+
+def test_error_map_and_error_vs_distance(tables, prior_predictions):
+    train, new = tables
+    xx, yy, grid, dd, hull = prior_predictions
+    fig = plots.error_map(xx, yy, dd, train.pixels, tolerance_mm=10.0, new_pixels=new.pixels)
+    _render(fig)
+    assert len(fig.axes) == 2  # map + colour bar
+    dist = hull.distance(grid)
+    fig2 = plots.error_vs_distance(dist.ravel(), dd.ravel(), tolerance_mm=10.0,
+                                   std_curves_mm={"flat": (dist.ravel(), np.ones(dist.size))})
+    _render(fig2)
+    pts = _scatter_offsets(fig2.axes[0])
+    assert len(pts) == dd.size
+    assert [ln.get_label() for ln in fig2.axes[0].get_lines()][-1] == "flat"
