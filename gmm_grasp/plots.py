@@ -290,11 +290,21 @@ def error_map(xx: ArrayLike, yy: ArrayLike, delta_d_mm: ArrayLike, train_pixels:
     return fig
 
 
+def _binned_median(x: np.ndarray, y: np.ndarray, n_bins: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """Median of ``y`` in equal-width bins of ``x``; empty bins are dropped."""
+    edges = np.linspace(x.min(), x.max(), n_bins + 1)
+    idx = np.clip(np.digitize(x, edges) - 1, 0, n_bins - 1)
+    keep = [b for b in range(n_bins) if np.any(idx == b)]
+    return (np.array([x[idx == b].mean() for b in keep]), np.array([np.median(y[idx == b]) for b in keep]))
+
+
 def error_vs_distance(distance_px: ArrayLike, delta_d_mm: ArrayLike, *, tolerance_mm: float,
                       std_curves_mm: dict[str, tuple[ArrayLike, ArrayLike]] | None = None) -> Figure:
     """Position error (and predicted positional uncertainty) against distance from the trained area.
 
-    ``std_curves_mm`` maps a label to ``(distance_px, std_mm)`` for predictive standard deviations.
+    ``std_curves_mm`` maps a label to ``(distance_px, std_mm)`` for predictive standard deviations;
+    each is drawn as the median over bins of distance (at one distance the uncertainty still varies
+    a little along the boundary), so the curve reads as a function of distance alone.
     """
     dist = np.asarray(distance_px, float)
     dd = np.asarray(delta_d_mm, float)
@@ -305,8 +315,8 @@ def error_vs_distance(distance_px: ArrayLike, delta_d_mm: ArrayLike, *, toleranc
     ax.scatter(dist[~ok], dd[~ok], s=12, color="tab:red", label="Δd ≥ tolerance")
     ax.axhline(tolerance_mm, color="k", linestyle="--", linewidth=1, label=f"tolerance {tolerance_mm:g} mm")
     for i, (label, (d_curve, s_curve)) in enumerate((std_curves_mm or {}).items()):
-        order = np.argsort(np.asarray(d_curve))
-        ax.plot(np.asarray(d_curve)[order], np.asarray(s_curve)[order], color=f"C{i + 4}", linewidth=2, label=label)
+        centres, medians = _binned_median(np.asarray(d_curve, float), np.asarray(s_curve, float))
+        ax.plot(centres, medians, color=f"C{i + 4}", linewidth=2.5, label=label)
     ax.set(xlabel="distance from the trained area (px)", ylabel="mm",
            title="Error grows outside the trained area; eq. 18's uncertainty does not")
     ax.legend(fontsize="small")

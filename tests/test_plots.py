@@ -103,4 +103,7 @@ def test_error_map_and_error_vs_distance(tables, prior_predictions):
     _render(fig2)
     pts = _scatter_offsets(fig2.axes[0])
     assert len(pts) == dd.size
-    assert [ln.get_label() for ln in fig2.axes[0].get_lines()][-1] == "flat"
+    line = fig2.axes[0].get_lines()[-1]
+    assert line.get_label() == "flat"
+    np.testing.assert_allclose(line.get_ydata(), 1.0)  # the binned median of a flat curve is flat
+    assert np.all(np.diff(line.get_xdata()) > 0)
