@@ -5,6 +5,7 @@ parts:
   - caption: The replication
     chapters:
       - file: chapters/01_data
+      - file: chapters/02_em
       - file: chapters/03_conditioning
   - caption: Back matter
     chapters:

@@ -156,8 +156,14 @@ def em_iterations(X: ArrayLike, history: list, iterations: list[int], *, true_pa
     """
     X = np.asarray(X, float)
     iterations = [i for i in iterations if i < len(history)]
-    fig = Figure(figsize=(3.2 * len(iterations), 3.4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(iterations), sharex=True, sharey=True))
+    ncols = min(3, len(iterations))
+    nrows = -(-len(iterations) // ncols)
+    fig = Figure(figsize=(3.6 * ncols, 3.4 * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols)).ravel()
+    for ax in axes[len(iterations):]:
+        ax.set_visible(False)
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    pad = 0.1 * (hi - lo)
     colors = [f"C{k}" for k in range(len(history[0][0]))]
     for ax, it in zip(axes, iterations):
         weights, means, covs = history[it]
@@ -169,21 +175,26 @@ def em_iterations(X: ArrayLike, history: list, iterations: list[int], *, true_pa
             for m, c in zip(true_params[1], true_params[2]):
                 _ellipse(ax, m, c, color="k", linestyle="--", linewidth=1)
         ax.set_title("initialisation" if it == 0 else f"after iteration {it}")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set(xlim=(lo[0] - pad[0], hi[0] + pad[0]), ylim=(lo[1] - pad[1], hi[1] + pad[1]))
+        ax.set_aspect("equal", adjustable="box")
     fig.suptitle("EM on a two-dimensional example: 2σ ellipses of each component")
     return fig
 
 
 def convergence(curves: dict[str, ArrayLike]) -> Figure:
-    """Mean log-likelihood per sample against the iteration, one line per labelled run."""
-    fig = Figure(figsize=(7, 4), layout="constrained")
-    ax = fig.subplots()
-    for label, ll in curves.items():
+    """Mean log-likelihood per sample against the iteration: one panel per labelled run.
+
+    Separate panels, because runs on different data live on unrelated log-likelihood scales.
+    """
+    fig = Figure(figsize=(4.2 * len(curves), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(curves)))
+    for i, (ax, (label, ll)) in enumerate(zip(axes, curves.items())):
         ll = np.asarray(ll, float)
-        ax.plot(np.arange(1, len(ll) + 1), ll, marker="o", markersize=3, label=label)
-    ax.set(xlabel="iteration", ylabel="mean log-likelihood per sample", title="EM convergence")
-    ax.legend(fontsize="small")
-    ax.grid(alpha=0.3)
+        ax.plot(np.arange(1, len(ll) + 1), ll, marker="o", markersize=3, color=f"C{i}")
+        ax.set(xlabel="iteration", title=label)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("mean log-likelihood per sample")
+    fig.suptitle("EM convergence")
     return fig
 
 
@@ -224,7 +235,7 @@ def components_on_pixel_plane(pixels: ArrayLike, responsibilities: ArrayLike, me
     for k in range(resp.shape[1]):
         sel = k_best == k
         ax.scatter(pixels[sel, 0], pixels[sel, 1], s=30 + 70 * resp[sel, k], color=f"C{k}",
-                   label=f"component {k + 1} (weight of samples {resp[:, k].sum():.1f})")
+                   label=f"component {k + 1} (n_k = {resp[:, k].sum():.1f})")
         _ellipse(ax, means_px[k], covs_px[k], color=f"C{k}", linewidth=1.5)
     if labels is not None:
         for n, p in zip(np.asarray(labels), pixels):

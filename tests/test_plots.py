@@ -107,3 +107,41 @@ def test_error_map_and_error_vs_distance(tables, prior_predictions):
     assert line.get_label() == "flat"
     np.testing.assert_allclose(line.get_ydata(), 1.0)  # the binned median of a flat curve is flat
     assert np.all(np.diff(line.get_xdata()) > 0)
+
+
+def test_em_figures_from_a_real_fit(tables):
+    from gmm_grasp.gmm import GaussianMixture
+    from gmm_grasp.synthetic import sample_mixture, teaching_mixture
+
+    true = teaching_mixture()
+    X2, _ = sample_mixture(*true, 300, np.random.default_rng(0))
+    em2 = GaussianMixture(3, random_state=0).fit(X2, record_history=True)
+    fig = plots.em_iterations(X2, em2.history_, [0, 1, 3, 10, len(em2.history_) - 1], true_params=true)
+    _render(fig)
+    visible = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(visible) == len({0, 1, 3, 10, len(em2.history_) - 1} & set(range(len(em2.history_))))
+    assert visible[0].get_title() == "initialisation"
+    assert len(visible[-1].patches) == 6  # 3 fitted + 3 true ellipses
+
+    train, new = tables
+    X = np.vstack([train.X, new.X])
+    em = GaussianMixture(2, random_state=0).fit(X)
+    fig2 = plots.convergence({"2-D": em2.log_likelihood_, "tables": em.log_likelihood_})
+    _render(fig2)
+    np.testing.assert_allclose(fig2.axes[1].get_lines()[0].get_ydata(), em.log_likelihood_)
+    resp = em.predict_proba(X)
+    fig3 = plots.components_on_pixel_plane(X[:, 6:8], resp, em.means_[:, 6:8], em.covariances_[:, 6:8, 6:8])
+    _render(fig3)
+    assert len(fig3.axes[0].patches) == 2
+    assert len(_scatter_offsets(fig3.axes[0])) == len(X)
+
+
+def test_information_criteria_plot(tables):
+    from gmm_grasp.gmm import GaussianMixture
+
+    train, _ = tables
+    fits = [GaussianMixture(k, random_state=0).fit(train.X) for k in (1, 2)]
+    bic = [f.bic(train.X) for f in fits]
+    fig = plots.information_criteria([1, 2], bic, [f.aic(train.X) for f in fits], n_parameters=[44, 89], n_samples=12)
+    _render(fig)
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), bic)
