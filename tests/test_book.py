@@ -51,11 +51,20 @@ def test_index_and_chapter_exist(built_book):
     assert (results / "01_data.json").is_file()
 
 
-def test_chapter1_has_real_figures(built_book):
+# chapter -> the figures it must show (at least)
+CHAPTER_FIGURES = {
+    "01_data": 4,          # Fig. 6, plan view, camera residuals, Table 2 check
+    "02_em": 4,            # EM iterations, components, convergence, BIC
+    "03_conditioning": 3,  # Fig. 7, error map, error vs distance
+}
+
+
+@pytest.mark.parametrize("chapter", sorted(CHAPTER_FIGURES))
+def test_chapters_have_real_figures(built_book, chapter):
     html, _, _ = built_book
-    page = html / "chapters" / "01_data.html"
+    page = html / "chapters" / f"{chapter}.html"
     imgs = [src for src in _parse(page).imgs if not src.startswith("data:") and "logo" not in src]
-    assert len(imgs) >= 4, imgs  # Fig. 6, plan view, residuals, Table 2 check
+    assert len(imgs) >= CHAPTER_FIGURES[chapter], imgs
     for src in imgs:
         target = (page.parent / src).resolve()
         assert target.is_file() and target.stat().st_size > 10_000, src  # real PNGs, not icons
@@ -87,14 +96,17 @@ def test_glued_numbers_reach_the_prose(built_book):
     intro = re.sub(r"\s+", " ", "".join(_parse(html / "intro.html").text))
     assert f"{values['camera_rms_px']:.2f} px" in intro
     assert f"{values['table2_check_mean_mm']:.2f} mm" in intro
+    ch3 = json.loads((results / "03_conditioning.json").read_text())["results"]
+    assert f"{ch3['table2_max_abs_deviation_rad']:.4f} rad" in intro
     chapter = re.sub(r"\s+", " ", "".join(_parse(html / "chapters" / "01_data.html").text))
     assert f"{values['flange_height_mean_mm']:.1f} mm" in chapter
     assert "{glue" not in chapter and "{glue" not in intro  # every role was resolved
 
 
-def test_exercises_have_solutions(built_book):
+@pytest.mark.parametrize("chapter", sorted(CHAPTER_FIGURES))
+def test_exercises_have_solutions(built_book, chapter):
     html, _, _ = built_book
-    text = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
+    text = (html / "chapters" / f"{chapter}.html").read_text(encoding="utf-8")
     assert text.count('class="admonition exercise') + text.count("exercise admonition") >= 2
     assert "solution" in text
 
@@ -108,15 +120,16 @@ def _chromium() -> str | None:
     return found
 
 
-def test_math_typesets_in_a_browser_without_network(built_book, tmp_path):
-    """Load the chapter from disk in headless Chromium (no network) and count typeset formulas."""
+@pytest.mark.parametrize("chapter", ["01_data", "03_conditioning"])
+def test_math_typesets_in_a_browser_without_network(built_book, tmp_path, chapter):
+    """Load a chapter from disk in headless Chromium (no network) and count typeset formulas."""
     import subprocess
 
     browser = _chromium()
     if browser is None:
         pytest.skip("chromium not installed (CI installs it)")
     html, _, _ = built_book
-    page = html / "chapters" / "01_data.html"
+    page = html / "chapters" / f"{chapter}.html"
     n_math = page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"')
     assert n_math > 5
     proc = subprocess.run(
