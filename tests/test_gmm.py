@@ -303,8 +303,10 @@ def test_score_samples_equals_scipy_mixture_logpdf(problem):
     model = _fit_quiet(GaussianMixture(K, max_iter=5, random_state=rng), X)
     queries = np.vstack([X[:20], rng.normal(scale=5.0, size=(10, X.shape[1]))])
     expected = _mixture_logpdf_scipy(queries, model.weights_, model.means_, model.covariances_)
-    np.testing.assert_allclose(model.score_samples(queries), expected, rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(model.score(queries), expected.mean(), rtol=1e-10, atol=1e-10)
+    # scipy factorises by eigendecomposition, we by Cholesky: for the near-singular components
+    # hypothesis finds (a few points per component), the two agree to ~1e-10 relative, not better
+    np.testing.assert_allclose(model.score_samples(queries), expected, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(model.score(queries), expected.mean(), rtol=1e-8, atol=1e-9)
 
 
 def test_log_likelihood_records_the_parameters_before_each_m_step():
