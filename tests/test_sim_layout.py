@@ -16,7 +16,8 @@ def layout():
 def test_tcp_is_the_block_centre_for_the_demonstrations(layout):
     tcp = layout.tcp_position(load_table1().joints)
     # the gripper length puts the demonstrations' tool point at the block's mid-height
-    assert tcp[:, 2].mean() == pytest.approx(layout.block_centre_z, abs=1e-9)
+    # (to cos(tilt): the 0.2-0.3° tool tilt shortens the vertical drop by a few micrometres)
+    assert tcp[:, 2].mean() == pytest.approx(layout.block_centre_z, abs=1e-5)
     assert np.ptp(tcp[:, 2]) < 1e-3
 
 
