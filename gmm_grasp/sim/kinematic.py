@@ -1,0 +1,420 @@
+"""Grasp trials decided from forward kinematics and the camera alone (no physics), vectorised.
+
+The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.1 s of CPU per trial;
+large experiments (Monte Carlo over thousands of predictions) use this module instead. It
+applies the *same* outcome rule that the physical gripper exhibits, with the rule's parameters
+measured on the physical gripper (:func:`gmm_grasp.sim.world.measure_capture_curve`).
+
+The rule
+--------
+A trial with joint vector ``q`` and a block (edge ``e``) resting at ``(x_b, y_b)`` succeeds iff
+
+1. ``q`` is finite and inside the UR3's joint limits (else reason ``"joint limit"`` or
+   ``"physics error"`` for non-finite input, as in the physical executor);
+2. **height** - the fingers straddle the block: with the TCP at height ``z`` (from
+   :meth:`Layout.tcp_position`), the fingertips (``PAD_HEIGHT / 2`` below the TCP) stay above
+   the table, ``z - PAD_HEIGHT/2 > table_top_z + TIP_CLEARANCE_MIN`` (else ``"collision"``: the
+   physical arm is stopped by the table), and the pads reach the block's side by at least
+   ``MIN_PAD_OVERLAP``: ``z - PAD_HEIGHT/2 < block_top_z - MIN_PAD_OVERLAP`` (else ``"missed"``);
+3. **horizontal capture** - the horizontal distance ``Δd`` between the TCP and the block centre is
+   below the capture radius ``r(ψ)`` of the offset's direction ``ψ``, measured in the gripper
+   frame (angle of the block centre seen from the TCP, relative to finger 0, which is tool0's
+   x axis projected on the table). ``r(ψ)`` is periodic in 360° and tabulated
+   (:data:`DEFAULT_CAPTURE_RADIUS_MM` at :data:`DEFAULT_CAPTURE_DIRECTIONS_DEG`), linearly
+   interpolated. Outside it the trial fails with ``"collision"`` while the block still reaches
+   under the open fingers (``Δd`` < outer finger radius 43 mm + the block's half-diagonal: the
+   physical gripper mostly lands a finger on it, triggering the protective stop), and with
+   ``"missed"`` beyond. (The physical executor occasionally reports ``"slipped"`` or ``"missed"``
+   in that band; only *success* is the rule's claim, the reason is indicative.)
+
+The capture radius depends on direction because the three fingers sit 120° apart and the block is
+square: towards a finger, the finger lands on the block's top edge sooner; between fingers 1 and
+2 the closing fingers sweep the block in from farther away. It also depends on the block's yaw
+relative to the fingers, ``(block yaw - tool yaw) mod 90°``. The default table was measured with
+block yaw 0 and the demonstrations' tool yaw (tool0's x axis at -98.1° in the base frame, spread
+< 0.1° over Table 1; every prediction interpolating Table 1/2 keeps it), i.e. a relative yaw of
+8.1° (:data:`DEFAULT_CAPTURE_RELATIVE_YAW_DEG`). For trials whose relative yaw differs by more
+than 2° the table does not apply: :meth:`KinematicExecutor.run` warns (measure a table for that
+configuration with :func:`gmm_grasp.sim.world.measure_capture_radius` and pass it in).
+
+Also here: :func:`tcp_shifted` (a few Newton steps of inverse kinematics that move the TCP
+vertically while keeping the tool orientation), used by the physical executor for its pre-grasp
+and lift poses.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.kinematics import UR3_DH, dh_transform
+from gmm_grasp.sim.layout import Layout
+
+__all__ = [
+    "UR3_JOINT_LOWER",
+    "UR3_JOINT_UPPER",
+    "GRIPPER_NOMINAL_TCP",
+    "FINGER_OPEN_RADIUS",
+    "FINGER_CLOSED_RADIUS",
+    "FINGER_STROKE",
+    "FINGER_OUTER_RADIUS",
+    "PAD_HEIGHT",
+    "PAD_WIDTH",
+    "TIP_CLEARANCE_MIN",
+    "MIN_PAD_OVERLAP",
+    "DEFAULT_CAPTURE_DIRECTIONS_DEG",
+    "DEFAULT_CAPTURE_RADIUS_MM",
+    "DEFAULT_CAPTURE_RELATIVE_YAW_DEG",
+    "REASONS",
+    "TrialResult",
+    "Trajectory",
+    "KinematicTrials",
+    "KinematicExecutor",
+    "tcp_shifted",
+    "tool_yaw",
+    "geometric_jacobian",
+    "within_joint_limits",
+]
+
+# Joint limits of ROS-Industrial's ur3_robot.urdf (the model the physical world loads): +-2 pi for
+# every joint except the elbow (+-pi). The real UR3 allows +-2 pi on all joints (wrist 3: infinite),
+# but a URDF joint beyond its limit would be pushed back by pybullet's limit constraint.
+UR3_JOINT_LOWER = np.array([-2 * np.pi, -2 * np.pi, -np.pi, -2 * np.pi, -2 * np.pi, -2 * np.pi])
+UR3_JOINT_UPPER = -UR3_JOINT_LOWER
+UR3_JOINT_LOWER.flags.writeable = False
+UR3_JOINT_UPPER.flags.writeable = False
+
+# Gripper geometry: the numbers of assets/three_finger_gripper.urdf (tests check the URDF).
+#: Flange -> TCP (pad mid-height) in the gripper URDF, m.
+GRIPPER_NOMINAL_TCP = 0.173
+#: Radius of the pads' inner faces when open / closed (m): spans 64 mm / 12 mm.
+FINGER_OPEN_RADIUS = 0.032
+FINGER_CLOSED_RADIUS = 0.006
+FINGER_STROKE = FINGER_OPEN_RADIUS - FINGER_CLOSED_RADIUS
+#: Radius of the fingers' outer faces when open (pad 3 mm + bar 8 mm outside the pad face), m.
+FINGER_OUTER_RADIUS = FINGER_OPEN_RADIUS + 0.011
+#: Fingertip pad height and width (m); the TCP is at the pads' mid-height.
+PAD_HEIGHT = 0.016
+PAD_WIDTH = 0.014
+#: Minimum clearance (m) of the fingertips above the table for the descent to end freely,
+#: measured with :func:`gmm_grasp.sim.world.measure_height_tolerance` (block centred under
+#: demonstration 10's TCP, grasp pose lowered in 0.05 mm steps): tips 0.24 mm above the table
+#: still grasp, 0.19 mm and lower end in the protective stop on the table ("collision") -
+#: pybullet's contacts push before the surfaces touch.
+TIP_CLEARANCE_MIN = 0.00022
+#: Minimum vertical overlap (m) of the pads with the block's side for a grasp to hold, measured
+#: the same way raising the pose: tips 28.39 mm above the table (1.61 mm below the 30 mm block
+#: top) hold, 28.49 mm slip.
+MIN_PAD_OVERLAP = 0.00156
+
+#: Directions (deg) at which the capture radius is tabulated: in the gripper frame, seen from
+#: above, 0° = towards finger 0 (tool0's x axis), counter-clockwise about the base z axis (finger
+#: 1 at 120°, finger 2 at 240° for a tool pointing down).
+DEFAULT_CAPTURE_DIRECTIONS_DEG = np.arange(0.0, 360.0, 5.0)
+#: Capture radius (mm) per direction: the offset of the block from the TCP at which the physical
+#: gripper stops lifting it, found by bisection (0-40 mm, to 0.25 mm) with physical trials:
+#: ``measure_capture_radius(GraspWorld(), DEFAULT_CAPTURE_DIRECTIONS_DEG)`` - default world,
+#: demonstration 10's grasp pose, block yaw 0 (576 trials). Regenerate with
+#: ``python benchmarks/bench_sim.py --measure-capture``. Between 11.5 mm (towards finger 2,
+#: which lands on the block's edge) and 32 mm (between fingers 1 and 2, where the closing fingers
+#: sweep the block in). Where the boundary is not a single radius (near 275-280°: captured to
+#: ~14 mm, not beyond, and again from ~21 to ~26 mm a few degrees on) bisection finds one of the
+#: transitions.
+DEFAULT_CAPTURE_RADIUS_MM = np.array([
+    16.64, 16.48, 16.48, 16.64, 16.80, 17.42, 18.20, 19.30, 20.55, 22.27, 24.45, 23.83,
+    22.42, 21.33, 21.64, 18.67, 17.27, 16.17, 15.23, 14.61, 14.14, 13.67, 13.36, 13.36,
+    13.83, 14.45, 15.08, 16.02, 17.27, 18.83, 20.86, 23.52, 27.27, 32.27, 31.95, 32.11,
+    30.39, 28.83, 29.30, 28.98, 29.61, 22.11, 17.27, 14.30, 12.27, 11.95, 11.80, 11.64,
+    11.48, 11.64, 11.80, 11.95, 12.27, 12.73, 13.36, 14.14, 25.70, 25.39, 25.55, 26.33,
+    27.42, 28.98, 30.70, 27.42, 24.61, 22.58, 20.86, 19.61, 18.67, 17.89, 17.27, 16.95
+])
+DEFAULT_CAPTURE_DIRECTIONS_DEG.flags.writeable = False
+#: Block yaw minus tool yaw (deg, mod 90) of the measurement: 0 - (-98.14°) = 8.14° (Table 1's
+#: demonstration 10).
+DEFAULT_CAPTURE_RELATIVE_YAW_DEG = 8.14
+DEFAULT_CAPTURE_RADIUS_MM.flags.writeable = False
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A recorded physical trial (``GraspWorld(record=True)``), one row per physics step.
+
+    ``t`` (T,) s from the start of the trial; ``arm_q`` (T, 6) rad; ``gripper_q`` (T, 3) m (finger
+    travel, 0 = open); ``block_pose`` (T, 7) position (m) + quaternion (x, y, z, w);
+    ``phases``: phase name -> (start time, end time) in s, in execution order
+    (``approach``, ``descend``, ``close``, ``lift``, ``hold``; a trial stopped early has fewer).
+    """
+
+    t: NDArray[np.float64]
+    arm_q: NDArray[np.float64]
+    gripper_q: NDArray[np.float64]
+    block_pose: NDArray[np.float64]
+    phases: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one grasp trial (physical or kinematic).
+
+    Attributes
+    ----------
+    success : bool
+        Physical: the block rose with the gripper by at least the success fraction of the lift and
+        was still held at the end of the hold. Kinematic: the rule in the module docstring.
+    delta_d_mm : float
+        The paper's Δd: horizontal distance (mm) between the TCP at the grasp pose (``ur3_fk`` +
+        ``tcp_offset``) and the block's centre as placed. NaN for a non-finite joint vector.
+    observed_pixel : ndarray (2,)
+        Where the camera sees the block-top plane point directly below the TCP at the grasp pose:
+        ``layout.camera.project([tcp_x, tcp_y, layout.block_top_z])`` (the tables' convention).
+    block_pose_final : (ndarray (3,), ndarray (4,))
+        Block position (m) and quaternion (x, y, z, w) at the end of the trial (kinematic: the
+        placed pose, lifted by the lift height on success).
+    reason : str or None
+        None on success, else one of ``"missed"``, ``"slipped"``, ``"collision"``,
+        ``"physics error"``, ``"joint limit"``.
+    trajectory : Trajectory or None
+        Only for physical trials run with ``record=True``.
+    sim_time_s : float
+        Simulated duration of the trial (s); 0 for kinematic trials.
+    lift_mm : float
+        How far the block's centre rose (mm) at the end of the trial.
+    """
+
+    success: bool
+    delta_d_mm: float
+    observed_pixel: NDArray[np.float64]
+    block_pose_final: tuple[NDArray[np.float64], NDArray[np.float64]]
+    reason: str | None
+    trajectory: Trajectory | None = None
+    sim_time_s: float = 0.0
+    lift_mm: float = 0.0
+
+
+REASONS = ("missed", "slipped", "collision", "physics error", "joint limit")
+
+
+@dataclass(frozen=True)
+class KinematicTrials:
+    """Vectorised outcome of n kinematic trials. ``reason`` is an object array (None on success)."""
+
+    success: NDArray[np.bool_]
+    delta_d_mm: NDArray[np.float64]
+    observed_pixel: NDArray[np.float64]
+    reason: NDArray[np.object_]
+    direction_deg: NDArray[np.float64]
+    tcp: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success)) if len(self.success) else float("nan")
+
+
+# --------------------------------------------------------------------------- kinematics helpers
+
+
+def within_joint_limits(q: ArrayLike) -> NDArray[np.bool_]:
+    """True where every joint of ``q`` (..., 6) is finite and inside the URDF limits."""
+    q = np.asarray(q, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.all(np.isfinite(q) & (q >= UR3_JOINT_LOWER) & (q <= UR3_JOINT_UPPER), axis=-1)
+
+
+def _frames(q: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    out = [T]
+    for i in range(6):
+        T = T @ dh_transform(q[..., i], UR3_DH.d[i], UR3_DH.a[i], UR3_DH.alpha[i])
+        out.append(T)
+    return out
+
+
+def geometric_jacobian(q: ArrayLike, tcp_offset: float = 0.0) -> tuple[NDArray, NDArray]:
+    """``(T_tcp, J)``: the TCP pose (..., 4, 4) (flange + ``tcp_offset`` along the tool axis) and
+    its geometric Jacobian (..., 6, 6) (rows: linear velocity, angular velocity; UR base frame)."""
+    q = np.asarray(q, dtype=float)
+    F = _frames(q)
+    T = F[-1].copy()
+    T[..., :3, 3] = T[..., :3, 3] + tcp_offset * T[..., :3, 2]
+    p = T[..., :3, 3]
+    z = [Fi[..., :3, 2] for Fi in F[:-1]]
+    o = [Fi[..., :3, 3] for Fi in F[:-1]]
+    Jv = np.stack([np.cross(z[i], p - o[i]) for i in range(6)], axis=-1)
+    Jw = np.stack(z, axis=-1)
+    return T, np.concatenate([Jv, Jw], axis=-2)
+
+
+def tcp_shifted(q: ArrayLike, shift: ArrayLike, tcp_offset: float, *, iterations: int = 6,
+                tol: float = 1e-7) -> NDArray[np.float64]:
+    """Joint vector(s) that put the TCP at ``TCP(q) + shift`` (base frame, m) with the tool
+    orientation of ``q`` unchanged: damped Newton steps on the 6-D geometric Jacobian, starting
+    from ``q`` (so the solution stays on ``q``'s branch: same elbow/wrist configuration).
+
+    For the 60-80 mm vertical shifts of a grasp trial 3-4 iterations reach < 1e-9 m.
+    Vectorised over leading dimensions of ``q``. Non-converged rows (near a singularity) return
+    the last iterate; check with :func:`geometric_jacobian` if that matters.
+    """
+    q0 = np.asarray(q, dtype=float)
+    shift = np.broadcast_to(np.asarray(shift, dtype=float), q0.shape[:-1] + (3,))
+    T0, _ = geometric_jacobian(q0, tcp_offset)
+    p_goal = T0[..., :3, 3] + shift
+    R_goal = T0[..., :3, :3]
+    qk = q0.copy()
+    lam = 1e-6
+    for _ in range(iterations):
+        T, J = geometric_jacobian(qk, tcp_offset)
+        e_p = p_goal - T[..., :3, 3]
+        # orientation error: axis-angle of R_goal R^T (small), via the skew part
+        Re = R_goal @ np.swapaxes(T[..., :3, :3], -1, -2)
+        e_w = 0.5 * np.stack([Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0],
+                              Re[..., 1, 0] - Re[..., 0, 1]], axis=-1)
+        e = np.concatenate([e_p, e_w], axis=-1)
+        if np.all(np.abs(e) < tol):
+            break
+        JT = np.swapaxes(J, -1, -2)
+        A = J @ JT + lam * np.eye(6)
+        dq = (JT @ np.linalg.solve(A, e[..., None]))[..., 0]
+        qk = qk + dq
+    return qk
+
+
+def tool_yaw(q: ArrayLike) -> NDArray[np.float64]:
+    """Yaw (rad) of tool0's x axis (= finger 0's direction) projected on the table, base frame."""
+    T = _frames(np.asarray(q, dtype=float))[-1]
+    return np.arctan2(T[..., 1, 0], T[..., 0, 0])
+
+
+# --------------------------------------------------------------------------- executor
+
+
+class KinematicExecutor:
+    """Decide grasp trials from forward kinematics and the camera (module docstring: the rule).
+
+    Parameters
+    ----------
+    layout : Layout, optional
+        Default :meth:`Layout.from_demonstrations`.
+    capture_radius_mm : float or array, optional
+        A single capture radius (isotropic rule), or one radius per entry of
+        ``capture_directions_deg``. Default :data:`DEFAULT_CAPTURE_RADIUS_MM` (measured).
+    capture_directions_deg : array, optional
+        Directions (deg, gripper frame) of a tabulated ``capture_radius_mm``.
+    capture_relative_yaw_deg : float
+        Block yaw minus tool yaw (deg, modulo 90) at which the table was measured.
+    lift_height : float
+        Reported in ``block_pose_final`` of a successful kinematic trial (m).
+    """
+
+    def __init__(self, layout: Layout | None = None, capture_radius_mm: ArrayLike | None = None,
+                 *, capture_directions_deg: ArrayLike | None = None,
+                 capture_relative_yaw_deg: float | None = None, lift_height: float = 0.08):
+        self.layout = Layout.from_demonstrations() if layout is None else layout
+        if capture_radius_mm is None:
+            radius = DEFAULT_CAPTURE_RADIUS_MM
+            dirs = DEFAULT_CAPTURE_DIRECTIONS_DEG if capture_directions_deg is None else capture_directions_deg
+        else:
+            radius = capture_radius_mm
+            dirs = capture_directions_deg
+        radius = np.atleast_1d(np.asarray(radius, dtype=float))
+        if dirs is None:
+            if radius.size != 1:
+                raise ValueError("a tabulated capture_radius_mm needs capture_directions_deg")
+            dirs = np.array([0.0])
+        dirs = np.atleast_1d(np.asarray(dirs, dtype=float))
+        if dirs.shape != radius.shape:
+            raise ValueError(f"{radius.shape} radii for {dirs.shape} directions")
+        if np.any(radius < 0) or not np.all(np.isfinite(radius)):
+            raise ValueError("capture radii must be finite and >= 0")
+        order = np.argsort(np.mod(dirs, 360.0))
+        self.capture_directions_deg = np.mod(dirs, 360.0)[order]
+        self.capture_radius_mm = radius[order]
+        self.capture_relative_yaw_deg = float(
+            DEFAULT_CAPTURE_RELATIVE_YAW_DEG if capture_relative_yaw_deg is None
+            else capture_relative_yaw_deg)
+        self.lift_height = float(lift_height)
+
+    def capture_radius(self, direction_deg: ArrayLike) -> NDArray[np.float64]:
+        """Capture radius (mm) in a direction (deg, gripper frame), periodic interpolation."""
+        d = np.mod(np.asarray(direction_deg, dtype=float), 360.0)
+        if self.capture_radius_mm.size == 1:
+            return np.full(d.shape, self.capture_radius_mm[0])
+        return np.interp(d, self.capture_directions_deg, self.capture_radius_mm, period=360.0)
+
+    def run(self, joints: ArrayLike, block_xy: ArrayLike, block_yaw: ArrayLike | None = None
+            ) -> KinematicTrials:
+        """Decide n trials at once: ``joints`` (n, 6) rad, ``block_xy`` (n, 2) m (base frame).
+
+        ``block_yaw`` (n,) rad, default 0. The capture table holds for one yaw of the block
+        relative to the fingers (module docstring); other relative yaws warn.
+        """
+        q = np.atleast_2d(np.asarray(joints, dtype=float))
+        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
+        if q.shape[-1] != 6 or xy.shape[-1] != 2:
+            raise ValueError(f"joints must be (n, 6) and block_xy (n, 2), got {q.shape}, {xy.shape}")
+        n = max(len(q), len(xy))
+        q = np.broadcast_to(q, (n, 6))
+        xy = np.broadcast_to(xy, (n, 2))
+        yaw = np.zeros(n) if block_yaw is None else np.broadcast_to(np.asarray(block_yaw, float), (n,))
+        L = self.layout
+        finite = np.all(np.isfinite(q), axis=1)
+        in_limits = within_joint_limits(q)
+        qs = np.where(finite[:, None], q, 0.0)
+        T = _frames(qs)[-1]
+        tcp = T[:, :3, 3] + L.tcp_offset * T[:, :3, 2]
+        tcp[~finite] = np.nan
+        off = xy - tcp[:, :2]
+        dd = np.hypot(off[:, 0], off[:, 1]) * 1000.0
+        yaw_tool = np.arctan2(T[:, 1, 0], T[:, 0, 0])
+        # the block seen from the TCP, relative to finger 0
+        psi = np.mod(np.degrees(np.arctan2(off[:, 1], off[:, 0]) - yaw_tool), 360.0)
+        rel = np.degrees(yaw - yaw_tool) - self.capture_relative_yaw_deg
+        rel = (rel + 45.0) % 90.0 - 45.0
+        if np.any(np.abs(rel[finite]) > 2.0):
+            warnings.warn(
+                f"{int(np.sum(np.abs(rel[finite]) > 2.0))} trial(s) have a block yaw relative to "
+                f"the fingers that differs by up to {np.max(np.abs(rel[finite])):.1f} deg from the "
+                f"one the capture table was measured at ({self.capture_relative_yaw_deg:.1f} deg); "
+                "the kinematic rule is unvalidated there", UserWarning, stacklevel=2)
+        radius = self.capture_radius(psi)
+        tips = tcp[:, 2] - PAD_HEIGHT / 2
+        with np.errstate(invalid="ignore"):
+            hits_table = tips <= L.table_top_z + TIP_CLEARANCE_MIN
+            too_high = tips >= L.block_top_z - MIN_PAD_OVERLAP
+            captured = dd <= radius
+        success = finite & in_limits & ~hits_table & ~too_high & captured
+        with np.errstate(invalid="ignore"):
+            under_fingers = dd < (FINGER_OUTER_RADIUS + L.block.edge / np.sqrt(2)) * 1000.0
+        reason = np.full(n, None, dtype=object)
+        reason[~captured | too_high] = "missed"
+        reason[~captured & ~too_high & under_fingers] = "collision"
+        reason[hits_table] = "collision"
+        reason[~in_limits] = "joint limit"
+        reason[~finite] = "physics error"
+        reason[success] = None
+        pts = np.c_[np.where(finite[:, None], tcp[:, :2], 0.0), np.full(n, L.block_top_z)]
+        pix = L.camera.project(pts)
+        pix[~finite] = np.nan
+        dd[~finite] = np.nan
+        return KinematicTrials(success=success, delta_d_mm=dd, observed_pixel=pix, reason=reason,
+                               direction_deg=psi, tcp=tcp)
+
+    def trial(self, joints: ArrayLike, block_xy: ArrayLike, block_yaw: float = 0.0) -> TrialResult:
+        """One kinematic trial as a :class:`TrialResult` (the physical executor's result type)."""
+        r = self.run(np.asarray(joints, float)[None], np.asarray(block_xy, float)[None],
+                     None if block_yaw is None else np.array([block_yaw]))
+        L = self.layout
+        ok = bool(r.success[0])
+        pos = np.array([*np.asarray(block_xy, float), L.block_centre_z + (self.lift_height if ok else 0.0)])
+        quat = np.array([0.0, 0.0, np.sin(block_yaw / 2), np.cos(block_yaw / 2)])
+        return TrialResult(success=ok, delta_d_mm=float(r.delta_d_mm[0]),
+                           observed_pixel=r.observed_pixel[0], block_pose_final=(pos, quat),
+                           reason=r.reason[0], lift_mm=self.lift_height * 1000.0 if ok else 0.0)

@@ -1,0 +1,933 @@
+"""The physical grasp trial: a UR3 with a three-finger gripper picks a cube off a table (pybullet).
+
+The paper ran its simulation in V-REP; this is the pybullet stand-in. A trial is physical
+throughout: the arm follows time-parameterised joint trajectories under position-controlled,
+torque-limited motors; the gripper's single motor closes three coupled fingers on the block by
+contact; friction alone lifts the block - or does not. Nothing is teleported during a trial
+(``place_cube`` resets the scene between trials).
+
+Scene
+-----
+* **World frame = UR base frame** (``kinematics.ur3_fk``): the URDF's root ``base_link`` is
+  the UR base rotated 180° about z, so the body is loaded with orientation Rz(180°), which puts
+  the link ``base`` exactly on the world frame. The base stands on the table top (z = 0).
+* **Table**: a static box, top at ``layout.table_top_z``, x ∈ [-0.30, 0.70] m,
+  y ∈ [-0.55, 0.45] m (the work area x ∈ [0.15, 0.5], y ∈ [-0.3, 0.2] with margin), friction
+  0.5 (block-on-table 0.5 × 0.8 = 0.4: pybullet multiplies the two bodies' coefficients).
+* **Block**: a cube per ``layout.block`` (30 mm, 30 g, friction 0.8, red), dynamic.
+* **Gripper**: ``assets/three_finger_gripper.urdf`` composed onto ``tool0`` into *one* body with
+  the arm (so pybullet's parent/child collision filtering applies, and no constraint can drift).
+  Three prismatic fingers at 0°/120°/240° about the tool axis. Pad inner faces at 32 mm from the
+  axis when open (span 64 mm = 2.13 × the 30 mm edge, so a block off-centre by 10 mm or more
+  still fits between the fingers: the measured capture radius is 11.5-32 mm depending on the
+  direction, see :mod:`gmm_grasp.sim.kinematic`) and 6 mm when closed (span 12 mm < edge, so closing on nothing is visible
+  as full travel). Pads 16 mm high (fingertips 7 mm above the table when the TCP is at the
+  block's mid-height: Table 2's sample 1, one of the paper's own grasps, puts the TCP 4.8 mm
+  lower than that), 14 mm wide, friction 1.0 (rubber; pad-on-block 1.0 × 0.8).
+  The TCP is ``layout.tcp_offset`` (≈ 0.173 m) from the flange at mid-height of the pads; a spacer
+  of ``layout.tcp_offset - 0.173`` m between flange and palm keeps that true for other layouts.
+* **One degree of freedom**: pybullet has no mimic joints. ``finger_0_joint`` carries the single
+  position motor (force limit 45 N, 0.1 m/s); ``finger_1_joint`` and ``finger_2_joint`` have their
+  motors disabled and follow through two ``JOINT_GEAR`` constraints (equal travel, max force
+  200 N) - the scroll of a self-centring chuck. A block pushed by one finger therefore also
+  loads the others, and the motor's 45 N is shared by the fingers in contact (measured on
+  demonstration 10's grasp: the square block ends up held by two of the three fingers, with
+  26 N and 21 N of normal force, against its 0.29 N weight).
+* **Camera**: ``layout.camera`` (1600 × 1200) through ``Camera.pybullet_matrices()`` and
+  ``ER_TINY_RENDERER`` (:meth:`GraspWorld.render`).
+* **Physics**: fixed time step (default 1/240 s), 200 solver iterations (needed to keep the
+  geared fingers together under load, :data:`SOLVER_ITERATIONS`), deterministic overlapping
+  pairs, sleeping disabled; gravity -9.81 m/s². The table and the robot's base link (both fixed)
+  do not collide. pybullet is deterministic in DIRECT mode and nothing in a trial is random:
+  ``seed`` only seeds :attr:`GraspWorld.rng`, kept for perturbation hooks (joint offsets,
+  camera noise) used by later chapters. The same trial gives bit-identical results in a fresh
+  world and after any other trials (``place_cube`` clears the contact caches, see there).
+
+The trial (:meth:`GraspWorld.grasp`)
+------------------------------------
+From :data:`HOME_Q` (gripper open):
+
+1. **approach** - synchronised joint move ("movej", one trapezoidal profile for all joints) to
+   the *pre-grasp* pose: the grasp joint vector with the TCP raised by ``PREGRASP_HEIGHT`` =
+   60 mm and the tool orientation unchanged (:func:`gmm_grasp.sim.kinematic.tcp_shifted`: damped
+   Newton steps on our own DH Jacobian, same arm configuration). Joint speed ≤ π/2 rad/s for
+   base, shoulder and elbow and ≤ π rad/s for the wrists, acceleration ≤ 4π rad/s² - half the
+   UR3's rated speeds (π and 2π rad/s), faster than a cautious operator's program (URScript's
+   default movej is 1.05 rad/s, 1.4 rad/s²). From :data:`HOME_Q` this takes 0.3-0.45 s;
+2. **descend** - straight vertical TCP line ("movel") to the given grasp joint vector (the
+   paper's joint vector *is* the grasp pose): joint references from ``tcp_shifted`` at every
+   step, TCP speed ≤ 0.3 m/s, acceleration ≤ 3 m/s² (0.3 s for the 60 mm);
+3. **close** - the gripper motor is driven to fully closed (0.1 m/s per finger); the phase ends
+   when the fingers have stopped for 6 steps (on the block, or at the closed limit), after at
+   least 0.05 s and at most 0.5 s;
+4. **lift** - straight vertical TCP line up by ``LIFT_HEIGHT`` = 80 mm, same speed limits;
+5. **hold** - ``HOLD_TIME`` = 0.3 s at the lifted pose.
+
+A trial thus simulates ~1.5-1.8 s of robot time (a failing trial that stops on a collision
+less).
+
+The arm's motors are POSITION_CONTROL with the reference position and velocity streamed every
+step, torques capped at the UR3's joint torques (56, 56, 28, 12, 12, 12 N·m). A move ends when
+its reference has arrived and the arm has settled (|error| < 2 mrad), or 0.25 s later.
+
+Outcome
+-------
+* **success**: at the end of the hold the block's centre is ≥ ``SUCCESS_LIFT`` = 50 mm above
+  where it was placed and it touches at least one finger.
+* **collision**: during approach or descend, before the gripper closes, the arm or gripper
+  presses on the table or on the block with a contact normal force > ``PROTECTIVE_STOP_FORCE``
+  (20 N) - the stand-in for the UR controller's protective stop. The arm then stops where it is
+  and the trial ends (a finger landing on the block's top face, fingertips driven into the
+  table). Lighter contacts (a finger brushing the block aside) do not stop the trial.
+* **missed**: the block was not lifted and no finger touched it when the gripper had closed.
+* **slipped**: the block touched the fingers but did not stay lifted by ≥ 50 mm.
+* **physics error**: NaN in the arm or block state, the block leaving the table area or sinking
+  > 10 mm into the table, a penetration deeper than 10 mm between any two bodies. Also returned
+  (without simulating) for a non-finite joint vector: it would blow the simulation up.
+* **joint limit**: the grasp joint vector, or the pre-grasp/lift poses derived from it, lies
+  outside the URDF joint limits (no motion is attempted), or a joint leaves its limits.
+
+None of these raise: an experiment of thousands of trials must not end on one bad prediction.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp import robot_assets as ra
+from gmm_grasp.sim.kinematic import (
+    FINGER_CLOSED_RADIUS,
+    FINGER_OPEN_RADIUS,
+    FINGER_STROKE,
+    GRIPPER_NOMINAL_TCP,
+    PAD_HEIGHT,
+    PAD_WIDTH,
+    KinematicExecutor,
+    UR3_JOINT_LOWER,
+    UR3_JOINT_UPPER,
+    TrialResult,
+    Trajectory,
+    tcp_shifted,
+    tool_yaw,
+    within_joint_limits,
+)
+from gmm_grasp.sim.layout import Layout
+
+__all__ = [
+    "GRIPPER_URDF",
+    "GRIPPER_NOMINAL_TCP",
+    "FINGER_JOINT_NAMES",
+    "FINGER_OPEN_RADIUS",
+    "FINGER_CLOSED_RADIUS",
+    "FINGER_STROKE",
+    "GRIPPER_FORCE",
+    "GRIPPER_SPEED",
+    "PAD_HEIGHT",
+    "PAD_WIDTH",
+    "HOME_Q",
+    "PREGRASP_HEIGHT",
+    "LIFT_HEIGHT",
+    "SUCCESS_LIFT",
+    "HOLD_TIME",
+    "PROTECTIVE_STOP_FORCE",
+    "ARM_MAX_TORQUE",
+    "ARM_MAX_SPEED",
+    "ARM_MAX_ACCEL",
+    "TCP_MAX_SPEED",
+    "TABLE_EXTENT",
+    "GraspWorld",
+    "WorldClosedError",
+    "compose_robot_urdf",
+    "measure_capture_curve",
+    "measure_capture_radius",
+    "measure_height_tolerance",
+    "compare_executors",
+]
+
+GRIPPER_URDF = Path(__file__).parent / "assets" / "three_finger_gripper.urdf"
+FINGER_JOINT_NAMES = ("finger_0_joint", "finger_1_joint", "finger_2_joint")
+#: Gripper motor force limit (N, shared by the three coupled fingers) and closing speed (m/s).
+GRIPPER_FORCE = 45.0
+GRIPPER_SPEED = 0.1
+
+#: Home pose (rad): TCP at (0.24, -0.06, 0.15) m, tool pointing down with the demonstrations'
+#: tool yaw - above the near edge of the work area, between the demonstrated area (y -0.15 to
+#: -0.07 m) and the new area (y -0.05 to 0.03 m), and close enough to the base that no part of
+#: the arm or gripper appears in the camera image (tests check this). Computed once with
+#: ``tcp_shifted`` from demonstration 5 of Table 1, rounded to 0.1 mrad and written out.
+HOME_Q = np.array([0.2233, -1.2527, -1.7865, -1.6752, 1.5735, 0.3653])
+HOME_Q.flags.writeable = False
+PREGRASP_HEIGHT = 0.060
+LIFT_HEIGHT = 0.080
+SUCCESS_LIFT = 0.050
+HOLD_TIME = 0.3
+PROTECTIVE_STOP_FORCE = 20.0
+#: UR3 joint torque limits (N·m): base, shoulder, elbow, wrists (UR3e data sheet values).
+ARM_MAX_TORQUE = np.array([56.0, 56.0, 28.0, 12.0, 12.0, 12.0])
+#: Joint speed / acceleration limits used by our moves (rad/s, rad/s²).
+ARM_MAX_SPEED = np.array([np.pi / 2, np.pi / 2, np.pi / 2, np.pi, np.pi, np.pi])
+ARM_MAX_ACCEL = np.full(6, 4 * np.pi)
+#: TCP speed / acceleration of the descend and lift moves (m/s, m/s²).
+TCP_MAX_SPEED = 0.3
+TCP_MAX_ACCEL = 3.0
+#: Table top extent (x_min, x_max, y_min, y_max), m.
+TABLE_EXTENT = (-0.30, 0.70, -0.55, 0.45)
+TABLE_THICKNESS = 0.05
+TABLE_FRICTION = 0.5
+TABLE_RGB = (0.55, 0.55, 0.55)
+
+#: Constraint solver iterations per step. The two gear constraints compete with the stiff pad
+#: contacts in the iterative solver: at 60 iterations the coupled fingers drift apart by ~7 mm
+#: while squeezing the block, at 200 by < 0.4 mm (measured; tests check < 0.5 mm).
+SOLVER_ITERATIONS = 200
+GEAR_ERP = 0.8
+GEAR_MAX_FORCE = 200.0
+
+_SETTLE_TOL = 2e-3
+_SETTLE_MAX = 0.25
+_CLOSE_MAX = 0.5
+_PENETRATION_MAX = 0.010
+_LIMIT_SLACK = 1e-3  # pybullet's limit constraint lets a joint overshoot its limit slightly
+
+
+class WorldClosedError(RuntimeError):
+    """The GraspWorld was closed (its pybullet connection is gone)."""
+
+
+def _pybullet():
+    import pybullet
+
+    return pybullet
+
+
+# --------------------------------------------------------------------------- URDF composition
+
+
+def compose_robot_urdf(tcp_offset: float = GRIPPER_NOMINAL_TCP) -> str:
+    """URDF text of the UR3 with the three-finger gripper fixed to ``tool0``, package URIs resolved.
+
+    A spacer (fixed joint ``tool0-gripper_palm``) of ``tcp_offset - GRIPPER_NOMINAL_TCP`` metres
+    along the tool axis puts the TCP at ``tcp_offset`` from the flange.
+    """
+    arm = ET.fromstring(ra.resolve_package_uris(ra.ur3_urdf_path().read_text(encoding="utf-8")))
+    grip = ET.parse(GRIPPER_URDF).getroot()
+    for child in list(grip):
+        arm.append(child)
+    mount = ET.SubElement(arm, "joint", name="tool0-gripper_palm", type="fixed")
+    ET.SubElement(mount, "parent", link=ra.FLANGE_LINK)
+    ET.SubElement(mount, "child", link="gripper_palm")
+    ET.SubElement(mount, "origin", xyz=f"0 0 {tcp_offset - GRIPPER_NOMINAL_TCP:.9f}", rpy="0 0 0")
+    return ET.tostring(arm, encoding="unicode")
+
+
+# --------------------------------------------------------------------------- trajectories
+
+
+def _profile(t: NDArray, T: float, ta: float) -> tuple[NDArray, NDArray]:
+    """Normalised trapezoidal path parameter s(t) ∈ [0, 1] and ds/dt: constant acceleration for
+    ``ta``, cruise, constant deceleration for the last ``ta`` (``0 < ta <= T/2``)."""
+    if T <= 0:
+        return np.ones_like(t), np.zeros_like(t)
+    v = 1.0 / (T - ta)
+    a = v / ta
+    t = np.clip(t, 0.0, T)
+    s = np.where(t < ta, 0.5 * a * t**2,
+                 np.where(t < T - ta, 0.5 * a * ta**2 + v * (t - ta), 1.0 - 0.5 * a * (T - t) ** 2))
+    ds = np.where(t < ta, a * t, np.where(t < T - ta, v, a * (T - t)))
+    return s, ds
+
+
+def _timing(dist: ArrayLike, vmax: ArrayLike, amax: ArrayLike) -> tuple[float, float]:
+    """``(T, ta)`` of the shortest synchronised trapezoidal move (one :func:`_profile` shared by
+    all coordinates) covering ``|dist|`` within speeds ``vmax`` and accelerations ``amax``.
+
+    With A = max d/v and B = max d/a the shared profile needs T - ta >= A and (T - ta) ta >= B:
+    triangular (T = 2 sqrt(B), ta = T/2) when sqrt(B) >= A, else T = A + B/A with ta = B/A.
+    """
+    d = np.abs(np.atleast_1d(np.asarray(dist, dtype=float)))
+    A = float(np.max(d / vmax))
+    B = float(np.max(d / amax))
+    if B <= 0:
+        return 0.0, 0.0
+    if np.sqrt(B) >= A:
+        T = 2 * np.sqrt(B)
+        return T, T / 2
+    return A + B / A, B / A
+
+
+# --------------------------------------------------------------------------- the world
+
+
+@dataclass
+class _Phase:
+    name: str
+    t0: float
+    t1: float = float("nan")
+
+
+class _TrialAbort(Exception):
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+class GraspWorld:
+    """One pybullet connection holding the work cell; runs physical grasp trials.
+
+    Use as a context manager (``with GraspWorld() as w: ...``) or call :meth:`close`.
+    See the module docstring for the scene, the trial and the outcome rules.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds :attr:`rng` (no randomness is used by default).
+    layout : Layout, optional
+        Default :meth:`Layout.from_demonstrations`.
+    gui : bool
+        Open pybullet's GUI instead of DIRECT.
+    time_step : float
+        Physics time step, s.
+    record : bool
+        Attach a :class:`Trajectory` to every :class:`TrialResult`.
+    """
+
+    def __init__(self, seed: int = 0, *, layout: Layout | None = None, gui: bool = False,
+                 time_step: float = 1.0 / 240.0, record: bool = False):
+        p = _pybullet()
+        self._p = p
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.layout = Layout.from_demonstrations() if layout is None else layout
+        if self.layout.camera is None:
+            raise ValueError("layout has no camera; build it with Layout.from_demonstrations()")
+        self.time_step = float(time_step)
+        self.record = bool(record)
+        self._client: int | None = p.connect(p.GUI if gui else p.DIRECT)
+        try:
+            self._build()
+        except BaseException:
+            p.disconnect(self._client)
+            self._client = None
+            raise
+        self._ready = False
+        self._needs_rebuild = False
+        self._placed: tuple[NDArray, float] | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def __enter__(self) -> "GraspWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Disconnect from pybullet. Idempotent; any later use raises :class:`WorldClosedError`."""
+        if self._client is not None:
+            try:
+                self._p.disconnect(self._client)
+            finally:
+                self._client = None
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    @property
+    def closed(self) -> bool:
+        return self._client is None
+
+    @property
+    def client(self) -> int:
+        """pybullet physics client id."""
+        if self._client is None:
+            raise WorldClosedError("this GraspWorld is closed")
+        return self._client
+
+    # ------------------------------------------------------------------ building
+    def _build(self) -> None:
+        p, c = self._p, self._client
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.time_step, numSolverIterations=SOLVER_ITERATIONS,
+                                    numSubSteps=0, deterministicOverlappingPairs=1,
+                                    physicsClientId=c)
+        L = self.layout
+        # table
+        x0, x1, y0, y1 = TABLE_EXTENT
+        half = [(x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2]
+        centre = [(x0 + x1) / 2, (y0 + y1) / 2, L.table_top_z - TABLE_THICKNESS / 2]
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[*TABLE_RGB, 1.0],
+                                  physicsClientId=c)
+        self.table = p.createMultiBody(0, col, vis, centre, physicsClientId=c)
+        p.changeDynamics(self.table, -1, lateralFriction=TABLE_FRICTION, physicsClientId=c)
+        # robot = UR3 + gripper, base frame on the world frame
+        text = compose_robot_urdf(L.tcp_offset)
+        with tempfile.TemporaryDirectory(prefix="gmm_grasp_world_") as tmp:
+            path = Path(tmp) / "ur3_three_finger.urdf"
+            path.write_text(text, encoding="utf-8")
+            # base_link is the UR base rotated 180 deg about z: rotate it back
+            self.robot = p.loadURDF(str(path), [0, 0, L.table_top_z], [0, 0, 1, 0],
+                                    useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
+                                    physicsClientId=c)
+        ra.check_meshes_loaded(self.robot, c)
+        # the base sits on the table: both fixed, their contact means nothing
+        p.setCollisionFilterPair(self.table, self.robot, -1, ra.link_index(self.robot, ra.BODY_LINK, c),
+                                 0, physicsClientId=c)
+        self.arm_joints = ra.arm_joint_indices(self.robot, c)
+        names = {p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+                 for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
+        self.finger_joints = tuple(names[n] for n in FINGER_JOINT_NAMES)
+        self.tcp_link = ra.link_index(self.robot, "gripper_tcp", c)
+        self.flange_link = ra.link_index(self.robot, ra.FLANGE_LINK, c)
+        self.finger_links = self.finger_joints  # link j is the child of joint j
+        for j in self.finger_joints[1:]:
+            p.setJointMotorControl2(self.robot, j, p.VELOCITY_CONTROL, force=0, physicsClientId=c)
+            g = p.createConstraint(self.robot, self.finger_joints[0], self.robot, j, p.JOINT_GEAR,
+                                   [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+            p.changeConstraint(g, gearRatio=-1, maxForce=GEAR_MAX_FORCE, erp=GEAR_ERP,
+                               physicsClientId=c)
+        # block
+        b = L.block
+        h = b.edge / 2
+        self._block_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[h, h, h], physicsClientId=c)
+        self._block_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[h, h, h],
+                                              rgbaColor=[*b.color, 1], physicsClientId=c)
+        self.block = p.createMultiBody(b.mass, self._block_col, self._block_vis,
+                                       [0.0, 0.0, -1.0], physicsClientId=c)
+        p.changeDynamics(self.block, -1, lateralFriction=b.friction, spinningFriction=0.001,
+                         rollingFriction=0.0, restitution=0.0, physicsClientId=c)
+        # No sleeping: a body's deactivation timer survives resets and would carry one trial's
+        # history (e.g. a block that sat still during a failed trial) into the next.
+        for body in (self.block, self.robot):
+            p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                             physicsClientId=c)
+        self._park_block()
+        self._reset_robot()
+        self._view, self._proj = L.camera.pybullet_matrices()
+        self._background: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = None
+
+    def _park_block(self) -> None:
+        # out of the way: 1 m above the table's far corner, touching nothing (until a cube is
+        # placed; the world is not stepped while the block is parked)
+        p, c = self._p, self.client
+        p.resetBasePositionAndOrientation(self.block, [TABLE_EXTENT[1] - 0.05, TABLE_EXTENT[3] - 0.05,
+                                                       self.layout.table_top_z + 1.0],
+                                          [0, 0, 0, 1], physicsClientId=c)
+        p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+
+    def _reset_robot(self) -> None:
+        p, c = self._p, self.client
+        for j, q in zip(self.arm_joints, HOME_Q):
+            p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
+        for j in self.finger_joints:
+            p.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
+        self._command_arm(HOME_Q, np.zeros(6))
+        self._command_gripper(0.0)
+
+    # ------------------------------------------------------------------ low-level control
+    def _command_arm(self, q: NDArray, qd: NDArray) -> None:
+        self._p.setJointMotorControlArray(
+            self.robot, self.arm_joints, self._p.POSITION_CONTROL, targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(), forces=ARM_MAX_TORQUE.tolist(),
+            positionGains=[0.3] * 6, velocityGains=[1.0] * 6, physicsClientId=self._client)
+
+    def _command_gripper(self, travel: float) -> None:
+        self._p.setJointMotorControl2(self.robot, self.finger_joints[0], self._p.POSITION_CONTROL,
+                                      targetPosition=float(travel), force=GRIPPER_FORCE,
+                                      maxVelocity=GRIPPER_SPEED, positionGain=0.3,
+                                      velocityGain=1.0, physicsClientId=self._client)
+
+    def arm_q(self) -> NDArray[np.float64]:
+        """Current arm joint angles (6,), rad."""
+        states = self._p.getJointStates(self.robot, self.arm_joints, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def gripper_q(self) -> NDArray[np.float64]:
+        """Current finger travels (3,), m (0 = open, FINGER_STROKE = closed)."""
+        states = self._p.getJointStates(self.robot, self.finger_joints, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def block_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        pos, orn = self._p.getBasePositionAndOrientation(self.block, physicsClientId=self.client)
+        return np.array(pos), np.array(orn)
+
+    def tcp_pose(self) -> NDArray[np.float64]:
+        """Pose (4, 4) of the gripper's TCP link in the world (= UR base) frame, from pybullet."""
+        st = self._p.getLinkState(self.robot, self.tcp_link, computeForwardKinematics=True,
+                                  physicsClientId=self.client)
+        return ra.pose_matrix(st[4], st[5])
+
+    # ------------------------------------------------------------------ scene API
+    def place_cube(self, xy: ArrayLike, yaw: float = 0.0, *, settle_time: float = 0.05) -> None:
+        """Put the block at ``xy`` (m, UR base frame) on the table, resting, yaw ``yaw`` (rad);
+        reset the arm to :data:`HOME_Q` with the gripper open; simulate ``settle_time`` s.
+
+        Resets everything a trial changes: joint states and motor targets, block pose and
+        velocity, and the contact caches (the block is lifted clear and collision detection run
+        once, which drops every contact manifold; without this, warm-started impulses from the
+        previous trial change the next one slightly). The gear constraints carry no state. After
+        a NaN blow-up the whole simulation is rebuilt.
+        """
+        p, c = self._p, self.client
+        xy = np.asarray(xy, dtype=float).reshape(2)
+        if not np.all(np.isfinite(xy)):
+            raise ValueError(f"block position must be finite, got {xy}")
+        x0, x1, y0, y1 = TABLE_EXTENT
+        h = self.layout.block.edge / 2
+        if not (x0 + h <= xy[0] <= x1 - h and y0 + h <= xy[1] <= y1 - h):
+            raise ValueError(f"block position {xy} is off the table {TABLE_EXTENT}")
+        if self._needs_rebuild:
+            self._build()
+            self._needs_rebuild = False
+        self._reset_robot()
+        # Lift the block clear of everything and run collision detection once: the broadphase
+        # drops every pair that no longer overlaps, and with it the contact manifold, whose
+        # cached impulses (warm starting) would otherwise carry the last trial into this one.
+        self._park_block()
+        p.performCollisionDetection(physicsClientId=c)
+        p.resetBasePositionAndOrientation(self.block, [xy[0], xy[1], self.layout.block_centre_z],
+                                          [0, 0, np.sin(yaw / 2), np.cos(yaw / 2)],
+                                          physicsClientId=c)
+        p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for _ in range(max(0, int(round(settle_time / self.time_step)))):
+            p.stepSimulation(physicsClientId=c)
+        self._placed = (xy.copy(), float(yaw))
+        self._ready = True
+
+    def render(self, *, composite: bool = True) -> NDArray[np.uint8]:
+        """RGB image (H, W, 3) uint8 from the calibrated camera (TinyRenderer, no shadows).
+
+        TinyRenderer spends ~0.3 s of a 1600 x 1200 frame filling the table, which fills the
+        whole image and never changes. With ``composite=True`` (default) the table is rendered
+        once per world (with nothing else in view, colour and depth kept) and every frame renders
+        only the other bodies (table hidden), pasting them over the cached table wherever they
+        are not behind the table. Everything visible stands on or above the table and shadows are off, so the
+        result is bit-identical to the full render (``composite=False``; tested) at ~4x the
+        speed.
+        """
+        if not composite:
+            return self._render_raw()[0]
+        if self._background is None:
+            self._background = self._render_table_only()
+        p, c = self._p, self.client
+        p.changeVisualShape(self.table, -1, rgbaColor=[*TABLE_RGB, 0.0], physicsClientId=c)
+        try:
+            rgb, depth = self._render_raw()
+        finally:
+            p.changeVisualShape(self.table, -1, rgbaColor=[*TABLE_RGB, 1.0], physicsClientId=c)
+        bg_rgb, bg_depth = self._background
+        # an object's pixel wins where it is not behind the table, as in TinyRenderer's z-buffer
+        # test (measured: "<=" reproduces the full render at the block's bottom edge, where the
+        # depths tie, and it hides the sliver of a resting block sunk micrometres into the table)
+        return np.where((depth <= bg_depth)[..., None], rgb, bg_rgb)
+
+    def _render_raw(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        p = self._p
+        w, h = self.layout.camera.image_size
+        _, _, rgba, depth, _ = p.getCameraImage(w, h, self._view, self._proj, shadow=0,
+                                                renderer=p.ER_TINY_RENDERER,
+                                                flags=p.ER_NO_SEGMENTATION_MASK,
+                                                physicsClientId=self.client)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3].copy()
+        return rgb, np.asarray(depth, dtype=np.float32).reshape(h, w)
+
+    def _render_table_only(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        """Full render with the arm at home (out of view, tested) and the block parked out of
+        view; the joint and block states are restored exactly afterwards (no stepping)."""
+        p, c = self._p, self.client
+        joints = [*self.arm_joints, *self.finger_joints]
+        saved_j = [(s[0], s[1]) for s in p.getJointStates(self.robot, joints, physicsClientId=c)]
+        saved_b = (p.getBasePositionAndOrientation(self.block, physicsClientId=c),
+                   p.getBaseVelocity(self.block, physicsClientId=c))
+        try:
+            for j, q in zip(self.arm_joints, HOME_Q):
+                p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
+            for j in self.finger_joints:
+                p.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
+            self._park_block()
+            return self._render_raw()
+        finally:
+            for j, (q, v) in zip(joints, saved_j):
+                p.resetJointState(self.robot, j, q, v, physicsClientId=c)
+            (pos, orn), (lin, ang) = saved_b
+            p.resetBasePositionAndOrientation(self.block, pos, orn, physicsClientId=c)
+            p.resetBaseVelocity(self.block, lin, ang, physicsClientId=c)
+
+    def set_visual_state(self, arm_q: ArrayLike, gripper_q: ArrayLike | float,
+                         block_pose: ArrayLike) -> None:
+        """Reset arm joints, finger travels and block pose (7: position + quaternion) - for
+        replaying a recorded trajectory in a viewer only. Call :meth:`place_cube` before the next
+        trial."""
+        p, c = self._p, self.client
+        arm_q = np.asarray(arm_q, dtype=float).reshape(6)
+        g = np.broadcast_to(np.asarray(gripper_q, dtype=float), (3,))
+        bp = np.asarray(block_pose, dtype=float).reshape(7)
+        for j, q in zip(self.arm_joints, arm_q):
+            p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
+        for j, q in zip(self.finger_joints, g):
+            p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
+        p.resetBasePositionAndOrientation(self.block, bp[:3].tolist(), bp[3:].tolist(),
+                                          physicsClientId=c)
+        p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self._ready = False
+
+    # ------------------------------------------------------------------ the trial
+    def grasp(self, joints: ArrayLike) -> TrialResult:
+        """Run one physical trial to the grasp joint vector ``joints`` (6,) rad from the home
+        pose; see the module docstring. Requires :meth:`place_cube` before every trial."""
+        c = self.client
+        if not self._ready or self._placed is None:
+            raise RuntimeError("call place_cube() before each grasp()")
+        self._ready = False
+        L = self.layout
+        q_goal = np.asarray(joints, dtype=float).reshape(6)
+        block_xy, _ = self._placed
+        placed_pos, _ = self.block_pose()
+        finite = bool(np.all(np.isfinite(q_goal)))
+        if finite:
+            tcp = L.tcp_position(q_goal)
+            delta_d = float(np.hypot(*(tcp[:2] - block_xy)) * 1000.0)
+            pixel = L.camera.project(np.array([tcp[0], tcp[1], L.block_top_z]))
+        else:
+            delta_d, pixel = float("nan"), np.full(2, np.nan)
+
+        def result(success: bool, reason: str | None, rec=None, t=0.0) -> TrialResult:
+            pos, orn = self.block_pose()
+            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(orn))):
+                pos, orn = np.full(3, np.nan), np.full(4, np.nan)
+            return TrialResult(success=success, delta_d_mm=delta_d, observed_pixel=pixel,
+                               block_pose_final=(pos, orn), reason=reason, trajectory=rec,
+                               sim_time_s=t, lift_mm=float((pos[2] - placed_pos[2]) * 1000.0))
+
+        if not finite:
+            return result(False, "physics error")
+        if not within_joint_limits(q_goal):
+            return result(False, "joint limit")
+        q_pre = tcp_shifted(q_goal, [0, 0, PREGRASP_HEIGHT], L.tcp_offset)
+        q_lift = tcp_shifted(q_goal, [0, 0, LIFT_HEIGHT], L.tcp_offset)
+        if not (within_joint_limits(q_pre) and within_joint_limits(q_lift)):
+            return result(False, "joint limit")
+
+        run = _TrialRun(self, placed_pos)
+        try:
+            run.move("approach", q_pre, guard=True)
+            run.move_vertical("descend", q_goal, PREGRASP_HEIGHT, 0.0, guard=True)
+            touched = run.close()
+            run.move_vertical("lift", q_goal, 0.0, LIFT_HEIGHT, guard=False)
+            run.hold(HOLD_TIME)
+            pos, _ = self.block_pose()
+            rise = pos[2] - placed_pos[2]
+            held = run.block_touches_fingers()
+            if rise >= SUCCESS_LIFT and held:
+                return result(True, None, run.trajectory(), run.t)
+            touched = touched or run.ever_touched
+            return result(False, "slipped" if touched else "missed", run.trajectory(), run.t)
+        except _TrialAbort as abort:
+            return result(False, abort.reason, run.trajectory(), run.t)
+
+    # ------------------------------------------------------------------ checks used by trials
+    def _contact_force(self, other: int) -> tuple[float, float]:
+        """(total normal force, deepest penetration) between the robot and body ``other``."""
+        pts = self._p.getContactPoints(self.robot, other, physicsClientId=self._client)
+        force, depth = 0.0, 0.0
+        for pt in pts:
+            force += pt[9]
+            depth = min(depth, pt[8])
+        return force, depth
+
+    def _block_table_depth(self) -> float:
+        pts = self._p.getContactPoints(self.block, self.table, physicsClientId=self._client)
+        return min((pt[8] for pt in pts), default=0.0)
+
+
+class _TrialRun:
+    """State of one running trial: stepping, guards, recording."""
+
+    def __init__(self, world: GraspWorld, placed_pos: NDArray):
+        self.w = world
+        self.p = world._p
+        self.c = world._client
+        self.dt = world.time_step
+        self.t = 0.0
+        self.placed_pos = placed_pos
+        self.ever_touched = False
+        self.phases: list[_Phase] = []
+        self.rec = world.record
+        self._t: list[float] = []
+        self._q: list[NDArray] = []
+        self._g: list[NDArray] = []
+        self._b: list[NDArray] = []
+        self.q_cmd = HOME_Q.copy()
+        self.n_steps = 0
+
+    # -- recording
+    def trajectory(self) -> Trajectory | None:
+        if not self.rec:
+            return None
+        for ph in self.phases:
+            if not np.isfinite(ph.t1):
+                ph.t1 = self.t
+        return Trajectory(t=np.array(self._t), arm_q=np.array(self._q).reshape(-1, 6),
+                          gripper_q=np.array(self._g).reshape(-1, 3),
+                          block_pose=np.array(self._b).reshape(-1, 7),
+                          phases={ph.name: (ph.t0, ph.t1) for ph in self.phases})
+
+    def _begin(self, name: str) -> None:
+        if self.phases and not np.isfinite(self.phases[-1].t1):
+            self.phases[-1].t1 = self.t
+        self.phases.append(_Phase(name, self.t))
+
+    # -- one physics step + state checks
+    def step(self, guard: bool) -> NDArray:
+        p, c, w = self.p, self.c, self.w
+        p.stepSimulation(physicsClientId=c)
+        self.t += self.dt
+        self.n_steps += 1
+        q = w.arm_q()
+        pos, orn = p.getBasePositionAndOrientation(w.block, physicsClientId=c)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(pos)) and np.all(np.isfinite(orn))):
+            w._needs_rebuild = True  # NaN may hide in solver caches: rebuild before the next trial
+            raise _TrialAbort("physics error")
+        if np.any(q < UR3_JOINT_LOWER - _LIMIT_SLACK) or np.any(q > UR3_JOINT_UPPER + _LIMIT_SLACK):
+            raise _TrialAbort("joint limit")
+        x0, x1, y0, y1 = TABLE_EXTENT
+        if not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1) or \
+                pos[2] < w.layout.block_centre_z - _PENETRATION_MAX:
+            raise _TrialAbort("physics error")
+        if self.rec:
+            self._t.append(self.t)
+            self._q.append(q)
+            self._g.append(w.gripper_q())
+            self._b.append(np.r_[pos, orn])
+        if guard or self.n_steps % 8 == 0:
+            f_table, d_table = w._contact_force(w.table)
+            f_block, d_block = w._contact_force(w.block)
+            if min(d_table, d_block, w._block_table_depth()) < -_PENETRATION_MAX:
+                raise _TrialAbort("physics error")
+            if guard:
+                if f_block > 0:
+                    self.ever_touched = True
+                if f_table > PROTECTIVE_STOP_FORCE or f_block > PROTECTIVE_STOP_FORCE:
+                    # protective stop: hold the arm where it is and end the trial
+                    w._command_arm(q, np.zeros(6))
+                    raise _TrialAbort("collision")
+        return q
+
+    # -- phases
+    def move(self, name: str, q_goal: NDArray, guard: bool) -> None:
+        """Synchronised joint move ("movej") from the last commanded pose to ``q_goal``."""
+        q0 = self.q_cmd
+        T, ta = _timing(q_goal - q0, ARM_MAX_SPEED, ARM_MAX_ACCEL)
+        n = max(1, int(np.ceil(T / self.dt)))
+        s, ds = _profile(np.arange(1, n + 1) * self.dt, T, ta)
+        dq = q_goal - q0
+        self._follow(name, q0 + s[:, None] * dq, ds[:, None] * dq, guard)
+
+    def move_vertical(self, name: str, q_ref: NDArray, z_from: float, z_to: float,
+                      guard: bool) -> None:
+        """Straight vertical TCP move ("movel"): the TCP of ``q_ref`` raised by z_from -> z_to,
+        tool orientation fixed; joint references from :func:`tcp_shifted` at every step."""
+        T, ta = _timing(z_to - z_from, TCP_MAX_SPEED, TCP_MAX_ACCEL)
+        n = max(1, int(np.ceil(T / self.dt)))
+        s, ds = _profile(np.arange(0, n + 1) * self.dt, T, ta)
+        z = z_from + s * (z_to - z_from)
+        shifts = np.zeros((n + 1, 3))
+        shifts[:, 2] = z
+        qs = tcp_shifted(np.broadcast_to(q_ref, (n + 1, 6)), shifts, self.w.layout.tcp_offset)
+        qd = np.gradient(qs, self.dt, axis=0)
+        self._follow(name, qs[1:], qd[1:], guard)
+
+    def _follow(self, name: str, qs: NDArray, qds: NDArray, guard: bool) -> None:
+        self._begin(name)
+        for q, qd in zip(qs, qds):
+            self.w._command_arm(q, qd)
+            self.step(guard)
+        q_goal = qs[-1]
+        self.w._command_arm(q_goal, np.zeros(6))
+        self.q_cmd = q_goal.copy()
+        for _ in range(int(np.ceil(_SETTLE_MAX / self.dt))):
+            q = self.step(guard)
+            if np.max(np.abs(q - q_goal)) < _SETTLE_TOL:
+                break
+
+    def close(self) -> bool:
+        """Close the gripper until the fingers stop. Returns whether a finger touches the block."""
+        self._begin("close")
+        w = self.w
+        w._command_gripper(FINGER_STROKE)
+        n_min = int(np.ceil(0.05 / self.dt))
+        still = 0
+        for k in range(int(np.ceil(_CLOSE_MAX / self.dt))):
+            self.step(guard=False)
+            v = self.p.getJointState(w.robot, w.finger_joints[0], physicsClientId=self.c)[1]
+            still = still + 1 if abs(v) < 1e-3 else 0
+            if k >= n_min and still >= 6:
+                break
+        touched = self.block_touches_fingers()
+        self.ever_touched |= touched
+        return touched
+
+    def hold(self, duration: float) -> None:
+        self._begin("hold")
+        for _ in range(int(np.ceil(duration / self.dt))):
+            self.step(guard=False)
+
+    def block_touches_fingers(self) -> bool:
+        w = self.w
+        pts = self.p.getContactPoints(w.robot, w.block, physicsClientId=self.c)
+        return any(pt[3] in w.finger_links for pt in pts)
+
+
+# --------------------------------------------------------------------------- capture tolerance
+
+
+def measure_capture_curve(world: GraspWorld, offsets_mm: ArrayLike,
+                          directions: ArrayLike | int = 12, *, joints: ArrayLike | None = None,
+                          yaw: float = 0.0) -> dict[str, Any]:
+    """Success rate of physical trials vs the block's horizontal offset from the TCP.
+
+    For every offset (mm) and direction, the block is placed at ``TCP(joints) + offset ·
+    (cos ψ, sin ψ)`` with ψ = ``tool_yaw(joints) + direction`` (directions in degrees in the
+    gripper frame, 0 = towards finger 0; an int n means n equally spaced directions), and
+    ``world.grasp(joints)`` is run. ``joints`` default: demonstration 10 of Table 1 (the centre
+    of the demonstrated area).
+
+    Returns a dict with ``offsets_mm`` (m,), ``directions_deg`` (k,), ``success`` (m, k) bool,
+    ``reasons`` (m, k) object, ``success_rate`` (m,) - the gripper's real capture tolerance.
+    """
+    from gmm_grasp.data import load_table1
+
+    q = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
+    offsets = np.atleast_1d(np.asarray(offsets_mm, dtype=float))
+    dirs = (np.arange(directions) * 360.0 / directions if np.ndim(directions) == 0
+            and isinstance(directions, (int, np.integer)) else np.atleast_1d(np.asarray(directions, float)))
+    tcp = world.layout.tcp_position(q)
+    base = float(tool_yaw(q))
+    succ = np.zeros((len(offsets), len(dirs)), dtype=bool)
+    reasons = np.empty((len(offsets), len(dirs)), dtype=object)
+    for i, r in enumerate(offsets):
+        for j, d in enumerate(dirs):
+            a = base + np.radians(d)
+            world.place_cube(tcp[:2] + r / 1000.0 * np.array([np.cos(a), np.sin(a)]), yaw)
+            res = world.grasp(q)
+            succ[i, j] = res.success
+            reasons[i, j] = res.reason
+    return {"offsets_mm": offsets, "directions_deg": dirs, "success": succ, "reasons": reasons,
+            "success_rate": succ.mean(axis=1)}
+
+
+def measure_capture_radius(world: GraspWorld, directions_deg: ArrayLike, *,
+                           joints: ArrayLike | None = None, lo_mm: float = 0.0,
+                           hi_mm: float = 40.0, tol_mm: float = 0.25, yaw: float = 0.0
+                           ) -> NDArray[np.float64]:
+    """Capture radius (mm) per direction (deg, gripper frame) by bisection with physical trials:
+    the offset at which success turns into failure (assumes success at ``lo_mm`` and failure at
+    ``hi_mm``). Used to tabulate :data:`gmm_grasp.sim.kinematic.DEFAULT_CAPTURE_RADIUS_MM`."""
+    from gmm_grasp.data import load_table1
+
+    q = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
+    tcp = world.layout.tcp_position(q)
+    base = float(tool_yaw(q))
+    out = []
+    for d in np.atleast_1d(np.asarray(directions_deg, dtype=float)):
+        a = base + np.radians(d)
+        u = np.array([np.cos(a), np.sin(a)])
+        lo, hi = lo_mm, hi_mm
+        while hi - lo > tol_mm:
+            mid = 0.5 * (lo + hi)
+            world.place_cube(tcp[:2] + mid / 1000.0 * u, yaw)
+            if world.grasp(q).success:
+                lo = mid
+            else:
+                hi = mid
+        out.append(0.5 * (lo + hi))
+    return np.array(out)
+
+
+def measure_height_tolerance(world: GraspWorld, dz_mm: ArrayLike, *,
+                             joints: ArrayLike | None = None) -> dict[str, Any]:
+    """Physical trials with the block centred under the TCP and the grasp pose moved vertically
+    by ``dz_mm`` (TCP raised for dz > 0, orientation kept). ``joints`` default: demonstration 10.
+
+    Returns ``dz_mm``, ``tip_clearance_mm`` (fingertips above the table), ``success``,
+    ``reasons``: the vertical window in which the fingers straddle the block, the source of
+    :data:`gmm_grasp.sim.kinematic.TIP_CLEARANCE_MIN` and ``MIN_PAD_OVERLAP``.
+    """
+    from gmm_grasp.data import load_table1
+
+    q0 = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
+    L = world.layout
+    dz = np.atleast_1d(np.asarray(dz_mm, dtype=float))
+    xy = L.tcp_position(q0)[:2]
+    succ = np.zeros(len(dz), dtype=bool)
+    reasons = np.empty(len(dz), dtype=object)
+    tips = np.zeros(len(dz))
+    for i, d in enumerate(dz):
+        q = tcp_shifted(q0, [0.0, 0.0, d / 1000.0], L.tcp_offset)
+        tips[i] = (L.tcp_position(q)[2] - PAD_HEIGHT / 2 - L.table_top_z) * 1000.0
+        world.place_cube(xy)
+        r = world.grasp(q)
+        succ[i], reasons[i] = r.success, r.reason
+    return {"dz_mm": dz, "tip_clearance_mm": tips, "success": succ, "reasons": reasons}
+
+
+HOME_TCP = (0.24, -0.06, 0.15)
+
+
+def _home_q() -> NDArray[np.float64]:
+    """How :data:`HOME_Q` was computed: demonstration 5's pose, TCP moved to :data:`HOME_TCP`."""
+    from gmm_grasp.data import load_table1
+
+    q5 = load_table1().joints[4]
+    L = Layout.from_demonstrations()
+    tcp = L.tcp_position(q5)
+    return tcp_shifted(q5, np.array(HOME_TCP) - tcp, L.tcp_offset, iterations=30)
+
+
+def compare_executors(world: GraspWorld, n: int = 300, *, seed: int = 0,
+                      executor: KinematicExecutor | None = None, poses: ArrayLike | None = None,
+                      spread: float = 2.0) -> dict[str, Any]:
+    """Decide the same n trials physically and kinematically, around the capture boundary.
+
+    Each trial takes a grasp pose at random from ``poses`` (default: the 18 joint vectors of
+    Tables 1 and 2), a direction ψ uniform on [0°, 360°) in the gripper frame and an offset
+    uniform on [0, ``spread`` · r(ψ)], with r the executor's capture radius - so about half the
+    trials succeed - and places the block at the TCP plus that offset.
+
+    Returns a dict of arrays: ``joints`` (n, 6), ``block_xy`` (n, 2), ``offset_mm``,
+    ``direction_deg``, ``physical`` / ``kinematic`` (n,) bool, ``physical_reason`` /
+    ``kinematic_reason`` (n,) object, and ``agreement`` (fraction of equal outcomes).
+    """
+    from gmm_grasp.data import load_table1, load_table2
+
+    rng = np.random.default_rng(seed)
+    ex = KinematicExecutor(world.layout) if executor is None else executor
+    if poses is None:
+        poses = np.r_[load_table1().joints, load_table2().joints]
+    poses = np.asarray(poses, dtype=float)
+    q = poses[rng.integers(len(poses), size=n)]
+    psi = rng.uniform(0.0, 360.0, n)
+    r = ex.capture_radius(psi) * rng.uniform(0.0, spread, n)
+    tcp = world.layout.tcp_position(q)
+    a = tool_yaw(q) + np.radians(psi)
+    xy = tcp[:, :2] + (r / 1000.0)[:, None] * np.c_[np.cos(a), np.sin(a)]
+    kin = ex.run(q, xy)
+    phys = np.zeros(n, dtype=bool)
+    phys_reason = np.empty(n, dtype=object)
+    for i in range(n):
+        world.place_cube(xy[i])
+        res = world.grasp(q[i])
+        phys[i], phys_reason[i] = res.success, res.reason
+    return {"joints": q, "block_xy": xy, "offset_mm": r, "direction_deg": psi,
+            "physical": phys, "physical_reason": phys_reason, "kinematic": kin.success,
+            "kinematic_reason": kin.reason, "agreement": float(np.mean(phys == kin.success))}
