@@ -172,17 +172,32 @@ def _link_frames(q: NDArray[np.float64], dh: DHParameters) -> list[NDArray[np.fl
     return frames
 
 
+def geometric_jacobian(
+    q: ArrayLike, tcp_offset: float = 0.0, dh: DHParameters = UR3_DH
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(T_tcp, J)``: the pose (..., 4, 4) of a tool point ``tcp_offset`` m along the flange's z
+    axis, and its geometric Jacobian (..., 6, 6) in the UR base frame (rows: linear velocity in
+    m/rad, then angular velocity; columns: joints).
+
+    For a revolute chain, column i is ``[z_i × (p − o_i); z_i]`` with ``z_i, o_i`` the axis and
+    origin of DH frame i (the axis that joint i+1 turns about).
+    """
+    frames = _link_frames(_validated_joints(q), dh)
+    T = frames[-1].copy()
+    T[..., :3, 3] = T[..., :3, 3] + tcp_offset * T[..., :3, 2]
+    p = T[..., :3, 3]
+    z = [F[..., :3, 2] for F in frames[:-1]]
+    Jv = np.stack([np.cross(zi, p - F[..., :3, 3]) for zi, F in zip(z, frames[:-1])], axis=-1)
+    return T, np.concatenate([Jv, np.stack(z, axis=-1)], axis=-2)
+
+
 def position_jacobian(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:
     """∂(flange position)/∂q, shape (..., 3, 6), metres per radian.
 
-    Geometric Jacobian of a revolute chain: column i is ``z_{i} × (p_flange − p_{i})`` with
-    ``z_i, p_i`` the axis and origin of DH frame i (the axis joint i+1 turns about). Used to
-    carry a joint-space covariance (eq. 18) into a positional one: ``J Σ_a Jᵀ``.
+    The linear rows of :func:`geometric_jacobian`. Used to carry a joint-space covariance
+    (eq. 18) into a positional one: ``J Σ_a Jᵀ``.
     """
-    frames = _link_frames(_validated_joints(q), dh)
-    p_end = frames[-1][..., :3, 3]
-    cols = [np.cross(F[..., :3, 2], p_end - F[..., :3, 3]) for F in frames[:-1]]
-    return np.stack(cols, axis=-1)
+    return geometric_jacobian(q, 0.0, dh)[1][..., :3, :]
 
 
 def flange_position(q: ArrayLike, dh: DHParameters = UR3_DH) -> NDArray[np.float64]:

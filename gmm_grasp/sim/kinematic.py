@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.kinematics import UR3_DH, dh_transform
+from gmm_grasp.kinematics import geometric_jacobian, ur3_fk
 from gmm_grasp.sim.layout import Layout
 
 __all__ = [
@@ -229,30 +229,6 @@ def within_joint_limits(q: ArrayLike) -> NDArray[np.bool_]:
         return np.all(np.isfinite(q) & (q >= UR3_JOINT_LOWER) & (q <= UR3_JOINT_UPPER), axis=-1)
 
 
-def _frames(q: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-    T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
-    out = [T]
-    for i in range(6):
-        T = T @ dh_transform(q[..., i], UR3_DH.d[i], UR3_DH.a[i], UR3_DH.alpha[i])
-        out.append(T)
-    return out
-
-
-def geometric_jacobian(q: ArrayLike, tcp_offset: float = 0.0) -> tuple[NDArray, NDArray]:
-    """``(T_tcp, J)``: the TCP pose (..., 4, 4) (flange + ``tcp_offset`` along the tool axis) and
-    its geometric Jacobian (..., 6, 6) (rows: linear velocity, angular velocity; UR base frame)."""
-    q = np.asarray(q, dtype=float)
-    F = _frames(q)
-    T = F[-1].copy()
-    T[..., :3, 3] = T[..., :3, 3] + tcp_offset * T[..., :3, 2]
-    p = T[..., :3, 3]
-    z = [Fi[..., :3, 2] for Fi in F[:-1]]
-    o = [Fi[..., :3, 3] for Fi in F[:-1]]
-    Jv = np.stack([np.cross(z[i], p - o[i]) for i in range(6)], axis=-1)
-    Jw = np.stack(z, axis=-1)
-    return T, np.concatenate([Jv, Jw], axis=-2)
-
-
 def tcp_shifted(q: ArrayLike, shift: ArrayLike, tcp_offset: float, *, iterations: int = 6,
                 tol: float = 1e-7) -> NDArray[np.float64]:
     """Joint vector(s) that put the TCP at ``TCP(q) + shift`` (base frame, m) with the tool
@@ -289,7 +265,7 @@ def tcp_shifted(q: ArrayLike, shift: ArrayLike, tcp_offset: float, *, iterations
 
 def tool_yaw(q: ArrayLike) -> NDArray[np.float64]:
     """Yaw (rad) of tool0's x axis (= finger 0's direction) projected on the table, base frame."""
-    T = _frames(np.asarray(q, dtype=float))[-1]
+    T = ur3_fk(q)
     return np.arctan2(T[..., 1, 0], T[..., 0, 0])
 
 
@@ -368,7 +344,7 @@ class KinematicExecutor:
         finite = np.all(np.isfinite(q), axis=1)
         in_limits = within_joint_limits(q)
         qs = np.where(finite[:, None], q, 0.0)
-        T = _frames(qs)[-1]
+        T = ur3_fk(qs)
         tcp = T[:, :3, 3] + L.tcp_offset * T[:, :3, 2]
         tcp[~finite] = np.nan
         off = xy - tcp[:, :2]
