@@ -7,6 +7,7 @@ parts:
       - file: chapters/01_data
       - file: chapters/02_em
       - file: chapters/03_conditioning
+      - file: chapters/05_simulation
   - caption: Back matter
     chapters:
       - file: errata

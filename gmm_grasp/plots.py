@@ -333,3 +333,88 @@ def error_vs_distance(distance_px: ArrayLike, delta_d_mm: ArrayLike, *, toleranc
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     return fig
+
+
+# ------------------------------------------------------------------- chapter 5: the simulation
+
+def fig9_platform(camera_rgb: ArrayLike, external_rgb: ArrayLike) -> Figure:
+    """Fig. 9: the simulated platform — the calibrated camera's view beside an external view."""
+    fig = Figure(figsize=(12, 4.8), layout="constrained")
+    ax_cam, ax_ext = fig.subplots(1, 2)
+    cam = np.asarray(camera_rgb)
+    ax_cam.imshow(cam)
+    h, w = cam.shape[:2]
+    ax_cam.set(title=f"calibrated overhead camera ({w}×{h})", xlabel="pixel x", ylabel="pixel y")
+    ax_ext.imshow(np.asarray(external_rgb))
+    ax_ext.set(title="external view of the work cell")
+    ax_ext.axis("off")
+    fig.suptitle("The simulation platform (cf. paper Fig. 9, V-REP there, pybullet here)")
+    return fig
+
+
+def vision_pipeline(rgb: ArrayLike, mask: ArrayLike, edges: ArrayLike, center: tuple[float, float], *,
+                    expected: tuple[float, float] | None = None, half_width: int = 60) -> Figure:
+    """The block-centre detection step by step, cropped around the block: image, mask, edges, centre."""
+    rgb = np.asarray(rgb)
+    u, v = center
+    r0, r1 = max(int(v) - half_width, 0), min(int(v) + half_width, rgb.shape[0])
+    c0, c1 = max(int(u) - half_width, 0), min(int(u) + half_width, rgb.shape[1])
+    extent = (c0 - 0.5, c1 - 0.5, r1 - 0.5, r0 - 0.5)  # pixel centres at integer coordinates
+    fig = Figure(figsize=(12, 3.6), layout="constrained")
+    axes = fig.subplots(1, 4)
+    panels = [(rgb, "rendered image", None), (np.asarray(mask), "segmented block", "gray"),
+              (np.asarray(edges), "edge points (Canny)", "gray"), (rgb, "centre = mean of edge points", None)]
+    for ax, (img, title, cmap) in zip(axes, panels):
+        ax.imshow(img[r0:r1, c0:c1], cmap=cmap, extent=extent, interpolation="nearest")
+        ax.set_title(title, fontsize="medium")
+    axes[-1].plot(u, v, "+", color="cyan", markersize=14, mew=2, label="detected")
+    if expected is not None:
+        axes[-1].plot(*expected, "x", color="yellow", markersize=10, mew=2, label="camera.project(top centre)")
+    axes[-1].legend(fontsize="x-small", loc="lower right")
+    return fig
+
+
+def trial_anatomy(t: ArrayLike, arm_q: ArrayLike, gripper_q: ArrayLike, block_z_mm: ArrayLike, *,
+                  phases: dict[str, float] | None = None) -> Figure:
+    """One physical grasp trial over time: arm joints, gripper opening, block height."""
+    t = np.asarray(t, float)
+    fig = Figure(figsize=(9, 7), layout="constrained")
+    ax_q, ax_g, ax_z = fig.subplots(3, 1, sharex=True)
+    for j, name in enumerate(JOINT_NAMES):
+        ax_q.plot(t, np.asarray(arm_q)[:, j], label=JOINT_LABELS[name])
+    ax_q.set_ylabel("joint angle (rad)")
+    ax_q.legend(fontsize="x-small", ncol=3)
+    g = np.asarray(gripper_q)
+    ax_g.plot(t, g if g.ndim == 1 else g, linewidth=1)
+    ax_g.set_ylabel("finger joints (rad)")
+    ax_z.plot(t, block_z_mm, color="tab:red")
+    ax_z.set(ylabel="block centre height (mm)", xlabel="simulated time (s)")
+    for ax in (ax_q, ax_g, ax_z):
+        ax.grid(alpha=0.3)
+        for name, start in (phases or {}).items():
+            ax.axvline(start, color="0.5", linestyle=":", linewidth=1)
+    for name, start in (phases or {}).items():
+        ax_q.annotate(name, (start, 1.0), xycoords=("data", "axes fraction"), rotation=90,
+                      va="top", ha="right", fontsize="x-small", color="0.3")
+    fig.suptitle("Anatomy of one grasp trial")
+    return fig
+
+
+def capture_curve(offsets_mm: ArrayLike, success_rate: ArrayLike, *, capture_radius_mm: float | None = None,
+                  kinematic_rate: ArrayLike | None = None, acceptance_mm: float | None = None) -> Figure:
+    """Success rate of physical grasps against the block's offset from the tool point (Δd)."""
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(offsets_mm, 100 * np.asarray(success_rate, float), marker="o", label="physical trials")
+    if kinematic_rate is not None:
+        ax.plot(offsets_mm, 100 * np.asarray(kinematic_rate, float), marker="s", linestyle="--",
+                label="kinematic executor")
+    if capture_radius_mm is not None:
+        ax.axvline(capture_radius_mm, color="k", linestyle=":", label=f"capture radius {capture_radius_mm:.1f} mm")
+    if acceptance_mm is not None:
+        ax.axvline(acceptance_mm, color="tab:red", linestyle="--", linewidth=1, label=f"paper's Δd < {acceptance_mm:g} mm")
+    ax.set(xlabel="horizontal offset of the block from the tool point, Δd (mm)", ylabel="grasps that lift the block (%)",
+           ylim=(-5, 105), title="The gripper's capture tolerance")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig

@@ -145,3 +145,45 @@ def test_information_criteria_plot(tables):
     fig = plots.information_criteria([1, 2], bic, [f.aic(train.X) for f in fits], n_parameters=[44, 89], n_samples=12)
     _render(fig)
     np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), bic)
+
+
+@pytest.fixture(scope="module")
+def sim_trial():
+    from gmm_grasp.sim import GraspWorld
+
+    with GraspWorld(record=True) as world:
+        q = load_table1().joints[9]
+        world.place_cube(world.layout.tcp_position(q)[:2])
+        rgb = world.render()
+        trial = world.grasp(q)
+        yield world, rgb, trial
+
+
+def test_fig9_and_vision_pipeline_from_a_real_render(sim_trial):
+    from gmm_grasp.camera import Camera
+    from gmm_grasp.vision import detect_block
+
+    world, rgb, _ = sim_trial
+    ext = Camera.looking_at([0.9, -0.7, 0.6], [0.25, -0.05, 0.1], [0, 0, 1], focal_px=300, image_size=(320, 240))
+    fig = plots.fig9_platform(rgb, world.render_view(ext))
+    _render(fig)
+    assert fig.axes[0].get_images()[0].get_array().shape == rgb.shape
+    det = detect_block(rgb)
+    fig2 = plots.vision_pipeline(rgb, det.mask, det.edges, det.center, expected=det.center)
+    _render(fig2)
+    marker = fig2.axes[-1].get_lines()[0]
+    assert (marker.get_xdata()[0], marker.get_ydata()[0]) == pytest.approx(det.center)
+
+
+def test_trial_anatomy_and_capture_curve(sim_trial):
+    _, _, trial = sim_trial
+    traj = trial.trajectory
+    z = traj.block_pose[:, 2] * 1000
+    fig = plots.trial_anatomy(traj.t, traj.arm_q, traj.gripper_q, z,
+                              phases={k: v[0] for k, v in traj.phases.items()})
+    _render(fig)
+    np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(), z)
+    assert z[-1] - z[0] > 50  # the real trial lifted the block
+    fig2 = plots.capture_curve([0, 10, 20], [1.0, 0.9, 0.2], kinematic_rate=[1.0, 1.0, 0.1], acceptance_mm=10)
+    _render(fig2)
+    np.testing.assert_allclose(fig2.axes[0].get_lines()[0].get_ydata(), [100, 90, 20])

@@ -263,6 +263,27 @@ def tcp_shifted(q: ArrayLike, shift: ArrayLike, tcp_offset: float, *, iterations
     return qk
 
 
+def capture_placements(layout: Layout, joints: ArrayLike, offsets_mm: ArrayLike,
+                       directions_deg: ArrayLike) -> NDArray[np.float64]:
+    """Block positions (m, k, 2), m: ``TCP(joints) + offset · (cos ψ, sin ψ)`` for every offset
+    (mm, m of them) and direction ψ = tool yaw + direction (deg in the gripper frame, 0 = towards
+    finger 0; k of them): the layout of a capture-tolerance measurement."""
+    q = np.asarray(joints, dtype=float)
+    tcp = layout.tcp_position(q)
+    offsets = np.atleast_1d(np.asarray(offsets_mm, dtype=float))[:, None] / 1000.0
+    angle = float(tool_yaw(q)) + np.radians(np.atleast_1d(np.asarray(directions_deg, float)))[None, :]
+    return tcp[:2] + np.stack([offsets * np.cos(angle), offsets * np.sin(angle)], axis=-1)
+
+
+def kinematic_capture_curve(executor: "KinematicExecutor", joints: ArrayLike, offsets_mm: ArrayLike,
+                            directions_deg: ArrayLike) -> NDArray[np.float64]:
+    """Success rate (m,) per offset of the kinematic rule, placed as :func:`capture_placements`
+    (the counterpart of :func:`gmm_grasp.sim.world.measure_capture_curve`)."""
+    xy = capture_placements(executor.layout, joints, offsets_mm, directions_deg)
+    q = np.broadcast_to(np.asarray(joints, float), (xy.shape[0] * xy.shape[1], 6))
+    return executor.run(q, xy.reshape(-1, 2)).success.reshape(xy.shape[:2]).mean(axis=1)
+
+
 def tool_yaw(q: ArrayLike) -> NDArray[np.float64]:
     """Yaw (rad) of tool0's x axis (= finger 0's direction) projected on the table, base frame."""
     T = ur3_fk(q)

@@ -101,8 +101,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gmm_grasp.camera import Camera
 from gmm_grasp import robot_assets as ra
 from gmm_grasp.sim.kinematic import (
+    capture_placements,
     FINGER_CLOSED_RADIUS,
     FINGER_OPEN_RADIUS,
     FINGER_STROKE,
@@ -531,6 +533,16 @@ class GraspWorld:
         # depths tie, and it hides the sliver of a resting block sunk micrometres into the table)
         return np.where((depth <= bg_depth)[..., None], rgb, bg_rgb)
 
+    def render_view(self, camera: Camera, *, shadow: bool = True) -> NDArray[np.uint8]:
+        """RGB image (H, W, 3) uint8 of the scene through any other camera, e.g. an external view
+        built with :meth:`Camera.looking_at` (a full TinyRenderer render; nothing is cached)."""
+        p = self._p
+        w, h = camera.image_size
+        view, proj = camera.pybullet_matrices()
+        _, _, rgba, _, _ = p.getCameraImage(w, h, view, proj, shadow=int(shadow), renderer=p.ER_TINY_RENDERER,
+                                            flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client)
+        return np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3].copy()
+
     def _render_raw(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         p = self._p
         w, h = self.layout.camera.image_size
@@ -811,17 +823,14 @@ def measure_capture_curve(world: GraspWorld, offsets_mm: ArrayLike,
     offsets = np.atleast_1d(np.asarray(offsets_mm, dtype=float))
     dirs = (np.arange(directions) * 360.0 / directions if np.ndim(directions) == 0
             and isinstance(directions, (int, np.integer)) else np.atleast_1d(np.asarray(directions, float)))
-    tcp = world.layout.tcp_position(q)
-    base = float(tool_yaw(q))
-    succ = np.zeros((len(offsets), len(dirs)), dtype=bool)
-    reasons = np.empty((len(offsets), len(dirs)), dtype=object)
-    for i, r in enumerate(offsets):
-        for j, d in enumerate(dirs):
-            a = base + np.radians(d)
-            world.place_cube(tcp[:2] + r / 1000.0 * np.array([np.cos(a), np.sin(a)]), yaw)
-            res = world.grasp(q)
-            succ[i, j] = res.success
-            reasons[i, j] = res.reason
+    placements = capture_placements(world.layout, q, offsets, dirs)
+    succ = np.zeros(placements.shape[:2], dtype=bool)
+    reasons = np.empty(placements.shape[:2], dtype=object)
+    for (i, j), _ in np.ndenumerate(placements[..., 0]):
+        world.place_cube(placements[i, j], yaw)
+        res = world.grasp(q)
+        succ[i, j] = res.success
+        reasons[i, j] = res.reason
     return {"offsets_mm": offsets, "directions_deg": dirs, "success": succ, "reasons": reasons,
             "success_rate": succ.mean(axis=1)}
 
