@@ -56,6 +56,7 @@ CHAPTER_FIGURES = {
     "01_data": 4,          # Fig. 6, plan view, camera residuals, Table 2 check
     "02_em": 4,            # EM iterations, components, convergence, BIC
     "03_conditioning": 3,  # Fig. 7, error map, error vs distance
+    "05_simulation": 4,    # Fig. 9, vision pipeline, trial anatomy, capture curve
 }
 
 
@@ -142,3 +143,15 @@ def test_math_typesets_in_a_browser_without_network(built_book, tmp_path, chapte
     assert proc.returncode == 0, proc.stderr[-2000:]
     # every formula the page contains has been turned into MathJax output by the local MathJax
     assert proc.stdout.count("<mjx-container") >= n_math
+
+
+def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
+    import html as html_lib
+
+    html, _, _ = built_book
+    text = (html / "chapters" / "05_simulation.html").read_text(encoding="utf-8")
+    frames = re.findall(r'<iframe[^>]*srcdoc="([^"]*)"', text)
+    assert len(frames) == 1
+    inner = html_lib.unescape(frames[0])
+    assert "MeshCat" in inner or "meshcat" in inner
+    assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline
