@@ -26,6 +26,16 @@ TRAIN_STYLE = dict(marker="s", color="tab:blue", label="Table 1 (demonstrations)
 NEW_STYLE = dict(marker="o", color="tab:orange", label="Table 2 (self-taught samples)")
 
 
+def _finish_pixel_axes(ax, title: str, *, legend_loc: str = "best", grid: bool = True) -> None:
+    """Label a pixel-plane axes the way every figure does: image rows grow downwards, square pixels."""
+    ax.set(xlabel="pixel x", ylabel="pixel y", title=title)
+    ax.invert_yaxis()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small", loc=legend_loc)
+    if grid:
+        ax.grid(alpha=0.3)
+
+
 def fig6_joint_angles(train: SampleSet, new: SampleSet | None = None) -> Figure:
     """Fig. 6: each demonstrated joint angle against the block's pixel coordinates.
 
@@ -111,11 +121,7 @@ def camera_residuals(pixels: ArrayLike, residuals_px: ArrayLike, *, scale: float
     ax.scatter(pixels[:, 0], pixels[:, 1], marker="s", color="tab:blue", label="observed pixel")
     ax.quiver(pixels[:, 0], pixels[:, 1], res[:, 0], res[:, 1], angles="xy", scale_units="xy",
               scale=1 / scale, color="tab:red", width=0.004, label=f"residual ×{scale:g}")
-    ax.set(xlabel="pixel x", ylabel="pixel y", title="Camera fit: projected − observed pixel")
-    ax.invert_yaxis()
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize="small")
-    ax.grid(alpha=0.3)
+    _finish_pixel_axes(ax, "Camera fit: projected − observed pixel")
     return fig
 
 
@@ -240,11 +246,7 @@ def components_on_pixel_plane(pixels: ArrayLike, responsibilities: ArrayLike, me
     if labels is not None:
         for n, p in zip(np.asarray(labels), pixels):
             ax.annotate(str(n), p, textcoords="offset points", xytext=(4, 3), fontsize=7)
-    ax.set(xlabel="pixel x", ylabel="pixel y", title="Mixture components on the pixel plane (2σ of the pixel marginal)")
-    ax.invert_yaxis()
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize="small")
-    ax.grid(alpha=0.3)
+    _finish_pixel_axes(ax, "Mixture components on the pixel plane (2σ of the pixel marginal)")
     return fig
 
 
@@ -269,12 +271,7 @@ def fig7_pixel_plane(train_pixels: ArrayLike, test_pixels: ArrayLike, success: A
     ax.scatter(test[ok, 0], test[ok, 1], s=40, facecolors="none", edgecolors="tab:green", linewidths=1.5,
                label=f"test point, grasped ({ok.sum()})")
     ax.scatter(test[~ok, 0], test[~ok, 1], s=40, color="tab:red", label=f"test point, missed ({(~ok).sum()})")
-    ax.set(xlabel="pixel x", ylabel="pixel y",
-           title=title or "Pixel plane: training samples and test points (cf. paper Fig. 7)")
-    ax.invert_yaxis()
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize="small", loc="best")
-    ax.grid(alpha=0.3)
+    _finish_pixel_axes(ax, title or "Pixel plane: training samples and test points (cf. paper Fig. 7)")
     return fig
 
 
@@ -294,10 +291,7 @@ def error_map(xx: ArrayLike, yy: ArrayLike, delta_d_mm: ArrayLike, train_pixels:
         new = np.asarray(new_pixels, float)
         ax.scatter(new[:, 0], new[:, 1], marker="o", s=30, color="tab:orange", label="Table 2 pixel")
     ax.plot([], [], color="k", linewidth=2, label=f"Δd = {tolerance_mm:g} mm")
-    ax.set(xlabel="pixel x", ylabel="pixel y", title="Position error of the prediction over the pixel plane")
-    ax.invert_yaxis()
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize="small", loc="lower right")
+    _finish_pixel_axes(ax, "Position error of the prediction over the pixel plane", legend_loc="lower right", grid=False)
     return fig
 
 
