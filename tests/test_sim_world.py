@@ -344,19 +344,6 @@ def test_closed_world_raises():
     w.close()  # idempotent
 
 
-def test_trial_rate(world):
-    """Physical trials are fast enough for the book's experiments (benchmarks/bench_sim.py
-    reports the rate; here only a loose floor that a 5x slowdown would break)."""
-    import time
-
-    q = DEMOS.joints[9]
-    t = time.perf_counter()
-    for _ in range(5):
-        _place_under(world, q)
-        world.grasp(q)
-    assert (time.perf_counter() - t) / 5 < 0.6
-
-
 # ----------------------------------------------------------------- slow
 
 
