@@ -42,6 +42,7 @@ lock:
 	$(PYTHON) -m venv .tools
 	.tools/bin/python -m pip install --quiet uv==$(UV_VERSION)
 	.tools/bin/uv pip compile --quiet pyproject.toml --extra test --generate-hashes \
+	    --custom-compile-command "make lock" \
 	    --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
 	    --output-file environment.lock
 
