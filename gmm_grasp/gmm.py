@@ -850,3 +850,21 @@ class GaussianMixture:
         if return_cov:
             return mean, cov.reshape(*lead, a, a)
         return mean
+
+
+def assignment_agreement(responsibilities: ArrayLike, labels: ArrayLike) -> float:
+    """Fraction of samples whose most responsible component matches their known label, under the
+    best one-to-one matching of components to labels (component numbers are arbitrary).
+
+    ``responsibilities`` (n, K), ``labels`` (n,) integers in [0, K). Exhaustive over the K!
+    matchings, which is fine for the handful of components this project uses (K ≤ 6).
+    """
+    from itertools import permutations
+
+    resp = np.asarray(responsibilities, dtype=float)
+    labels = np.asarray(labels)
+    K = resp.shape[1]
+    if resp.ndim != 2 or labels.shape != (resp.shape[0],) or K > 6:
+        raise ValueError(f"need responsibilities (n, K <= 6) and labels (n,), got {resp.shape}, {labels.shape}")
+    best = resp.argmax(axis=1)
+    return max(float(np.mean(np.asarray(perm)[best] == labels)) for perm in permutations(range(K)))

@@ -182,6 +182,7 @@ def delta_d_comparison(recomputed_mm: ArrayLike, printed_mm: ArrayLike, *, accep
         "table2_paper_delta_d_max_mm": float(printed.max()),
         "table2_n_within_acceptance": int(np.sum(rec < acceptance_mm)),
         "table2_n_agree_1mm": int(np.sum(np.abs(rec - printed) < agree_mm)),
+        "table2_agree_mm": float(agree_mm),
     }
 
 

@@ -668,3 +668,13 @@ def test_history_has_the_layout_the_em_figure_expects():
     model = _fit_quiet(GaussianMixture(K, max_iter=5, tol=0.0, random_state=0), X, record_history=True)
     fig = plots.em_iterations(X, model.history_, [0, 1, 5])
     assert [ax.get_title() for ax in fig.axes] == ["initialisation", "after iteration 1", "after iteration 5"]
+
+
+def test_assignment_agreement_ignores_component_numbering():
+    from gmm_grasp.gmm import assignment_agreement
+
+    resp = np.array([[0.9, 0.1], [0.8, 0.2], [0.3, 0.7], [0.4, 0.6]])
+    assert assignment_agreement(resp, [1, 1, 0, 0]) == 1.0  # components swapped relative to labels
+    assert assignment_agreement(resp, [0, 1, 1, 1]) == 0.75
+    with pytest.raises(ValueError):
+        assignment_agreement(resp, [0, 1])
