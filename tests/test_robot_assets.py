@@ -12,6 +12,7 @@ import pybullet as p
 import pytest
 
 from gmm_grasp import robot_assets as ra
+from ur3_reference import UR3_MESH_LINKS
 from gmm_grasp.kinematics import ur3_fk
 
 EXPECTED_JOINTS = [
@@ -22,15 +23,7 @@ EXPECTED_JOINTS = [
     "wrist_2_joint",
     "wrist_3_joint",
 ]
-MESH_FILES = {
-    "base_link": "base",
-    "shoulder_link": "shoulder",
-    "upper_arm_link": "upperarm",
-    "forearm_link": "forearm",
-    "wrist_1_link": "wrist1",
-    "wrist_2_link": "wrist2",
-    "wrist_3_link": "wrist3",
-}
+MESH_FILES = UR3_MESH_LINKS
 
 
 @pytest.fixture(scope="module")

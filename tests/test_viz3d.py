@@ -25,20 +25,13 @@ import pytest
 import umsgpack
 
 from gmm_grasp import robot_assets as ra
+from ur3_reference import UR3_MESH_LINKS
 from gmm_grasp import viz3d
 from gmm_grasp.camera import Camera
 from gmm_grasp.kinematics import ur3_fk
 
 Q = np.array([0.4, -1.1, 1.3, -1.8, -1.5, 0.7])  # a non-trivial arm configuration, rad
-MESH_LINKS = {
-    "base_link": "base",
-    "shoulder_link": "shoulder",
-    "upper_arm_link": "upperarm",
-    "forearm_link": "forearm",
-    "wrist_1_link": "wrist1",
-    "wrist_2_link": "wrist2",
-    "wrist_3_link": "wrist3",
-}
+MESH_LINKS = UR3_MESH_LINKS
 TABLE_HALF = (0.4, 0.4, 0.02)
 TABLE_RGBA = (0.6, 0.5, 0.4, 1.0)
 CUBE_EDGE = 0.03
