@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-from-lock
 KERNEL := gmm-grasp
 UV_VERSION := 0.13.15
 
-.PHONY: all install book test test-fast bench lock clean distclean
+.PHONY: all install book test test-fast lint format bench lock clean distclean
 
 all: book
 
@@ -33,6 +33,16 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow"
+
+# ruff (pinned in environment.lock) lints and checks the formatting of the library, the tests, the
+# benchmarks and the notebooks; `make format` rewrites them.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do [ -e "$$b" ] || continue; echo "== $$b"; $(BIN)/python "$$b" || exit 1; done

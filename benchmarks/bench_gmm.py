@@ -1,6 +1,6 @@
-"""Benchmark gmm_grasp.gmm against its peers, measured in the same run on the same machine.
+"""Benchmark gmm_grasp.model.mixture against its peers, measured in the same run on the same machine.
 
-(1) EM: ``gmm_grasp.gmm.GaussianMixture.fit`` vs scikit-learn's
+(1) EM: ``gmm_grasp.model.mixture.GaussianMixture.fit`` vs scikit-learn's
     ``GaussianMixture(covariance_type="full").fit`` on 100 000 x 8 seeded synthetic samples from
     4 well-separated components, 4 components, exactly 20 EM iterations (tol=0) from the same
     explicit start (weights, means, covariances / precisions). Best of several repeats.
@@ -22,7 +22,7 @@ import threadpoolctl
 from gmr import GMM
 from sklearn.mixture import GaussianMixture as SkGaussianMixture
 
-from gmm_grasp.gmm import GaussianMixture
+from gmm_grasp.model.mixture import GaussianMixture
 
 N_SAMPLES, N_FEATURES, N_COMPONENTS, N_ITER = 100_000, 8, 4, 20
 N_QUERIES, GIVEN = 10_000, [6, 7]
@@ -63,7 +63,7 @@ def main() -> None:
 
     def sk_fit():
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")   # tol=0 always ends in sklearn's ConvergenceWarning
+            warnings.simplefilter("ignore")  # tol=0 always ends in sklearn's ConvergenceWarning
             return SkGaussianMixture(
                 N_COMPONENTS,
                 covariance_type="full",
@@ -77,11 +77,15 @@ def main() -> None:
     ours_fit(), sk_fit()  # warm-up (imports, page faults, BLAS thread start)
     t_ours, ours = best_of(ours_fit)
     t_sk, sk = best_of(sk_fit)
-    print(f"\n(1) EM fit, {N_SAMPLES} x {N_FEATURES}, K={N_COMPONENTS}, {N_ITER} iterations, best of {REPEATS}")
+    print(
+        f"\n(1) EM fit, {N_SAMPLES} x {N_FEATURES}, K={N_COMPONENTS}, {N_ITER} iterations, best of {REPEATS}"
+    )
     print(f"  iterations run: ours {ours.n_iter_}, sklearn {sk.n_iter_}")
-    print(f"  max |means diff| {np.abs(ours.means_ - sk.means_).max():.2e}, "
-          f"max |cov diff| {np.abs(ours.covariances_ - sk.covariances_).max():.2e}, "
-          f"final mean log-lik diff {abs(ours.log_likelihood_[-1] - sk.lower_bound_):.2e}")
+    print(
+        f"  max |means diff| {np.abs(ours.means_ - sk.means_).max():.2e}, "
+        f"max |cov diff| {np.abs(ours.covariances_ - sk.covariances_).max():.2e}, "
+        f"final mean log-lik diff {abs(ours.log_likelihood_[-1] - sk.lower_bound_):.2e}"
+    )
     print(f"  ours    {t_ours * 1e3:8.1f} ms")
     print(f"  sklearn {t_sk * 1e3:8.1f} ms")
     print(f"  ratio ours/sklearn = {t_ours / t_sk:.2f}  (target <= 1.0)")
@@ -91,8 +95,10 @@ def main() -> None:
     with threadpoolctl.threadpool_limits(limits=1, user_api="blas"):
         t_ours1, _ = best_of(ours_fit)
         t_sk1, _ = best_of(sk_fit)
-    print(f"  with 1 BLAS thread: ours {t_ours1 * 1e3:.1f} ms, sklearn {t_sk1 * 1e3:.1f} ms, "
-          f"ratio {t_ours1 / t_sk1:.2f}")
+    print(
+        f"  with 1 BLAS thread: ours {t_ours1 * 1e3:.1f} ms, sklearn {t_sk1 * 1e3:.1f} ms, "
+        f"ratio {t_ours1 / t_sk1:.2f}"
+    )
 
     rng = np.random.default_rng(1)
     queries = X[rng.choice(N_SAMPLES, N_QUERIES, replace=False)][:, GIVEN] + rng.normal(size=(N_QUERIES, 2))

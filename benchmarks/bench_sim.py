@@ -5,7 +5,7 @@ kinematic trials, and the physical-vs-kinematic agreement.
     grasped with its block centred, and with it 30 mm off (a failing trial, which ends early),
     in one GraspWorld; plus the speed-up over a real UR3 executing the same motions in real time
     (sum of the simulated trial durations / wall time).
-(2) Render at 1600 x 1200 (TinyRenderer) + block detection (gmm_grasp.vision.detect_block_center
+(2) Render at 1600 x 1200 (TinyRenderer) + block detection (gmm_grasp.perception.vision.detect_block_center
     if that module exists, else render only - said so), frames per second (target >= 4).
 (3) Kinematic trials per second, vectorised over 1 000 000 trials (target >= 100 000).
 (4) Agreement of physical and kinematic outcomes on 300 trials drawn around the capture
@@ -14,7 +14,7 @@ kinematic trials, and the physical-vs-kinematic agreement.
     24 directions per offset (``measure_capture_curve``) - the book plots it.
 
 It prints, never asserts. Run ``.venv/bin/python benchmarks/bench_sim.py``; pass
-``--measure-capture`` to re-measure the capture-radius table of gmm_grasp.sim.kinematic by
+``--measure-capture`` to re-measure the capture-radius table of gmm_grasp.sim.executor by
 bisection (576 physical trials) and print it, ``--quick`` for fewer repetitions.
 """
 
@@ -27,13 +27,10 @@ import time
 import numpy as np
 
 from gmm_grasp.data import load_table1
-from gmm_grasp.sim import kinematic as K
-from gmm_grasp.sim.world import (
-    GraspWorld,
-    compare_executors,
-    measure_capture_curve,
-    measure_capture_radius,
-)
+from gmm_grasp.sim import executor as K
+from gmm_grasp.sim.capture import measure_capture_curve, measure_capture_radius
+from gmm_grasp.sim.validation import compare_executors
+from gmm_grasp.sim.world import GraspWorld
 
 
 def one_core() -> None:
@@ -63,18 +60,24 @@ def bench_physical(world: GraspWorld, rounds: int) -> None:
                 k = "success" if r.success else r.reason
                 outcomes[k] = outcomes.get(k, 0) + 1
     n, w_all, s_all = sum(count.values()), sum(wall.values()), sum(sim.values())
-    print(f"(1) physical trials (place_cube + grasp): {n} in {w_all:.2f} s = {n / w_all:.1f} "
-          f"trials/s on one core (target >= 10); outcomes {outcomes}")
+    print(
+        f"(1) physical trials (place_cube + grasp): {n} in {w_all:.2f} s = {n / w_all:.1f} "
+        f"trials/s on one core (target >= 10); outcomes {outcomes}"
+    )
     for key in wall:
-        print(f"    {key:9s}: {count[key] / wall[key]:5.1f} trials/s, {sim[key] / count[key]:.2f} s "
-              f"of robot time per trial")
-    print(f"    simulated {s_all:.1f} s of robot time: {s_all / w_all:.1f}x faster than a real UR3 "
-          "doing the same motions in real time")
+        print(
+            f"    {key:9s}: {count[key] / wall[key]:5.1f} trials/s, {sim[key] / count[key]:.2f} s "
+            f"of robot time per trial"
+        )
+    print(
+        f"    simulated {s_all:.1f} s of robot time: {s_all / w_all:.1f}x faster than a real UR3 "
+        "doing the same motions in real time"
+    )
 
 
 def bench_render(world: GraspWorld, frames: int) -> None:
     try:
-        from gmm_grasp.vision import detect_block_center
+        from gmm_grasp.perception.vision import detect_block_center
     except ImportError:
         detect_block_center = None
     world.place_cube([0.32, -0.10])
@@ -85,17 +88,21 @@ def bench_render(world: GraspWorld, frames: int) -> None:
     t_render = (time.perf_counter() - t0) / frames
     w, h = world.layout.camera.image_size
     if detect_block_center is None:
-        print(f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s (gmm_grasp.vision not available: "
-              "render only, no detection)")
+        print(
+            f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s (gmm_grasp.perception.vision not available: "
+            "render only, no detection)"
+        )
         return
     t0 = time.perf_counter()
     for _ in range(frames):
         uv = detect_block_center(world.render())
     t_both = (time.perf_counter() - t0) / frames
     truth = world.layout.camera.project([0.32, -0.10, world.layout.block_top_z])
-    print(f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s; render + detect_block_center: "
-          f"{1 / t_both:.2f} frames/s (target >= 4); detection error "
-          f"{np.hypot(*(np.asarray(uv) - truth)):.2f} px; image {img.shape}")
+    print(
+        f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s; render + detect_block_center: "
+        f"{1 / t_both:.2f} frames/s (target >= 4); detection error "
+        f"{np.hypot(*(np.asarray(uv) - truth)):.2f} px; image {img.shape}"
+    )
 
 
 def bench_kinematic(n: int) -> None:
@@ -110,8 +117,10 @@ def bench_kinematic(n: int) -> None:
         t0 = time.perf_counter()
         r = ex.run(q, xy)
         best = min(best, time.perf_counter() - t0)
-    print(f"(3) kinematic trials: {n} in {best:.3f} s = {n / best:,.0f} trials/s "
-          f"(target >= 100 000); success rate {r.success_rate:.3f}")
+    print(
+        f"(3) kinematic trials: {n} in {best:.3f} s = {n / best:,.0f} trials/s "
+        f"(target >= 100 000); success rate {r.success_rate:.3f}"
+    )
 
 
 def bench_agreement(world: GraspWorld, n: int) -> None:
@@ -119,14 +128,18 @@ def bench_agreement(world: GraspWorld, n: int) -> None:
     out = compare_executors(world, n, seed=2024)
     wall = time.perf_counter() - t0
     dis = out["physical"] != out["kinematic"]
-    print(f"(4) physical vs kinematic on {n} boundary trials: agreement {out['agreement']:.3f} "
-          f"(target >= 0.95); physical success {out['physical'].mean():.3f}, kinematic "
-          f"{out['kinematic'].mean():.3f}; {wall:.1f} s")
+    print(
+        f"(4) physical vs kinematic on {n} boundary trials: agreement {out['agreement']:.3f} "
+        f"(target >= 0.95); physical success {out['physical'].mean():.3f}, kinematic "
+        f"{out['kinematic'].mean():.3f}; {wall:.1f} s"
+    )
     if dis.any():
         r = K.KinematicExecutor(world.layout).capture_radius(out["direction_deg"][dis])
         gap = out["offset_mm"][dis] - r
-        print(f"    disagreements: {int(dis.sum())}, offset - capture radius (mm): "
-              f"{np.array2string(np.sort(gap), precision=1)}")
+        print(
+            f"    disagreements: {int(dis.sum())}, offset - capture radius (mm): "
+            f"{np.array2string(np.sort(gap), precision=1)}"
+        )
 
 
 def bench_capture_curve(world: GraspWorld) -> None:
@@ -134,8 +147,10 @@ def bench_capture_curve(world: GraspWorld) -> None:
     t0 = time.perf_counter()
     out = measure_capture_curve(world, offsets, 24)
     wall = time.perf_counter() - t0
-    print(f"(5) capture tolerance (demonstration 10's pose, 24 directions per offset, "
-          f"{out['success'].size} physical trials, {wall:.1f} s):")
+    print(
+        f"(5) capture tolerance (demonstration 10's pose, 24 directions per offset, "
+        f"{out['success'].size} physical trials, {wall:.1f} s):"
+    )
     print("    offset mm  success rate   per direction (S success, c collision, m missed, s slipped)")
     code = {"collision": "c", "missed": "m", "slipped": "s", "physics error": "E", "joint limit": "J"}
     for i, o in enumerate(offsets):
@@ -146,17 +161,22 @@ def bench_capture_curve(world: GraspWorld) -> None:
 def remeasure_capture(world: GraspWorld) -> None:
     t0 = time.perf_counter()
     r = measure_capture_radius(world, K.DEFAULT_CAPTURE_DIRECTIONS_DEG, tol_mm=0.25)
-    print(f"capture radius by bisection ({time.perf_counter() - t0:.1f} s), directions "
-          f"{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[0]:.0f}..{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[-1]:.0f} "
-          "step 5 deg:")
+    print(
+        f"capture radius by bisection ({time.perf_counter() - t0:.1f} s), directions "
+        f"{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[0]:.0f}..{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[-1]:.0f} "
+        "step 5 deg:"
+    )
     print("DEFAULT_CAPTURE_RADIUS_MM = np.array([" + ", ".join(f"{v:.2f}" for v in r) + "])")
     print(f"max |new - stored| = {np.max(np.abs(r - K.DEFAULT_CAPTURE_RADIUS_MM)):.2f} mm")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--measure-capture", action="store_true",
-                    help="re-measure the capture-radius table by bisection and print it")
+    ap.add_argument(
+        "--measure-capture",
+        action="store_true",
+        help="re-measure the capture-radius table by bisection and print it",
+    )
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
     args = ap.parse_args()
     one_core()

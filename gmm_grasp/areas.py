@@ -35,13 +35,13 @@ class ConvexArea:
         object.__setattr__(self, "vertices", v)
 
     @classmethod
-    def hull(cls, points: ArrayLike) -> "ConvexArea":
+    def hull(cls, points: ArrayLike) -> ConvexArea:
         """The convex hull of ``points`` (n, 2), e.g. the demonstrations' pixels."""
         pts = np.asarray(points, dtype=float)
         return cls(pts[ConvexHull(pts).vertices])
 
     @classmethod
-    def rectangle(cls, x_min: float, x_max: float, y_min: float, y_max: float) -> "ConvexArea":
+    def rectangle(cls, x_min: float, x_max: float, y_min: float, y_max: float) -> ConvexArea:
         """An axis-aligned rectangle; refuses empty or inverted bounds."""
         if not (x_max > x_min and y_max > y_min):
             raise ValueError(f"empty rectangle x [{x_min}, {x_max}], y [{y_min}, {y_max}]")
@@ -56,8 +56,8 @@ class ConvexArea:
         p = np.asarray(points, dtype=float)
         a = self.vertices
         b = np.roll(a, -1, axis=0)
-        edge = b - a                                            # (m, 2)
-        rel = p[..., None, :] - a                               # (..., m, 2)
+        edge = b - a  # (m, 2)
+        rel = p[..., None, :] - a  # (..., m, 2)
         cross = edge[:, 0] * rel[..., 1] - edge[:, 1] * rel[..., 0]
         return p, a, edge, rel, cross
 
@@ -91,7 +91,9 @@ def _signed_area(v: NDArray[np.float64]) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def pixel_grid(x_min: float, x_max: float, y_min: float, y_max: float, step: float) -> tuple[NDArray, NDArray]:
+def pixel_grid(
+    x_min: float, x_max: float, y_min: float, y_max: float, step: float
+) -> tuple[NDArray, NDArray]:
     """A regular grid of pixel coordinates: ``(xx, yy)`` each (ny, nx), ends included."""
     if step <= 0:
         raise ValueError(f"step must be positive, got {step}")

@@ -31,10 +31,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from gmm_grasp.cell import JOINT_DIMS, PIXEL_DIMS, SENSOR_SIZE_PX
+
 __all__ = [
     "JOINT_NAMES",
     "PIXEL_NAMES",
-    "SENSOR_SIZE",
     "TABLE1_COLUMNS",
     "TABLE2_COLUMNS",
     "DATA_DIR",
@@ -51,9 +52,6 @@ JOINT_NAMES: tuple[str, ...] = ("base", "shoulder", "elbow", "wrist1", "wrist2",
 """UR3 joints in controller order, as in the columns of Tables 1 and 2."""
 
 PIXEL_NAMES: tuple[str, str] = ("pixel_x", "pixel_y")
-
-SENSOR_SIZE: tuple[int, int] = (1600, 1200)
-"""(width, height) in px of the MV-EM200C camera used in the paper."""
 
 TABLE1_COLUMNS: tuple[str, ...] = ("sample", *PIXEL_NAMES, *JOINT_NAMES)
 TABLE2_COLUMNS: tuple[str, ...] = ("sample", *PIXEL_NAMES, "delta_d_mm", *JOINT_NAMES)
@@ -171,11 +169,15 @@ class SampleSet:
     def X(self) -> np.ndarray:
         """Sample vectors x = [a, o], shape (n, 8), read-only.
 
-        Columns 0-5 are the joint angles a (rad, :data:`JOINT_NAMES` order), columns 6-7 the
+        Columns :data:`~gmm_grasp.cell.JOINT_DIMS` (0-5) are the joint angles a (rad,
+        :data:`JOINT_NAMES` order), columns :data:`~gmm_grasp.cell.PIXEL_DIMS` (6-7) the
         observable pixel coordinates o = (pixel x, pixel y) in px: the partition of eq. 15,
         which conditions the joint block on the pixel block.
         """
-        return _readonly(np.hstack([self.joints, self.pixels]))
+        X = np.empty((len(self), len(JOINT_DIMS) + len(PIXEL_DIMS)))
+        X[:, list(JOINT_DIMS)] = self.joints
+        X[:, list(PIXEL_DIMS)] = self.pixels
+        return _readonly(X)
 
     def __len__(self) -> int:
         return int(self.sample.shape[0])
@@ -309,12 +311,16 @@ def load_samples(path: str | os.PathLike[str], *, with_delta_d: bool) -> SampleS
             raise DataError(path, line, "blank line inside the table (only trailing blank lines are allowed)")
         if len(cells) != len(names):
             size = "short" if len(cells) < len(names) else "long"
-            raise DataError(path, line, f"row too {size}: {len(cells)} cells, but the header has {len(names)}")
+            raise DataError(
+                path, line, f"row too {size}: {len(cells)} cells, but the header has {len(names)}"
+            )
         for name, cell in zip(names, cells):
             values[name][i] = _parse_cell(path, line, name, cell.strip())
         number = int(values["sample"][i])
         if number in first_seen:
-            raise DataError(path, line, f"duplicate sample number {number} (already on line {first_seen[number]})")
+            raise DataError(
+                path, line, f"duplicate sample number {number} (already on line {first_seen[number]})"
+            )
         first_seen[number] = line
 
     return SampleSet(
@@ -400,13 +406,11 @@ def _parse_cell(path: Path, line: int, name: str, cell: str) -> int | float:
         )
     if name in PIXEL_NAMES:
         axis = PIXEL_NAMES.index(name)
-        size = SENSOR_SIZE[axis]
+        size = SENSOR_SIZE_PX[axis]
         if not 0.0 <= value < size:
-            w, h = SENSOR_SIZE
+            w, h = SENSOR_SIZE_PX
             xy = "xy"[axis]
-            raise DataError(
-                path, line, f"{name} {cell!r} is outside the {w}x{h} sensor (0 <= {xy} < {size})"
-            )
+            raise DataError(path, line, f"{name} {cell!r} is outside the {w}x{h} sensor (0 <= {xy} < {size})")
     if name == "delta_d_mm" and value < 0.0:
         raise DataError(path, line, f"delta_d_mm {cell!r} is negative (a distance is >= 0 mm)")
     return value

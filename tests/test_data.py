@@ -14,9 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gmm_grasp import data
+from gmm_grasp.cell import SENSOR_SIZE_PX
 from gmm_grasp.data import (
     JOINT_NAMES,
-    SENSOR_SIZE,
     TABLE1_COLUMNS,
     TABLE2_COLUMNS,
     DataError,
@@ -57,7 +57,7 @@ PAPER_TABLE2 = [
 
 def test_constants():
     assert JOINT_NAMES == ("base", "shoulder", "elbow", "wrist1", "wrist2", "wrist3")
-    assert SENSOR_SIZE == (1600, 1200)
+    assert SENSOR_SIZE_PX == (1600, 1200)
     assert TABLE1_COLUMNS == ("sample", "pixel_x", "pixel_y", *JOINT_NAMES)
     assert TABLE2_COLUMNS == ("sample", "pixel_x", "pixel_y", "delta_d_mm", *JOINT_NAMES)
     assert data.DATA_DIR.is_dir()
@@ -281,7 +281,9 @@ MALFORMED = [
     (
         "missing-column",
         H1.replace(",wrist3", "") + "\n" + row1(joints=J.rsplit(",", 1)[0]) + "\n",
-        False, 1, "missing column(s) 'wrist3'",
+        False,
+        1,
+        "missing column(s) 'wrist3'",
     ),
     ("missing-delta-d", VALID1, True, 1, "missing column(s) 'delta_d_mm'"),
     ("unknown-delta-d-in-table1", VALID2, False, 1, "unknown column(s) 'delta_d_mm'"),
@@ -293,15 +295,45 @@ MALFORMED = [
     ("trailing-comma", "\n".join([H1, row1("1") + ","]), False, 2, "long"),
     ("empty-cell", "\n".join([H1, row1("1"), row1("2", y="")]), False, 3, "pixel_y is empty"),
     ("empty-sample", "\n".join([H1, row1("")]), False, 2, "sample is empty"),
-    ("non-numeric", "\n".join([H1, row1("1"), row1("2"), row1("3", "abc")]), False, 4, "pixel_x 'abc' is not a number"),
+    (
+        "non-numeric",
+        "\n".join([H1, row1("1"), row1("2"), row1("3", "abc")]),
+        False,
+        4,
+        "pixel_x 'abc' is not a number",
+    ),
     ("underscore-number", "\n".join([H1, row1("1", "2_39")]), False, 2, "not a number"),
-    ("comma-decimal", "\n".join([H1, row1("1"), '2,239,88,"0,5",0,0,0,0,0']), False, 3, "base '0,5' is not a number"),
-    ("nan", "\n".join([H1, row1("1", joints=J.replace("1.573", "nan"))]), False, 2, "wrist2 'nan' is not finite"),
+    (
+        "comma-decimal",
+        "\n".join([H1, row1("1"), '2,239,88,"0,5",0,0,0,0,0']),
+        False,
+        3,
+        "base '0,5' is not a number",
+    ),
+    (
+        "nan",
+        "\n".join([H1, row1("1", joints=J.replace("1.573", "nan"))]),
+        False,
+        2,
+        "wrist2 'nan' is not finite",
+    ),
     ("NaN-delta", "\n".join([H2, row2("1"), row2("2", d="NaN")]), True, 3, "delta_d_mm 'NaN' is not finite"),
     ("inf", "\n".join([H1, row1("1", y="inf")]), False, 2, "pixel_y 'inf' is not finite"),
-    ("minus-infinity", "\n".join([H1, row1("1", joints=J.replace("-1.730", "-Infinity"))]), False, 2, "not finite"),
+    (
+        "minus-infinity",
+        "\n".join([H1, row1("1", joints=J.replace("-1.730", "-Infinity"))]),
+        False,
+        2,
+        "not finite",
+    ),
     ("overflow", "\n".join([H1, row1("1", joints=J.replace("0.007", "1e999"))]), False, 2, "not finite"),
-    ("sample-fraction", "\n".join([H1, row1("1"), row1("1.5")]), False, 3, "sample '1.5' is not a positive integer"),
+    (
+        "sample-fraction",
+        "\n".join([H1, row1("1"), row1("1.5")]),
+        False,
+        3,
+        "sample '1.5' is not a positive integer",
+    ),
     ("sample-negative", "\n".join([H1, row1("-2")]), False, 2, "sample '-2' is not a positive integer"),
     ("sample-zero", "\n".join([H1, row1("0")]), False, 2, "sample '0' is not a positive integer"),
     ("sample-float-int", "\n".join([H1, row1("3.0")]), False, 2, "not a positive integer"),
@@ -310,15 +342,41 @@ MALFORMED = [
     (
         "duplicate-sample",
         "\n".join([H1, row1("1"), row1("2"), row1("3"), row1("2", "347")]),
-        False, 5, "duplicate sample number 2 (already on line 3)",
+        False,
+        5,
+        "duplicate sample number 2 (already on line 3)",
     ),
-    ("joint-degrees", "\n".join([H1, row1("1", joints="7.7,-99.1,-115.8,-55.3,90.1,0.4")]), False, 2, "degrees?"),
-    ("joint-below-minus-2pi", "\n".join([H1, row1("1"), row1("2", joints=J.replace("-2.022", "-6.3"))]), False, 3, "elbow '-6.3' rad"),
-    ("pixel-x-at-width", "\n".join([H1, row1("1", x="1600")]), False, 2, "pixel_x '1600' is outside the 1600x1200 sensor"),
+    (
+        "joint-degrees",
+        "\n".join([H1, row1("1", joints="7.7,-99.1,-115.8,-55.3,90.1,0.4")]),
+        False,
+        2,
+        "degrees?",
+    ),
+    (
+        "joint-below-minus-2pi",
+        "\n".join([H1, row1("1"), row1("2", joints=J.replace("-2.022", "-6.3"))]),
+        False,
+        3,
+        "elbow '-6.3' rad",
+    ),
+    (
+        "pixel-x-at-width",
+        "\n".join([H1, row1("1", x="1600")]),
+        False,
+        2,
+        "pixel_x '1600' is outside the 1600x1200 sensor",
+    ),
     ("pixel-y-at-height", "\n".join([H1, row1("1", y="1200")]), False, 2, "0 <= y < 1200"),
     ("pixel-x-negative", "\n".join([H1, row1("1"), row1("2", x="-1")]), False, 3, "0 <= x < 1600"),
     ("pixel-y-negative", "\n".join([H1, row1("1", y="-0.5")]), False, 2, "sensor"),
-    ("negative-delta-d", "\n".join([H2, row2("1"), row2("2"), row2("3", d="-0.01")]), True, 4, "delta_d_mm '-0.01' is negative"),
+    (
+        "negative-delta-d",
+        "\n".join([H2, row2("1"), row2("2"), row2("3", d="-0.01")]),
+        True,
+        4,
+        "delta_d_mm '-0.01' is negative",
+    ),
     ("blank-line-inside", "\n".join([H1, row1("1"), "", row1("2")]), False, 3, "blank line inside"),
     ("unterminated-quote", "\n".join([H1, row1("1"), '2,"239,88']), False, 3, "malformed CSV"),
     ("not-utf8", (H1 + "\n" + row1("1") + "\n").encode() + b"3,\xff\xfe\n", False, 3, "UTF-8"),
@@ -400,16 +458,15 @@ def sample_tables(draw):
     pixels = draw(
         st.lists(
             st.tuples(
-                st.floats(0.0, SENSOR_SIZE[0], exclude_max=True, **finite),
-                st.floats(0.0, SENSOR_SIZE[1], exclude_max=True, **finite),
+                st.floats(0.0, SENSOR_SIZE_PX[0], exclude_max=True, **finite),
+                st.floats(0.0, SENSOR_SIZE_PX[1], exclude_max=True, **finite),
             ),
-            min_size=n, max_size=n,
+            min_size=n,
+            max_size=n,
         )
     )
     joints = draw(
-        st.lists(
-            st.tuples(*[st.floats(-2 * math.pi, 2 * math.pi, **finite)] * 6), min_size=n, max_size=n
-        )
+        st.lists(st.tuples(*[st.floats(-2 * math.pi, 2 * math.pi, **finite)] * 6), min_size=n, max_size=n)
     )
     with_delta_d = draw(st.booleans())
     delta = draw(st.lists(st.floats(0.0, 1e6, **finite), min_size=n, max_size=n)) if with_delta_d else None

@@ -1,31 +1,17 @@
-"""The simulated work cell: layout (from Table 1), the physical pybullet world, and the
-kinematic executor that decides the same trials from forward kinematics alone.
+"""The simulated work cell: the layout derived from Table 1 (``layout``), the physical pybullet
+world (``world``), what a trial returns (``trial``), the fast executor that decides the same trials
+from kinematics alone (``executor``), the physical measurements its rule is built from
+(``capture``), and the checks that the platform reproduces the paper's set-up (``validation``).
 
 Importing this package does not import pybullet; :class:`GraspWorld` is loaded on first use.
 """
 
-from gmm_grasp.sim.kinematic import (
-    DEFAULT_CAPTURE_DIRECTIONS_DEG,
-    DEFAULT_CAPTURE_RADIUS_MM,
-    KinematicExecutor,
-    KinematicTrials,
-    TrialResult,
-    Trajectory,
-    tcp_shifted,
-    tool_yaw,
-)
-from gmm_grasp.sim.layout import BlockSpec, Layout
-from gmm_grasp.sim.world import (
-    HOME_Q,
-    GraspWorld,
-    WorldClosedError,
-    compare_executors,
-    measure_capture_curve,
-    measure_capture_radius,
-)
+from gmm_grasp.sim.executor import KinematicExecutor, KinematicTrials
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.trial import Trajectory, TrialResult
+from gmm_grasp.sim.world import HOME_Q, GraspWorld, WorldClosedError
 
 __all__ = [
-    "BlockSpec",
     "Layout",
     "GraspWorld",
     "WorldClosedError",
@@ -33,12 +19,5 @@ __all__ = [
     "Trajectory",
     "KinematicExecutor",
     "KinematicTrials",
-    "DEFAULT_CAPTURE_DIRECTIONS_DEG",
-    "DEFAULT_CAPTURE_RADIUS_MM",
     "HOME_Q",
-    "compare_executors",
-    "measure_capture_curve",
-    "measure_capture_radius",
-    "tcp_shifted",
-    "tool_yaw",
 ]

@@ -20,7 +20,7 @@ Scene
   Three prismatic fingers at 0°/120°/240° about the tool axis. Pad inner faces at 32 mm from the
   axis when open (span 64 mm = 2.13 × the 30 mm edge, so a block off-centre by 10 mm or more
   still fits between the fingers: the measured capture radius is 11.5-32 mm depending on the
-  direction, see :mod:`gmm_grasp.sim.kinematic`) and 6 mm when closed (span 12 mm < edge, so closing on nothing is visible
+  direction, see :mod:`gmm_grasp.sim.executor`) and 6 mm when closed (span 12 mm < edge, so closing on nothing is visible
   as full travel). Pads 16 mm high (fingertips 7 mm above the table when the TCP is at the
   block's mid-height: Table 2's sample 1, one of the paper's own grasps, puts the TCP 4.8 mm
   lower than that), 14 mm wide, friction 1.0 (rubber; pad-on-block 1.0 × 0.8).
@@ -49,7 +49,7 @@ From :data:`HOME_Q` (gripper open):
 
 1. **approach** - synchronised joint move ("movej", one trapezoidal profile for all joints) to
    the *pre-grasp* pose: the grasp joint vector with the TCP raised by ``PREGRASP_HEIGHT`` =
-   60 mm and the tool orientation unchanged (:func:`gmm_grasp.sim.kinematic.tcp_shifted`: damped
+   60 mm and the tool orientation unchanged (:func:`gmm_grasp.sim.executor.tcp_shifted`: damped
    Newton steps on our own DH Jacobian, same arm configuration). Joint speed ≤ π/2 rad/s for
    base, shoulder and elbow and ≤ π rad/s for the wrists, acceleration ≤ 4π rad/s² - half the
    UR3's rated speeds (π and 2π rad/s), faster than a cautious operator's program (URScript's
@@ -93,46 +93,26 @@ None of these raise: an experiment of thousands of trials must not end on one ba
 from __future__ import annotations
 
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.camera import Camera
-from gmm_grasp import robot_assets as ra
-from gmm_grasp.sim.kinematic import (
-    capture_placements,
-    FINGER_CLOSED_RADIUS,
-    FINGER_OPEN_RADIUS,
+from gmm_grasp.perception.camera import Camera
+from gmm_grasp.robot import assets as ra
+from gmm_grasp.robot.gripper import (
+    FINGER_JOINT_NAMES,
     FINGER_STROKE,
-    GRIPPER_NOMINAL_TCP,
-    PAD_HEIGHT,
-    PAD_WIDTH,
-    KinematicExecutor,
-    UR3_JOINT_LOWER,
-    UR3_JOINT_UPPER,
-    TrialResult,
-    Trajectory,
-    tcp_shifted,
-    tool_yaw,
-    within_joint_limits,
+    GRIPPER_FORCE,
+    GRIPPER_SPEED,
+    compose_robot_urdf,
 )
+from gmm_grasp.robot.kinematics import UR3_JOINT_LOWER, UR3_JOINT_UPPER, tcp_shifted, within_joint_limits
 from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.trial import Trajectory, TrialResult
 
 __all__ = [
-    "GRIPPER_URDF",
-    "GRIPPER_NOMINAL_TCP",
-    "FINGER_JOINT_NAMES",
-    "FINGER_OPEN_RADIUS",
-    "FINGER_CLOSED_RADIUS",
-    "FINGER_STROKE",
-    "GRIPPER_FORCE",
-    "GRIPPER_SPEED",
-    "PAD_HEIGHT",
-    "PAD_WIDTH",
     "HOME_Q",
     "PREGRASP_HEIGHT",
     "LIFT_HEIGHT",
@@ -146,18 +126,7 @@ __all__ = [
     "TABLE_EXTENT",
     "GraspWorld",
     "WorldClosedError",
-    "compose_robot_urdf",
-    "measure_capture_curve",
-    "measure_capture_radius",
-    "measure_height_tolerance",
-    "compare_executors",
 ]
-
-GRIPPER_URDF = Path(__file__).parent / "assets" / "three_finger_gripper.urdf"
-FINGER_JOINT_NAMES = ("finger_0_joint", "finger_1_joint", "finger_2_joint")
-#: Gripper motor force limit (N, shared by the three coupled fingers) and closing speed (m/s).
-GRIPPER_FORCE = 45.0
-GRIPPER_SPEED = 0.1
 
 #: Home pose (rad): TCP at (0.24, -0.06, 0.15) m, tool pointing down with the demonstrations'
 #: tool yaw - above the near edge of the work area, between the demonstrated area (y -0.15 to
@@ -209,26 +178,6 @@ def _pybullet():
     return pybullet
 
 
-# --------------------------------------------------------------------------- URDF composition
-
-
-def compose_robot_urdf(tcp_offset: float = GRIPPER_NOMINAL_TCP) -> str:
-    """URDF text of the UR3 with the three-finger gripper fixed to ``tool0``, package URIs resolved.
-
-    A spacer (fixed joint ``tool0-gripper_palm``) of ``tcp_offset - GRIPPER_NOMINAL_TCP`` metres
-    along the tool axis puts the TCP at ``tcp_offset`` from the flange.
-    """
-    arm = ET.fromstring(ra.resolve_package_uris(ra.ur3_urdf_path().read_text(encoding="utf-8")))
-    grip = ET.parse(GRIPPER_URDF).getroot()
-    for child in list(grip):
-        arm.append(child)
-    mount = ET.SubElement(arm, "joint", name="tool0-gripper_palm", type="fixed")
-    ET.SubElement(mount, "parent", link=ra.FLANGE_LINK)
-    ET.SubElement(mount, "child", link="gripper_palm")
-    ET.SubElement(mount, "origin", xyz=f"0 0 {tcp_offset - GRIPPER_NOMINAL_TCP:.9f}", rpy="0 0 0")
-    return ET.tostring(arm, encoding="unicode")
-
-
 # --------------------------------------------------------------------------- trajectories
 
 
@@ -240,8 +189,11 @@ def _profile(t: NDArray, T: float, ta: float) -> tuple[NDArray, NDArray]:
     v = 1.0 / (T - ta)
     a = v / ta
     t = np.clip(t, 0.0, T)
-    s = np.where(t < ta, 0.5 * a * t**2,
-                 np.where(t < T - ta, 0.5 * a * ta**2 + v * (t - ta), 1.0 - 0.5 * a * (T - t) ** 2))
+    s = np.where(
+        t < ta,
+        0.5 * a * t**2,
+        np.where(t < T - ta, 0.5 * a * ta**2 + v * (t - ta), 1.0 - 0.5 * a * (T - t) ** 2),
+    )
     ds = np.where(t < ta, a * t, np.where(t < T - ta, v, a * (T - t)))
     return s, ds
 
@@ -300,8 +252,15 @@ class GraspWorld:
         Attach a :class:`Trajectory` to every :class:`TrialResult`.
     """
 
-    def __init__(self, seed: int = 0, *, layout: Layout | None = None, gui: bool = False,
-                 time_step: float = 1.0 / 240.0, record: bool = False):
+    def __init__(
+        self,
+        seed: int = 0,
+        *,
+        layout: Layout | None = None,
+        gui: bool = False,
+        time_step: float = 1.0 / 240.0,
+        record: bool = False,
+    ):
         p = _pybullet()
         self._p = p
         self.seed = seed
@@ -323,7 +282,7 @@ class GraspWorld:
         self._placed: tuple[NDArray, float] | None = None
 
     # ------------------------------------------------------------------ lifecycle
-    def __enter__(self) -> "GraspWorld":
+    def __enter__(self) -> GraspWorld:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -359,17 +318,22 @@ class GraspWorld:
         p, c = self._p, self._client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.time_step, numSolverIterations=SOLVER_ITERATIONS,
-                                    numSubSteps=0, deterministicOverlappingPairs=1,
-                                    physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self.time_step,
+            numSolverIterations=SOLVER_ITERATIONS,
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
+            physicsClientId=c,
+        )
         L = self.layout
         # table
         x0, x1, y0, y1 = TABLE_EXTENT
         half = [(x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2]
         centre = [(x0 + x1) / 2, (y0 + y1) / 2, L.table_top_z - TABLE_THICKNESS / 2]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[*TABLE_RGB, 1.0],
-                                  physicsClientId=c)
+        vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=half, rgbaColor=[*TABLE_RGB, 1.0], physicsClientId=c
+        )
         self.table = p.createMultiBody(0, col, vis, centre, physicsClientId=c)
         p.changeDynamics(self.table, -1, lateralFriction=TABLE_FRICTION, physicsClientId=c)
         # robot = UR3 + gripper, base frame on the world frame
@@ -378,41 +342,65 @@ class GraspWorld:
             path = Path(tmp) / "ur3_three_finger.urdf"
             path.write_text(text, encoding="utf-8")
             # base_link is the UR base rotated 180 deg about z: rotate it back
-            self.robot = p.loadURDF(str(path), [0, 0, L.table_top_z], [0, 0, 1, 0],
-                                    useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
-                                    physicsClientId=c)
+            self.robot = p.loadURDF(
+                str(path),
+                [0, 0, L.table_top_z],
+                [0, 0, 1, 0],
+                useFixedBase=True,
+                flags=p.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=c,
+            )
         ra.check_meshes_loaded(self.robot, c)
         # the base sits on the table: both fixed, their contact means nothing
-        p.setCollisionFilterPair(self.table, self.robot, -1, ra.link_index(self.robot, ra.BODY_LINK, c),
-                                 0, physicsClientId=c)
+        p.setCollisionFilterPair(
+            self.table, self.robot, -1, ra.link_index(self.robot, ra.BODY_LINK, c), 0, physicsClientId=c
+        )
         self.arm_joints = ra.arm_joint_indices(self.robot, c)
-        names = {p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
-                 for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
+        names = {
+            p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+            for j in range(p.getNumJoints(self.robot, physicsClientId=c))
+        }
         self.finger_joints = tuple(names[n] for n in FINGER_JOINT_NAMES)
         self.tcp_link = ra.link_index(self.robot, "gripper_tcp", c)
         self.flange_link = ra.link_index(self.robot, ra.FLANGE_LINK, c)
         self.finger_links = self.finger_joints  # link j is the child of joint j
         for j in self.finger_joints[1:]:
             p.setJointMotorControl2(self.robot, j, p.VELOCITY_CONTROL, force=0, physicsClientId=c)
-            g = p.createConstraint(self.robot, self.finger_joints[0], self.robot, j, p.JOINT_GEAR,
-                                   [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
-            p.changeConstraint(g, gearRatio=-1, maxForce=GEAR_MAX_FORCE, erp=GEAR_ERP,
-                               physicsClientId=c)
+            g = p.createConstraint(
+                self.robot,
+                self.finger_joints[0],
+                self.robot,
+                j,
+                p.JOINT_GEAR,
+                [1, 0, 0],
+                [0, 0, 0],
+                [0, 0, 0],
+                physicsClientId=c,
+            )
+            p.changeConstraint(g, gearRatio=-1, maxForce=GEAR_MAX_FORCE, erp=GEAR_ERP, physicsClientId=c)
         # block
         b = L.block
         h = b.edge / 2
         self._block_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[h, h, h], physicsClientId=c)
-        self._block_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[h, h, h],
-                                              rgbaColor=[*b.color, 1], physicsClientId=c)
-        self.block = p.createMultiBody(b.mass, self._block_col, self._block_vis,
-                                       [0.0, 0.0, -1.0], physicsClientId=c)
-        p.changeDynamics(self.block, -1, lateralFriction=b.friction, spinningFriction=0.001,
-                         rollingFriction=0.0, restitution=0.0, physicsClientId=c)
+        self._block_vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=[h, h, h], rgbaColor=[*b.color, 1], physicsClientId=c
+        )
+        self.block = p.createMultiBody(
+            b.mass, self._block_col, self._block_vis, [0.0, 0.0, -1.0], physicsClientId=c
+        )
+        p.changeDynamics(
+            self.block,
+            -1,
+            lateralFriction=b.friction,
+            spinningFriction=0.001,
+            rollingFriction=0.0,
+            restitution=0.0,
+            physicsClientId=c,
+        )
         # No sleeping: a body's deactivation timer survives resets and would carry one trial's
         # history (e.g. a block that sat still during a failed trial) into the next.
         for body in (self.block, self.robot):
-            p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
-                             physicsClientId=c)
+            p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
         self._park_block()
         self._reset_robot()
         self._view, self._proj = L.camera.pybullet_matrices()
@@ -422,9 +410,12 @@ class GraspWorld:
         # out of the way: 1 m above the table's far corner, touching nothing (until a cube is
         # placed; the world is not stepped while the block is parked)
         p, c = self._p, self.client
-        p.resetBasePositionAndOrientation(self.block, [TABLE_EXTENT[1] - 0.05, TABLE_EXTENT[3] - 0.05,
-                                                       self.layout.table_top_z + 1.0],
-                                          [0, 0, 0, 1], physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self.block,
+            [TABLE_EXTENT[1] - 0.05, TABLE_EXTENT[3] - 0.05, self.layout.table_top_z + 1.0],
+            [0, 0, 0, 1],
+            physicsClientId=c,
+        )
         p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
 
     def _reset_robot(self) -> None:
@@ -439,15 +430,29 @@ class GraspWorld:
     # ------------------------------------------------------------------ low-level control
     def _command_arm(self, q: NDArray, qd: NDArray) -> None:
         self._p.setJointMotorControlArray(
-            self.robot, self.arm_joints, self._p.POSITION_CONTROL, targetPositions=q.tolist(),
-            targetVelocities=qd.tolist(), forces=ARM_MAX_TORQUE.tolist(),
-            positionGains=[0.3] * 6, velocityGains=[1.0] * 6, physicsClientId=self._client)
+            self.robot,
+            self.arm_joints,
+            self._p.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(),
+            forces=ARM_MAX_TORQUE.tolist(),
+            positionGains=[0.3] * 6,
+            velocityGains=[1.0] * 6,
+            physicsClientId=self._client,
+        )
 
     def _command_gripper(self, travel: float) -> None:
-        self._p.setJointMotorControl2(self.robot, self.finger_joints[0], self._p.POSITION_CONTROL,
-                                      targetPosition=float(travel), force=GRIPPER_FORCE,
-                                      maxVelocity=GRIPPER_SPEED, positionGain=0.3,
-                                      velocityGain=1.0, physicsClientId=self._client)
+        self._p.setJointMotorControl2(
+            self.robot,
+            self.finger_joints[0],
+            self._p.POSITION_CONTROL,
+            targetPosition=float(travel),
+            force=GRIPPER_FORCE,
+            maxVelocity=GRIPPER_SPEED,
+            positionGain=0.3,
+            velocityGain=1.0,
+            physicsClientId=self._client,
+        )
 
     def arm_q(self) -> NDArray[np.float64]:
         """Current arm joint angles (6,), rad."""
@@ -465,8 +470,9 @@ class GraspWorld:
 
     def tcp_pose(self) -> NDArray[np.float64]:
         """Pose (4, 4) of the gripper's TCP link in the world (= UR base) frame, from pybullet."""
-        st = self._p.getLinkState(self.robot, self.tcp_link, computeForwardKinematics=True,
-                                  physicsClientId=self.client)
+        st = self._p.getLinkState(
+            self.robot, self.tcp_link, computeForwardKinematics=True, physicsClientId=self.client
+        )
         return ra.pose_matrix(st[4], st[5])
 
     # ------------------------------------------------------------------ scene API
@@ -497,9 +503,12 @@ class GraspWorld:
         # cached impulses (warm starting) would otherwise carry the last trial into this one.
         self._park_block()
         p.performCollisionDetection(physicsClientId=c)
-        p.resetBasePositionAndOrientation(self.block, [xy[0], xy[1], self.layout.block_centre_z],
-                                          [0, 0, np.sin(yaw / 2), np.cos(yaw / 2)],
-                                          physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self.block,
+            [xy[0], xy[1], self.layout.block_centre_z],
+            [0, 0, np.sin(yaw / 2), np.cos(yaw / 2)],
+            physicsClientId=c,
+        )
         p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         for _ in range(max(0, int(round(settle_time / self.time_step)))):
             p.stepSimulation(physicsClientId=c)
@@ -539,17 +548,31 @@ class GraspWorld:
         p = self._p
         w, h = camera.image_size
         view, proj = camera.pybullet_matrices()
-        _, _, rgba, _, _ = p.getCameraImage(w, h, view, proj, shadow=int(shadow), renderer=p.ER_TINY_RENDERER,
-                                            flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client)
+        _, _, rgba, _, _ = p.getCameraImage(
+            w,
+            h,
+            view,
+            proj,
+            shadow=int(shadow),
+            renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self.client,
+        )
         return np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3].copy()
 
     def _render_raw(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         p = self._p
         w, h = self.layout.camera.image_size
-        _, _, rgba, depth, _ = p.getCameraImage(w, h, self._view, self._proj, shadow=0,
-                                                renderer=p.ER_TINY_RENDERER,
-                                                flags=p.ER_NO_SEGMENTATION_MASK,
-                                                physicsClientId=self.client)
+        _, _, rgba, depth, _ = p.getCameraImage(
+            w,
+            h,
+            self._view,
+            self._proj,
+            shadow=0,
+            renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self.client,
+        )
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3].copy()
         return rgb, np.asarray(depth, dtype=np.float32).reshape(h, w)
 
@@ -559,8 +582,10 @@ class GraspWorld:
         p, c = self._p, self.client
         joints = [*self.arm_joints, *self.finger_joints]
         saved_j = [(s[0], s[1]) for s in p.getJointStates(self.robot, joints, physicsClientId=c)]
-        saved_b = (p.getBasePositionAndOrientation(self.block, physicsClientId=c),
-                   p.getBaseVelocity(self.block, physicsClientId=c))
+        saved_b = (
+            p.getBasePositionAndOrientation(self.block, physicsClientId=c),
+            p.getBaseVelocity(self.block, physicsClientId=c),
+        )
         try:
             for j, q in zip(self.arm_joints, HOME_Q):
                 p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
@@ -575,8 +600,7 @@ class GraspWorld:
             p.resetBasePositionAndOrientation(self.block, pos, orn, physicsClientId=c)
             p.resetBaseVelocity(self.block, lin, ang, physicsClientId=c)
 
-    def set_visual_state(self, arm_q: ArrayLike, gripper_q: ArrayLike | float,
-                         block_pose: ArrayLike) -> None:
+    def set_visual_state(self, arm_q: ArrayLike, gripper_q: ArrayLike | float, block_pose: ArrayLike) -> None:
         """Reset arm joints, finger travels and block pose (7: position + quaternion) - for
         replaying a recorded trajectory in a viewer only. Call :meth:`place_cube` before the next
         trial."""
@@ -588,8 +612,7 @@ class GraspWorld:
             p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
         for j, q in zip(self.finger_joints, g):
             p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
-        p.resetBasePositionAndOrientation(self.block, bp[:3].tolist(), bp[3:].tolist(),
-                                          physicsClientId=c)
+        p.resetBasePositionAndOrientation(self.block, bp[:3].tolist(), bp[3:].tolist(), physicsClientId=c)
         p.resetBaseVelocity(self.block, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         self._ready = False
 
@@ -597,7 +620,8 @@ class GraspWorld:
     def grasp(self, joints: ArrayLike) -> TrialResult:
         """Run one physical trial to the grasp joint vector ``joints`` (6,) rad from the home
         pose; see the module docstring. Requires :meth:`place_cube` before every trial."""
-        c = self.client
+        if self.closed:
+            raise WorldClosedError("this GraspWorld is closed")
         if not self._ready or self._placed is None:
             raise RuntimeError("call place_cube() before each grasp()")
         self._ready = False
@@ -617,9 +641,16 @@ class GraspWorld:
             pos, orn = self.block_pose()
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(orn))):
                 pos, orn = np.full(3, np.nan), np.full(4, np.nan)
-            return TrialResult(success=success, delta_d_mm=delta_d, observed_pixel=pixel,
-                               block_pose_final=(pos, orn), reason=reason, trajectory=rec,
-                               sim_time_s=t, lift_mm=float((pos[2] - placed_pos[2]) * 1000.0))
+            return TrialResult(
+                success=success,
+                delta_d_mm=delta_d,
+                observed_pixel=pixel,
+                block_pose_final=(pos, orn),
+                reason=reason,
+                trajectory=rec,
+                sim_time_s=t,
+                lift_mm=float((pos[2] - placed_pos[2]) * 1000.0),
+            )
 
         if not finite:
             return result(False, "physics error")
@@ -689,10 +720,13 @@ class _TrialRun:
         for ph in self.phases:
             if not np.isfinite(ph.t1):
                 ph.t1 = self.t
-        return Trajectory(t=np.array(self._t), arm_q=np.array(self._q).reshape(-1, 6),
-                          gripper_q=np.array(self._g).reshape(-1, 3),
-                          block_pose=np.array(self._b).reshape(-1, 7),
-                          phases={ph.name: (ph.t0, ph.t1) for ph in self.phases})
+        return Trajectory(
+            t=np.array(self._t),
+            arm_q=np.array(self._q).reshape(-1, 6),
+            gripper_q=np.array(self._g).reshape(-1, 3),
+            block_pose=np.array(self._b).reshape(-1, 7),
+            phases={ph.name: (ph.t0, ph.t1) for ph in self.phases},
+        )
 
     def _begin(self, name: str) -> None:
         if self.phases and not np.isfinite(self.phases[-1].t1):
@@ -713,8 +747,10 @@ class _TrialRun:
         if np.any(q < UR3_JOINT_LOWER - _LIMIT_SLACK) or np.any(q > UR3_JOINT_UPPER + _LIMIT_SLACK):
             raise _TrialAbort("joint limit")
         x0, x1, y0, y1 = TABLE_EXTENT
-        if not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1) or \
-                pos[2] < w.layout.block_centre_z - _PENETRATION_MAX:
+        if (
+            not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1)
+            or pos[2] < w.layout.block_centre_z - _PENETRATION_MAX
+        ):
             raise _TrialAbort("physics error")
         if self.rec:
             self._t.append(self.t)
@@ -745,8 +781,7 @@ class _TrialRun:
         dq = q_goal - q0
         self._follow(name, q0 + s[:, None] * dq, ds[:, None] * dq, guard)
 
-    def move_vertical(self, name: str, q_ref: NDArray, z_from: float, z_to: float,
-                      guard: bool) -> None:
+    def move_vertical(self, name: str, q_ref: NDArray, z_from: float, z_to: float, guard: bool) -> None:
         """Straight vertical TCP move ("movel"): the TCP of ``q_ref`` raised by z_from -> z_to,
         tool orientation fixed; joint references from :func:`tcp_shifted` at every step."""
         T, ta = _timing(z_to - z_from, TCP_MAX_SPEED, TCP_MAX_ACCEL)
@@ -800,96 +835,6 @@ class _TrialRun:
         return any(pt[3] in w.finger_links for pt in pts)
 
 
-# --------------------------------------------------------------------------- capture tolerance
-
-
-def measure_capture_curve(world: GraspWorld, offsets_mm: ArrayLike,
-                          directions: ArrayLike | int = 12, *, joints: ArrayLike | None = None,
-                          yaw: float = 0.0) -> dict[str, Any]:
-    """Success rate of physical trials vs the block's horizontal offset from the TCP.
-
-    For every offset (mm) and direction, the block is placed at ``TCP(joints) + offset ·
-    (cos ψ, sin ψ)`` with ψ = ``tool_yaw(joints) + direction`` (directions in degrees in the
-    gripper frame, 0 = towards finger 0; an int n means n equally spaced directions), and
-    ``world.grasp(joints)`` is run. ``joints`` default: demonstration 10 of Table 1 (the centre
-    of the demonstrated area).
-
-    Returns a dict with ``offsets_mm`` (m,), ``directions_deg`` (k,), ``success`` (m, k) bool,
-    ``reasons`` (m, k) object, ``success_rate`` (m,) - the gripper's real capture tolerance.
-    """
-    from gmm_grasp.data import load_table1
-
-    q = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
-    offsets = np.atleast_1d(np.asarray(offsets_mm, dtype=float))
-    dirs = (np.arange(directions) * 360.0 / directions if np.ndim(directions) == 0
-            and isinstance(directions, (int, np.integer)) else np.atleast_1d(np.asarray(directions, float)))
-    placements = capture_placements(world.layout, q, offsets, dirs)
-    succ = np.zeros(placements.shape[:2], dtype=bool)
-    reasons = np.empty(placements.shape[:2], dtype=object)
-    for (i, j), _ in np.ndenumerate(placements[..., 0]):
-        world.place_cube(placements[i, j], yaw)
-        res = world.grasp(q)
-        succ[i, j] = res.success
-        reasons[i, j] = res.reason
-    return {"offsets_mm": offsets, "directions_deg": dirs, "success": succ, "reasons": reasons,
-            "success_rate": succ.mean(axis=1)}
-
-
-def measure_capture_radius(world: GraspWorld, directions_deg: ArrayLike, *,
-                           joints: ArrayLike | None = None, lo_mm: float = 0.0,
-                           hi_mm: float = 40.0, tol_mm: float = 0.25, yaw: float = 0.0
-                           ) -> NDArray[np.float64]:
-    """Capture radius (mm) per direction (deg, gripper frame) by bisection with physical trials:
-    the offset at which success turns into failure (assumes success at ``lo_mm`` and failure at
-    ``hi_mm``). Used to tabulate :data:`gmm_grasp.sim.kinematic.DEFAULT_CAPTURE_RADIUS_MM`."""
-    from gmm_grasp.data import load_table1
-
-    q = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
-    tcp = world.layout.tcp_position(q)
-    base = float(tool_yaw(q))
-    out = []
-    for d in np.atleast_1d(np.asarray(directions_deg, dtype=float)):
-        a = base + np.radians(d)
-        u = np.array([np.cos(a), np.sin(a)])
-        lo, hi = lo_mm, hi_mm
-        while hi - lo > tol_mm:
-            mid = 0.5 * (lo + hi)
-            world.place_cube(tcp[:2] + mid / 1000.0 * u, yaw)
-            if world.grasp(q).success:
-                lo = mid
-            else:
-                hi = mid
-        out.append(0.5 * (lo + hi))
-    return np.array(out)
-
-
-def measure_height_tolerance(world: GraspWorld, dz_mm: ArrayLike, *,
-                             joints: ArrayLike | None = None) -> dict[str, Any]:
-    """Physical trials with the block centred under the TCP and the grasp pose moved vertically
-    by ``dz_mm`` (TCP raised for dz > 0, orientation kept). ``joints`` default: demonstration 10.
-
-    Returns ``dz_mm``, ``tip_clearance_mm`` (fingertips above the table), ``success``,
-    ``reasons``: the vertical window in which the fingers straddle the block, the source of
-    :data:`gmm_grasp.sim.kinematic.TIP_CLEARANCE_MIN` and ``MIN_PAD_OVERLAP``.
-    """
-    from gmm_grasp.data import load_table1
-
-    q0 = load_table1().joints[9] if joints is None else np.asarray(joints, dtype=float)
-    L = world.layout
-    dz = np.atleast_1d(np.asarray(dz_mm, dtype=float))
-    xy = L.tcp_position(q0)[:2]
-    succ = np.zeros(len(dz), dtype=bool)
-    reasons = np.empty(len(dz), dtype=object)
-    tips = np.zeros(len(dz))
-    for i, d in enumerate(dz):
-        q = tcp_shifted(q0, [0.0, 0.0, d / 1000.0], L.tcp_offset)
-        tips[i] = (L.tcp_position(q)[2] - PAD_HEIGHT / 2 - L.table_top_z) * 1000.0
-        world.place_cube(xy)
-        r = world.grasp(q)
-        succ[i], reasons[i] = r.success, r.reason
-    return {"dz_mm": dz, "tip_clearance_mm": tips, "success": succ, "reasons": reasons}
-
-
 HOME_TCP = (0.24, -0.06, 0.15)
 
 
@@ -901,42 +846,3 @@ def _home_q() -> NDArray[np.float64]:
     L = Layout.from_demonstrations()
     tcp = L.tcp_position(q5)
     return tcp_shifted(q5, np.array(HOME_TCP) - tcp, L.tcp_offset, iterations=30)
-
-
-def compare_executors(world: GraspWorld, n: int = 300, *, seed: int = 0,
-                      executor: KinematicExecutor | None = None, poses: ArrayLike | None = None,
-                      spread: float = 2.0) -> dict[str, Any]:
-    """Decide the same n trials physically and kinematically, around the capture boundary.
-
-    Each trial takes a grasp pose at random from ``poses`` (default: the 18 joint vectors of
-    Tables 1 and 2), a direction ψ uniform on [0°, 360°) in the gripper frame and an offset
-    uniform on [0, ``spread`` · r(ψ)], with r the executor's capture radius - so about half the
-    trials succeed - and places the block at the TCP plus that offset.
-
-    Returns a dict of arrays: ``joints`` (n, 6), ``block_xy`` (n, 2), ``offset_mm``,
-    ``direction_deg``, ``physical`` / ``kinematic`` (n,) bool, ``physical_reason`` /
-    ``kinematic_reason`` (n,) object, and ``agreement`` (fraction of equal outcomes).
-    """
-    from gmm_grasp.data import load_table1, load_table2
-
-    rng = np.random.default_rng(seed)
-    ex = KinematicExecutor(world.layout) if executor is None else executor
-    if poses is None:
-        poses = np.r_[load_table1().joints, load_table2().joints]
-    poses = np.asarray(poses, dtype=float)
-    q = poses[rng.integers(len(poses), size=n)]
-    psi = rng.uniform(0.0, 360.0, n)
-    r = ex.capture_radius(psi) * rng.uniform(0.0, spread, n)
-    tcp = world.layout.tcp_position(q)
-    a = tool_yaw(q) + np.radians(psi)
-    xy = tcp[:, :2] + (r / 1000.0)[:, None] * np.c_[np.cos(a), np.sin(a)]
-    kin = ex.run(q, xy)
-    phys = np.zeros(n, dtype=bool)
-    phys_reason = np.empty(n, dtype=object)
-    for i in range(n):
-        world.place_cube(xy[i])
-        res = world.grasp(q[i])
-        phys[i], phys_reason[i] = res.success, res.reason
-    return {"joints": q, "block_xy": xy, "offset_mm": r, "direction_deg": psi,
-            "physical": phys, "physical_reason": phys_reason, "kinematic": kin.success,
-            "kinematic_reason": kin.reason, "agreement": float(np.mean(phys == kin.success))}

@@ -1,0 +1,8 @@
+"""The statistical model: one Gaussian (fit and conditioning, eqs. 13-19), the Gaussian mixture
+fitted by EM (eqs. 2-4) with its conditional prediction, the normal-inverse-Wishart update of the
+improved model (eqs. 20-21), and the reward and termination rule of the self-taught expansion
+(eqs. 22-23).
+
+Nothing here knows about robots, cameras, simulations or the book: every function takes and
+returns arrays, with the sample vector x = [a, o] (joint angles, then pixels; eq. 15).
+"""

@@ -1,0 +1,226 @@
+"""The improved model's evaluation mechanism: reward (eq. 22) and termination (eq. 23).
+
+While the robot extends its model to a new area, every accepted self-taught sample is scored
+by how close the actual grasp position came to the desired one::
+
+    r  = S_r · exp(−λ Δd) + S_r′,    Δd = √((x_a − x_d)² + (y_a − y_d)²)     (eq. 22)
+
+and updating stops once the scores add up past a threshold::
+
+    R  = Σᵢ rᵢ > κ                                                          (eq. 23)
+
+The paper defines the symbols only in words (S_r "the evaluated value when Δd is 0", λ "for
+ensuring convergence of e^(−λΔd) to 0 when Δd is high enough", S_r′ "the value evaluated after
+another new sample is used") and gives no numbers. The functions here therefore take every
+parameter as a required keyword; :meth:`RewardParameters.paper_reading` is one documented,
+argued choice, which the book must accompany with a sensitivity analysis.
+
+Units: Δd in millimetres (as in Table 2 and the paper's 10 mm acceptance rule), so λ is in mm⁻¹.
+Note that this κ (the termination threshold) is unrelated to the ``kappa`` of
+:class:`gmm_grasp.model.niw.NormalInverseWishart`; the paper uses the same letter for both.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "RewardParameters",
+    "cumulative_reward",
+    "is_terminated",
+    "position_deviation",
+    "reward",
+    "samples_to_termination",
+]
+
+
+def _finite_scalar(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _check_reward_parameters(s_r: float, lam: float, s_r_prime: float) -> tuple[float, float, float]:
+    s_r = _finite_scalar("s_r", s_r)
+    lam = _finite_scalar("lam", lam)
+    s_r_prime = _finite_scalar("s_r_prime", s_r_prime)
+    if s_r <= 0:
+        raise ValueError(f"s_r must be > 0 (the reward must fall as the error grows), got {s_r}")
+    if lam <= 0:
+        raise ValueError(f"lam must be > 0 so that exp(-lam * delta_d) vanishes for large delta_d, got {lam}")
+    return s_r, lam, s_r_prime
+
+
+def _check_delta_d(delta_d: ArrayLike) -> np.ndarray:
+    delta_d = np.asarray(delta_d, dtype=float)
+    if np.any(np.isnan(delta_d)):
+        raise ValueError("delta_d contains NaN")
+    if np.any(delta_d < 0):
+        raise ValueError("delta_d must be >= 0 (it is a distance)")
+    return delta_d
+
+
+def _check_rewards(rewards: ArrayLike) -> np.ndarray:
+    rewards = np.asarray(rewards, dtype=float)
+    if rewards.ndim != 1:
+        raise ValueError(f"rewards must be a 1-d sequence, got shape {rewards.shape}")
+    if not np.all(np.isfinite(rewards)):
+        raise ValueError("rewards contains NaN or infinity")
+    return rewards
+
+
+def reward(delta_d: ArrayLike, *, s_r: float, lam: float, s_r_prime: float) -> float | NDArray[np.float64]:
+    """Evaluation value of one sample, eq. 22: ``r = S_r · exp(−λ Δd) + S_r′``.
+
+    Parameters
+    ----------
+    delta_d : float or array (...)
+        Positional error Δd ≥ 0 of the grasp, in mm (the same unit as 1/λ).
+    s_r : float > 0
+        S_r: the reward of a perfect grasp (Δd = 0), not counting S_r′.
+    lam : float > 0
+        λ in mm⁻¹: the reward's exponential part halves every ln 2 / λ mm and vanishes for
+        large Δd.
+    s_r_prime : float
+        S_r′: the constant credit for having added another sample, whatever its error.
+
+    Returns
+    -------
+    float for scalar input, otherwise an array of the shape of ``delta_d``.
+    """
+    s_r, lam, s_r_prime = _check_reward_parameters(s_r, lam, s_r_prime)
+    delta_d = _check_delta_d(delta_d)
+    r = s_r * np.exp(-lam * delta_d) + s_r_prime
+    return float(r) if r.ndim == 0 else r
+
+
+def position_deviation(actual_xy: ArrayLike, desired_xy: ArrayLike) -> float | NDArray[np.float64]:
+    """Δd of eq. 22: Euclidean distance between actual and desired positions.
+
+    Parameters
+    ----------
+    actual_xy, desired_xy : (..., 2)
+        (x, y) positions, broadcast against each other; Δd comes out in their unit (mm for the
+        reward's λ in mm⁻¹).
+
+    Returns
+    -------
+    float, or array (...) of the broadcast leading shape.
+    """
+    a = np.asarray(actual_xy, dtype=float)
+    b = np.asarray(desired_xy, dtype=float)
+    for name, arr in (("actual_xy", a), ("desired_xy", b)):
+        if arr.shape[-1:] != (2,):
+            raise ValueError(f"{name} must have shape (..., 2), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} contains NaN or infinity")
+    diff = a - b
+    dd = np.hypot(diff[..., 0], diff[..., 1])
+    return float(dd) if dd.ndim == 0 else dd
+
+
+def cumulative_reward(rewards: ArrayLike) -> float:
+    """R = Σᵢ rᵢ, the left side of eq. 23. An empty sequence gives 0.0."""
+    return float(np.sum(_check_rewards(rewards)))
+
+
+def is_terminated(rewards: ArrayLike, kappa: float) -> bool:
+    """Eq. 23: has the new area been updated, i.e. is ``Σᵢ rᵢ > κ``?
+
+    Strictly greater, as printed: reaching κ exactly does not terminate.
+    """
+    kappa = _finite_scalar("kappa", kappa)
+    return cumulative_reward(rewards) > kappa
+
+
+def samples_to_termination(
+    delta_ds: ArrayLike, *, s_r: float, lam: float, s_r_prime: float, kappa: float
+) -> int | None:
+    """How many accepted samples it takes for eq. 23 to fire.
+
+    Parameters
+    ----------
+    delta_ds : (n,)
+        Δd (mm) of the accepted samples, in the order they were added.
+    s_r, lam, s_r_prime : see :func:`reward`
+    kappa : float
+        Termination threshold κ of eq. 23.
+
+    Returns
+    -------
+    The smallest m (1-based count) with ``Σ_{i≤m} rᵢ > κ``, or None if the whole sequence does
+    not get there.
+    """
+    kappa = _finite_scalar("kappa", kappa)
+    delta_ds = _check_delta_d(delta_ds)
+    if delta_ds.ndim != 1:
+        raise ValueError(f"delta_ds must be a 1-d sequence, got shape {delta_ds.shape}")
+    r = np.atleast_1d(reward(delta_ds, s_r=s_r, lam=lam, s_r_prime=s_r_prime))
+    hits = np.flatnonzero(np.cumsum(r) > kappa)
+    return int(hits[0]) + 1 if hits.size else None
+
+
+@dataclass(frozen=True)
+class RewardParameters:
+    """The four numbers eq. 22-23 leave open: S_r, λ (mm⁻¹), S_r′ and the threshold κ.
+
+    Validated on construction (s_r > 0, lam > 0, all finite). See :meth:`paper_reading` for the
+    values this project uses by default and why.
+    """
+
+    s_r: float
+    lam: float
+    s_r_prime: float
+    kappa: float
+
+    def __post_init__(self) -> None:
+        s_r, lam, s_r_prime = _check_reward_parameters(self.s_r, self.lam, self.s_r_prime)
+        object.__setattr__(self, "s_r", s_r)
+        object.__setattr__(self, "lam", lam)
+        object.__setattr__(self, "s_r_prime", s_r_prime)
+        object.__setattr__(self, "kappa", _finite_scalar("kappa", self.kappa))
+
+    @classmethod
+    def paper_reading(cls) -> RewardParameters:
+        """``RewardParameters(s_r=1, lam=ln 2 / 5 mm⁻¹, s_r_prime=0, kappa=2.5)``.
+
+        * **S_r = 1**: rewards are measured in "perfect grasps"; only ratios to κ matter.
+        * **λ = ln 2 / 5 mm⁻¹**: the reward halves every 5 mm of positional error, half the
+          paper's 10 mm acceptance limit, so a sample at the acceptance limit still earns 1/4 of
+          a perfect one and the reward is small (≤ 1/16) beyond twice the limit.
+        * **S_r′ = 0**: no credit for merely adding a sample; termination is driven by grasp
+          accuracy alone. *Alternative reading*: the paper's "the value evaluated after another
+          new sample is used" could instead be a **negative** per-sample penalty (S_r′ < 0): each
+          sample then costs something, rewards of poor samples become negative, and eq. 23 trades
+          accuracy against the number of samples (a poor area may then never terminate).
+          A positive S_r′ would instead put a hard budget of ⌈κ / S_r′⌉ samples on the update.
+        * **κ = 2.5**: ten samples at the 10 mm acceptance limit (1/4 each), or two and a half
+          perfect ones. Since every accepted sample has Δd < 10 mm, hence 1/4 < r ≤ 1, the update
+          always stops after at least 3 and at most 10 accepted samples. Six samples at Table 2's
+          mean error (6.0 mm, r ≈ 0.435) terminate at the sixth; Table 2's own six samples give
+          R₅ ≈ 2.447 and R₆ ≈ 2.798, so they terminate at exactly the sixth, as the paper reports.
+
+        **Caveat**: κ was picked *because* it reproduces the paper's "six new samples sufficed"
+        (any κ in [2.447, 2.798) does, and κ = 2.5 sits close to the lower end). It ties κ to the
+        paper's outcome, so the number of samples to termination under this reading is an input,
+        not a result; the book must show it with a sensitivity analysis over κ (and λ).
+        """
+        return cls(s_r=1.0, lam=math.log(2.0) / 5.0, s_r_prime=0.0, kappa=2.5)
+
+    def reward(self, delta_d: ArrayLike) -> float | NDArray[np.float64]:
+        """:func:`reward` with these parameters."""
+        return reward(delta_d, s_r=self.s_r, lam=self.lam, s_r_prime=self.s_r_prime)
+
+    def samples_to_termination(self, delta_ds: ArrayLike) -> int | None:
+        """:func:`samples_to_termination` with these parameters."""
+        return samples_to_termination(
+            delta_ds, s_r=self.s_r, lam=self.lam, s_r_prime=self.s_r_prime, kappa=self.kappa
+        )

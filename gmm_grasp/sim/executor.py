@@ -1,0 +1,365 @@
+"""The fast executor: grasp trials decided from forward kinematics and the camera alone (no
+physics), vectorised.
+
+The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.1 s of CPU per trial;
+large experiments (Monte Carlo over thousands of predictions) use this module instead. It
+applies the *same* outcome rule that the physical gripper exhibits, with the rule's parameters
+measured on the physical gripper (:func:`gmm_grasp.sim.capture.measure_capture_curve`).
+
+The rule
+--------
+A trial with joint vector ``q`` and a block (edge ``e``) resting at ``(x_b, y_b)`` succeeds iff
+
+1. ``q`` is finite and inside the UR3's joint limits (else reason ``"joint limit"`` or
+   ``"physics error"`` for non-finite input, as in the physical executor);
+2. **height** - the fingers straddle the block: with the TCP at height ``z`` (from
+   :meth:`Layout.tcp_position`), the fingertips (``PAD_HEIGHT / 2`` below the TCP) stay above
+   the table, ``z - PAD_HEIGHT/2 > table_top_z + TIP_CLEARANCE_MIN`` (else ``"collision"``: the
+   physical arm is stopped by the table), and the pads reach the block's side by at least
+   ``MIN_PAD_OVERLAP``: ``z - PAD_HEIGHT/2 < block_top_z - MIN_PAD_OVERLAP`` (else ``"missed"``);
+3. **horizontal capture** - the horizontal distance ``Δd`` between the TCP and the block centre is
+   below the capture radius ``r(ψ)`` of the offset's direction ``ψ``, measured in the gripper
+   frame (angle of the block centre seen from the TCP, relative to finger 0, which is tool0's
+   x axis projected on the table). ``r(ψ)`` is periodic in 360° and tabulated
+   (:data:`DEFAULT_CAPTURE_RADIUS_MM` at :data:`DEFAULT_CAPTURE_DIRECTIONS_DEG`), linearly
+   interpolated. Outside it the trial fails with ``"collision"`` while the block still reaches
+   under the open fingers (``Δd`` < outer finger radius 43 mm + the block's half-diagonal: the
+   physical gripper mostly lands a finger on it, triggering the protective stop), and with
+   ``"missed"`` beyond. (The physical executor occasionally reports ``"slipped"`` or ``"missed"``
+   in that band; only *success* is the rule's claim, the reason is indicative.)
+
+The capture radius depends on direction because the three fingers sit 120° apart and the block is
+square: towards a finger, the finger lands on the block's top edge sooner; between fingers 1 and
+2 the closing fingers sweep the block in from farther away. It also depends on the block's yaw
+relative to the fingers, ``(block yaw - tool yaw) mod 90°``. The default table was measured with
+block yaw 0 and the demonstrations' tool yaw (tool0's x axis at -98.1° in the base frame, spread
+< 0.1° over Table 1; every prediction interpolating Table 1/2 keeps it), i.e. a relative yaw of
+8.1° (:data:`DEFAULT_CAPTURE_RELATIVE_YAW_DEG`). For trials whose relative yaw differs by more
+than 2° the table does not apply: :meth:`KinematicExecutor.run` warns (measure a table for that
+configuration with :func:`gmm_grasp.sim.capture.measure_capture_radius` and pass it in).
+
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.robot.gripper import FINGER_OUTER_RADIUS, PAD_HEIGHT
+from gmm_grasp.robot.kinematics import tool_yaw, ur3_fk, within_joint_limits
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.trial import TrialResult
+
+__all__ = [
+    "TIP_CLEARANCE_MIN",
+    "MIN_PAD_OVERLAP",
+    "DEFAULT_CAPTURE_DIRECTIONS_DEG",
+    "DEFAULT_CAPTURE_RADIUS_MM",
+    "DEFAULT_CAPTURE_RELATIVE_YAW_DEG",
+    "KinematicTrials",
+    "KinematicExecutor",
+    "capture_placements",
+    "kinematic_capture_curve",
+]
+
+#: Minimum clearance (m) of the fingertips above the table for the descent to end freely,
+#: measured with :func:`gmm_grasp.sim.capture.measure_height_tolerance` (block centred under
+#: demonstration 10's TCP, grasp pose lowered in 0.05 mm steps): tips 0.24 mm above the table
+#: still grasp, 0.19 mm and lower end in the protective stop on the table ("collision") -
+#: pybullet's contacts push before the surfaces touch.
+TIP_CLEARANCE_MIN = 0.00022
+#: Minimum vertical overlap (m) of the pads with the block's side for a grasp to hold, measured
+#: the same way raising the pose: tips 28.39 mm above the table (1.61 mm below the 30 mm block
+#: top) hold, 28.49 mm slip.
+MIN_PAD_OVERLAP = 0.00156
+
+#: Directions (deg) at which the capture radius is tabulated: in the gripper frame, seen from
+#: above, 0° = towards finger 0 (tool0's x axis), counter-clockwise about the base z axis (finger
+#: 1 at 120°, finger 2 at 240° for a tool pointing down).
+DEFAULT_CAPTURE_DIRECTIONS_DEG = np.arange(0.0, 360.0, 5.0)
+#: Capture radius (mm) per direction: the offset of the block from the TCP at which the physical
+#: gripper stops lifting it, found by bisection (0-40 mm, to 0.25 mm) with physical trials:
+#: ``measure_capture_radius(GraspWorld(), DEFAULT_CAPTURE_DIRECTIONS_DEG)`` - default world,
+#: demonstration 10's grasp pose, block yaw 0 (576 trials). Regenerate with
+#: ``python benchmarks/bench_sim.py --measure-capture``. Between 11.5 mm (towards finger 2,
+#: which lands on the block's edge) and 32 mm (between fingers 1 and 2, where the closing fingers
+#: sweep the block in). Where the boundary is not a single radius (near 275-280°: captured to
+#: ~14 mm, not beyond, and again from ~21 to ~26 mm a few degrees on) bisection finds one of the
+#: transitions.
+DEFAULT_CAPTURE_RADIUS_MM = np.array(
+    [
+        16.64,
+        16.48,
+        16.48,
+        16.64,
+        16.80,
+        17.42,
+        18.20,
+        19.30,
+        20.55,
+        22.27,
+        24.45,
+        23.83,
+        22.42,
+        21.33,
+        21.64,
+        18.67,
+        17.27,
+        16.17,
+        15.23,
+        14.61,
+        14.14,
+        13.67,
+        13.36,
+        13.36,
+        13.83,
+        14.45,
+        15.08,
+        16.02,
+        17.27,
+        18.83,
+        20.86,
+        23.52,
+        27.27,
+        32.27,
+        31.95,
+        32.11,
+        30.39,
+        28.83,
+        29.30,
+        28.98,
+        29.61,
+        22.11,
+        17.27,
+        14.30,
+        12.27,
+        11.95,
+        11.80,
+        11.64,
+        11.48,
+        11.64,
+        11.80,
+        11.95,
+        12.27,
+        12.73,
+        13.36,
+        14.14,
+        25.70,
+        25.39,
+        25.55,
+        26.33,
+        27.42,
+        28.98,
+        30.70,
+        27.42,
+        24.61,
+        22.58,
+        20.86,
+        19.61,
+        18.67,
+        17.89,
+        17.27,
+        16.95,
+    ]
+)
+DEFAULT_CAPTURE_DIRECTIONS_DEG.flags.writeable = False
+#: Block yaw minus tool yaw (deg, mod 90) of the measurement: 0 - (-98.14°) = 8.14° (Table 1's
+#: demonstration 10).
+DEFAULT_CAPTURE_RELATIVE_YAW_DEG = 8.14
+DEFAULT_CAPTURE_RADIUS_MM.flags.writeable = False
+
+
+@dataclass(frozen=True)
+class KinematicTrials:
+    """Vectorised outcome of n kinematic trials. ``reason`` is an object array (None on success)."""
+
+    success: NDArray[np.bool_]
+    delta_d_mm: NDArray[np.float64]
+    observed_pixel: NDArray[np.float64]
+    reason: NDArray[np.object_]
+    direction_deg: NDArray[np.float64]
+    tcp: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success)) if len(self.success) else float("nan")
+
+
+# --------------------------------------------------------------------------- capture geometry
+
+
+def capture_placements(
+    layout: Layout, joints: ArrayLike, offsets_mm: ArrayLike, directions_deg: ArrayLike
+) -> NDArray[np.float64]:
+    """Block positions (m, k, 2), m: ``TCP(joints) + offset · (cos ψ, sin ψ)`` for every offset
+    (mm, m of them) and direction ψ = tool yaw + direction (deg in the gripper frame, 0 = towards
+    finger 0; k of them): the layout of a capture-tolerance measurement."""
+    q = np.asarray(joints, dtype=float)
+    tcp = layout.tcp_position(q)
+    offsets = np.atleast_1d(np.asarray(offsets_mm, dtype=float))[:, None] / 1000.0
+    angle = float(tool_yaw(q)) + np.radians(np.atleast_1d(np.asarray(directions_deg, float)))[None, :]
+    return tcp[:2] + np.stack([offsets * np.cos(angle), offsets * np.sin(angle)], axis=-1)
+
+
+def kinematic_capture_curve(
+    executor: KinematicExecutor, joints: ArrayLike, offsets_mm: ArrayLike, directions_deg: ArrayLike
+) -> NDArray[np.float64]:
+    """Success rate (m,) per offset of the kinematic rule, placed as :func:`capture_placements`
+    (the counterpart of :func:`gmm_grasp.sim.capture.measure_capture_curve`)."""
+    xy = capture_placements(executor.layout, joints, offsets_mm, directions_deg)
+    q = np.broadcast_to(np.asarray(joints, float), (xy.shape[0] * xy.shape[1], 6))
+    return executor.run(q, xy.reshape(-1, 2)).success.reshape(xy.shape[:2]).mean(axis=1)
+
+
+# --------------------------------------------------------------------------- executor
+
+
+class KinematicExecutor:
+    """Decide grasp trials from forward kinematics and the camera (module docstring: the rule).
+
+    Parameters
+    ----------
+    layout : Layout, optional
+        Default :meth:`Layout.from_demonstrations`.
+    capture_radius_mm : float or array, optional
+        A single capture radius (isotropic rule), or one radius per entry of
+        ``capture_directions_deg``. Default :data:`DEFAULT_CAPTURE_RADIUS_MM` (measured).
+    capture_directions_deg : array, optional
+        Directions (deg, gripper frame) of a tabulated ``capture_radius_mm``.
+    capture_relative_yaw_deg : float
+        Block yaw minus tool yaw (deg, modulo 90) at which the table was measured.
+    lift_height : float
+        Reported in ``block_pose_final`` of a successful kinematic trial (m).
+    """
+
+    def __init__(
+        self,
+        layout: Layout | None = None,
+        capture_radius_mm: ArrayLike | None = None,
+        *,
+        capture_directions_deg: ArrayLike | None = None,
+        capture_relative_yaw_deg: float | None = None,
+        lift_height: float = 0.08,
+    ):
+        self.layout = Layout.from_demonstrations() if layout is None else layout
+        if capture_radius_mm is None:
+            radius = DEFAULT_CAPTURE_RADIUS_MM
+            dirs = (
+                DEFAULT_CAPTURE_DIRECTIONS_DEG if capture_directions_deg is None else capture_directions_deg
+            )
+        else:
+            radius = capture_radius_mm
+            dirs = capture_directions_deg
+        radius = np.atleast_1d(np.asarray(radius, dtype=float))
+        if dirs is None:
+            if radius.size != 1:
+                raise ValueError("a tabulated capture_radius_mm needs capture_directions_deg")
+            dirs = np.array([0.0])
+        dirs = np.atleast_1d(np.asarray(dirs, dtype=float))
+        if dirs.shape != radius.shape:
+            raise ValueError(f"{radius.shape} radii for {dirs.shape} directions")
+        if np.any(radius < 0) or not np.all(np.isfinite(radius)):
+            raise ValueError("capture radii must be finite and >= 0")
+        order = np.argsort(np.mod(dirs, 360.0))
+        self.capture_directions_deg = np.mod(dirs, 360.0)[order]
+        self.capture_radius_mm = radius[order]
+        self.capture_relative_yaw_deg = float(
+            DEFAULT_CAPTURE_RELATIVE_YAW_DEG if capture_relative_yaw_deg is None else capture_relative_yaw_deg
+        )
+        self.lift_height = float(lift_height)
+
+    def capture_radius(self, direction_deg: ArrayLike) -> NDArray[np.float64]:
+        """Capture radius (mm) in a direction (deg, gripper frame), periodic interpolation."""
+        d = np.mod(np.asarray(direction_deg, dtype=float), 360.0)
+        if self.capture_radius_mm.size == 1:
+            return np.full(d.shape, self.capture_radius_mm[0])
+        return np.interp(d, self.capture_directions_deg, self.capture_radius_mm, period=360.0)
+
+    def run(
+        self, joints: ArrayLike, block_xy: ArrayLike, block_yaw: ArrayLike | None = None
+    ) -> KinematicTrials:
+        """Decide n trials at once: ``joints`` (n, 6) rad, ``block_xy`` (n, 2) m (base frame).
+
+        ``block_yaw`` (n,) rad, default 0. The capture table holds for one yaw of the block
+        relative to the fingers (module docstring); other relative yaws warn.
+        """
+        q = np.atleast_2d(np.asarray(joints, dtype=float))
+        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
+        if q.shape[-1] != 6 or xy.shape[-1] != 2:
+            raise ValueError(f"joints must be (n, 6) and block_xy (n, 2), got {q.shape}, {xy.shape}")
+        n = max(len(q), len(xy))
+        q = np.broadcast_to(q, (n, 6))
+        xy = np.broadcast_to(xy, (n, 2))
+        yaw = np.zeros(n) if block_yaw is None else np.broadcast_to(np.asarray(block_yaw, float), (n,))
+        L = self.layout
+        finite = np.all(np.isfinite(q), axis=1)
+        in_limits = within_joint_limits(q)
+        qs = np.where(finite[:, None], q, 0.0)
+        T = ur3_fk(qs)
+        tcp = T[:, :3, 3] + L.tcp_offset * T[:, :3, 2]
+        tcp[~finite] = np.nan
+        off = xy - tcp[:, :2]
+        dd = np.hypot(off[:, 0], off[:, 1]) * 1000.0
+        yaw_tool = np.arctan2(T[:, 1, 0], T[:, 0, 0])
+        # the block seen from the TCP, relative to finger 0
+        psi = np.mod(np.degrees(np.arctan2(off[:, 1], off[:, 0]) - yaw_tool), 360.0)
+        rel = np.degrees(yaw - yaw_tool) - self.capture_relative_yaw_deg
+        rel = (rel + 45.0) % 90.0 - 45.0
+        if np.any(np.abs(rel[finite]) > 2.0):
+            warnings.warn(
+                f"{int(np.sum(np.abs(rel[finite]) > 2.0))} trial(s) have a block yaw relative to "
+                f"the fingers that differs by up to {np.max(np.abs(rel[finite])):.1f} deg from the "
+                f"one the capture table was measured at ({self.capture_relative_yaw_deg:.1f} deg); "
+                "the kinematic rule is unvalidated there",
+                UserWarning,
+                stacklevel=2,
+            )
+        radius = self.capture_radius(psi)
+        tips = tcp[:, 2] - PAD_HEIGHT / 2
+        with np.errstate(invalid="ignore"):
+            hits_table = tips <= L.table_top_z + TIP_CLEARANCE_MIN
+            too_high = tips >= L.block_top_z - MIN_PAD_OVERLAP
+            captured = dd <= radius
+        success = finite & in_limits & ~hits_table & ~too_high & captured
+        with np.errstate(invalid="ignore"):
+            under_fingers = dd < (FINGER_OUTER_RADIUS + L.block.edge / np.sqrt(2)) * 1000.0
+        reason = np.full(n, None, dtype=object)
+        reason[~captured | too_high] = "missed"
+        reason[~captured & ~too_high & under_fingers] = "collision"
+        reason[hits_table] = "collision"
+        reason[~in_limits] = "joint limit"
+        reason[~finite] = "physics error"
+        reason[success] = None
+        pts = np.c_[np.where(finite[:, None], tcp[:, :2], 0.0), np.full(n, L.block_top_z)]
+        pix = L.camera.project(pts)
+        pix[~finite] = np.nan
+        dd[~finite] = np.nan
+        return KinematicTrials(
+            success=success, delta_d_mm=dd, observed_pixel=pix, reason=reason, direction_deg=psi, tcp=tcp
+        )
+
+    def trial(self, joints: ArrayLike, block_xy: ArrayLike, block_yaw: float = 0.0) -> TrialResult:
+        """One kinematic trial as a :class:`TrialResult` (the physical executor's result type)."""
+        r = self.run(
+            np.asarray(joints, float)[None],
+            np.asarray(block_xy, float)[None],
+            None if block_yaw is None else np.array([block_yaw]),
+        )
+        L = self.layout
+        ok = bool(r.success[0])
+        pos = np.array([*np.asarray(block_xy, float), L.block_centre_z + (self.lift_height if ok else 0.0)])
+        quat = np.array([0.0, 0.0, np.sin(block_yaw / 2), np.cos(block_yaw / 2)])
+        return TrialResult(
+            success=ok,
+            delta_d_mm=float(r.delta_d_mm[0]),
+            observed_pixel=r.observed_pixel[0],
+            block_pose_final=(pos, quat),
+            reason=r.reason[0],
+            lift_mm=self.lift_height * 1000.0 if ok else 0.0,
+        )

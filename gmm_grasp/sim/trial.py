@@ -1,0 +1,74 @@
+"""What a grasp trial returns, whichever executor decided it (physical or fast).
+
+The paper's outcome of a trial is whether the block was grasped; its acceptance rule for
+self-taught samples is the positional deviation Δd of eq. 22. Both are here, with where the
+camera saw the tool point and, for a recorded physical trial, the whole trajectory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["REASONS", "TrialResult", "Trajectory"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A recorded physical trial (``GraspWorld(record=True)``), one row per physics step.
+
+    ``t`` (T,) s from the start of the trial; ``arm_q`` (T, 6) rad; ``gripper_q`` (T, 3) m (finger
+    travel, 0 = open); ``block_pose`` (T, 7) position (m) + quaternion (x, y, z, w);
+    ``phases``: phase name -> (start time, end time) in s, in execution order
+    (``approach``, ``descend``, ``close``, ``lift``, ``hold``; a trial stopped early has fewer).
+    """
+
+    t: NDArray[np.float64]
+    arm_q: NDArray[np.float64]
+    gripper_q: NDArray[np.float64]
+    block_pose: NDArray[np.float64]
+    phases: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one grasp trial (physical or kinematic).
+
+    Attributes
+    ----------
+    success : bool
+        Physical: the block rose with the gripper by at least the success fraction of the lift and
+        was still held at the end of the hold. Kinematic: the rule in the module docstring.
+    delta_d_mm : float
+        The paper's Δd: horizontal distance (mm) between the TCP at the grasp pose (``ur3_fk`` +
+        ``tcp_offset``) and the block's centre as placed. NaN for a non-finite joint vector.
+    observed_pixel : ndarray (2,)
+        Where the camera sees the block-top plane point directly below the TCP at the grasp pose:
+        ``layout.camera.project([tcp_x, tcp_y, layout.block_top_z])`` (the tables' convention).
+    block_pose_final : (ndarray (3,), ndarray (4,))
+        Block position (m) and quaternion (x, y, z, w) at the end of the trial (kinematic: the
+        placed pose, lifted by the lift height on success).
+    reason : str or None
+        None on success, else one of ``"missed"``, ``"slipped"``, ``"collision"``,
+        ``"physics error"``, ``"joint limit"``.
+    trajectory : Trajectory or None
+        Only for physical trials run with ``record=True``.
+    sim_time_s : float
+        Simulated duration of the trial (s); 0 for kinematic trials.
+    lift_mm : float
+        How far the block's centre rose (mm) at the end of the trial.
+    """
+
+    success: bool
+    delta_d_mm: float
+    observed_pixel: NDArray[np.float64]
+    block_pose_final: tuple[NDArray[np.float64], NDArray[np.float64]]
+    reason: str | None
+    trajectory: Trajectory | None = None
+    sim_time_s: float = 0.0
+    lift_mm: float = 0.0
+
+
+REASONS = ("missed", "slipped", "collision", "physics error", "joint limit")

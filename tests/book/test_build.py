@@ -1,0 +1,169 @@
+"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML."""
+
+import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from gmm_grasp.book.pipeline import BOOK_DIR, build_book
+
+pytestmark = pytest.mark.slow
+
+
+class _Collector(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.scripts, self.text = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.imgs.append(attrs.get("src", ""))
+        if tag == "script" and attrs.get("src"):
+            self.scripts.append(attrs["src"])
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def _parse(path: Path) -> _Collector:
+    c = _Collector()
+    c.feed(path.read_text(encoding="utf-8"))
+    return c
+
+
+@pytest.fixture(scope="module")
+def built_book(tmp_path_factory):
+    root = tmp_path_factory.mktemp("book")
+    book = root / "book"
+    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+    timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
+    return book / "_build" / "html", root / "results", timing
+
+
+def test_index_and_chapter_exist(built_book):
+    html, results, _ = built_book
+    assert (html / "index.html").is_file()
+    assert (html / "intro.html").is_file()
+    assert (html / "chapters" / "01_data.html").is_file()
+    assert (results / "01_data.json").is_file()
+
+
+# chapter -> the figures it must show (at least)
+CHAPTER_FIGURES = {
+    "01_data": 4,  # Fig. 6, plan view, camera residuals, Table 2 check
+    "02_em": 4,  # EM iterations, components, convergence, BIC
+    "03_conditioning": 3,  # Fig. 7, error map, error vs distance
+    "05_simulation": 4,  # Fig. 9, vision pipeline, trial anatomy, capture curve
+}
+
+
+@pytest.mark.parametrize("chapter", sorted(CHAPTER_FIGURES))
+def test_chapters_have_real_figures(built_book, chapter):
+    html, _, _ = built_book
+    page = html / "chapters" / f"{chapter}.html"
+    imgs = [src for src in _parse(page).imgs if not src.startswith("data:") and "logo" not in src]
+    assert len(imgs) >= CHAPTER_FIGURES[chapter], imgs
+    for src in imgs:
+        target = (page.parent / src).resolve()
+        assert target.is_file() and target.stat().st_size > 10_000, src  # real PNGs, not icons
+
+
+def test_math_is_served_locally(built_book):
+    html, _, _ = built_book
+    for page in (html / "intro.html", html / "chapters" / "01_data.html"):
+        scripts = _parse(page).scripts
+        mathjax = [s for s in scripts if "mathjax" in s.lower()]
+        assert mathjax and all(not re.match(r"https?://", s) for s in mathjax), mathjax
+        for s in mathjax:
+            assert (page.parent / s.split("?")[0]).resolve().is_file()
+    assert (html / "_static" / "mathjax" / "output" / "chtml.js").is_file()
+
+
+def test_no_external_scripts_or_styles(built_book):
+    html, _, _ = built_book
+    text = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
+    external = re.findall(r'<(?:script|link)[^>]+(?:src|href)="(https?://[^"]+)"', text)
+    assert external == []
+
+
+def test_glued_numbers_reach_the_prose(built_book):
+    html, results, _ = built_book
+    import json
+
+    values = json.loads((results / "01_data.json").read_text())["results"]
+    intro = re.sub(r"\s+", " ", "".join(_parse(html / "intro.html").text))
+    assert f"{values['camera_rms_px']:.2f} px" in intro
+    assert f"{values['table2_check_mean_mm']:.2f} mm" in intro
+    ch3 = json.loads((results / "03_conditioning.json").read_text())["results"]
+    assert f"{ch3['table2_max_abs_deviation_rad']:.4f} rad" in intro
+    chapter = re.sub(r"\s+", " ", "".join(_parse(html / "chapters" / "01_data.html").text))
+    assert f"{values['flange_height_mean_mm']:.1f} mm" in chapter
+    assert "{glue" not in chapter and "{glue" not in intro  # every role was resolved
+
+
+@pytest.mark.parametrize("chapter", sorted(CHAPTER_FIGURES))
+def test_exercises_have_solutions(built_book, chapter):
+    html, _, _ = built_book
+    text = (html / "chapters" / f"{chapter}.html").read_text(encoding="utf-8")
+    assert text.count('class="admonition exercise') + text.count("exercise admonition") >= 2
+    assert "solution" in text
+
+
+def _chromium() -> str | None:
+    import os
+
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found is None and os.environ.get("CI"):
+        pytest.fail("chromium is not installed: .ci/run must install Debian's chromium package")
+    return found
+
+
+@pytest.mark.parametrize("chapter", ["01_data", "03_conditioning"])
+def test_math_typesets_in_a_browser_without_network(built_book, tmp_path, chapter):
+    """Load a chapter from disk in headless Chromium (no network) and count typeset formulas."""
+    import subprocess
+
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("chromium not installed (CI installs it)")
+    html, _, _ = built_book
+    page = html / "chapters" / f"{chapter}.html"
+    n_math = page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"')
+    assert n_math > 5
+    proc = subprocess.run(
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--virtual-time-budget=15000",
+            "--dump-dom",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # every formula the page contains has been turned into MathJax output by the local MathJax
+    assert proc.stdout.count("<mjx-container") >= n_math
+
+
+def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
+    import html as html_lib
+
+    html, _, _ = built_book
+    text = (html / "chapters" / "05_simulation.html").read_text(encoding="utf-8")
+    frames = re.findall(r'<iframe[^>]*srcdoc="([^"]*)"', text)
+    assert len(frames) == 1
+    inner = html_lib.unescape(frames[0])
+    assert "MeshCat" in inner or "meshcat" in inner
+    assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline

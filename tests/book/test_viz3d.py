@@ -1,0 +1,549 @@
+"""Tests for gmm_grasp.book.viz3d: meshcat scenes of pybullet bodies, exported as static HTML.
+
+The scene here is built from plain pybullet calls (UR3 via robot_assets, a box table, a cube),
+not from gmm_grasp.sim. What the HTML contains is checked by decoding the scene commands it
+embeds (meshcat's static_html inlines each command as a base64 msgpack ``data:`` URL), so the
+checks cover the whole path pybullet -> meshcat server -> HTML. A headless-chromium test
+then loads the file from file:// with DNS disabled and checks WebGL, the parsed meshes, that
+no request left the page, and (screenshot) that the robot is drawn.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as html_mod
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pytest
+import umsgpack
+from ur3_reference import UR3_MESH_LINKS
+
+from gmm_grasp.book import viz3d
+from gmm_grasp.perception.camera import Camera
+from gmm_grasp.robot import assets as ra
+from gmm_grasp.robot.kinematics import ur3_fk
+
+Q = np.array([0.4, -1.1, 1.3, -1.8, -1.5, 0.7])  # a non-trivial arm configuration, rad
+MESH_LINKS = UR3_MESH_LINKS
+TABLE_HALF = (0.4, 0.4, 0.02)
+TABLE_RGBA = (0.6, 0.5, 0.4, 1.0)
+CUBE_EDGE = 0.03
+CUBE_POS = (0.3, 0.1, 0.015)
+CUBE_RGBA = (0.85, 0.12, 0.10, 1.0)
+MAIN_JS = Path(viz3d.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+
+
+# ----------------------------------------------------------------------------- helpers
+
+_CMD = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)')
+
+
+def commands(html: str) -> list[dict]:
+    """Decode the scene commands embedded in meshcat's static HTML."""
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in _CMD.findall(html)]
+
+
+def by_path(cmds: list[dict], kind: str) -> dict[str, dict]:
+    return {c["path"]: c for c in cmds if c["type"] == kind}
+
+
+def matrix(cmd: dict) -> np.ndarray:
+    return np.array(cmd["matrix"], dtype=float).reshape(4, 4).T  # sent column-major
+
+
+def mesh_dir() -> Path:
+    return ra.ur3_urdf_path().parents[1] / "meshes" / "ur3"
+
+
+def own_children(pattern: str) -> list[int]:
+    """pids of live child processes of this process whose command line contains pattern."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            cmdline = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == os.getpid() and pattern in cmdline:
+            out.append(int(d.name))
+    return out
+
+
+# ----------------------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="module")
+def world():
+    """DIRECT client: UR3 (UR base frame = world, as in the project), table, cube."""
+    c = p.connect(p.DIRECT)
+    robot = ra.load_ur3(c, base_orientation=p.getQuaternionFromEuler([0, 0, np.pi]))
+    table = p.createMultiBody(
+        0,
+        p.createCollisionShape(p.GEOM_BOX, halfExtents=TABLE_HALF, physicsClientId=c),
+        p.createVisualShape(p.GEOM_BOX, halfExtents=TABLE_HALF, rgbaColor=TABLE_RGBA, physicsClientId=c),
+        basePosition=[0.2, 0.0, -TABLE_HALF[2]],
+        physicsClientId=c,
+    )
+    cube = p.createMultiBody(
+        0.03,
+        p.createCollisionShape(p.GEOM_BOX, halfExtents=[CUBE_EDGE / 2] * 3, physicsClientId=c),
+        p.createVisualShape(
+            p.GEOM_BOX, halfExtents=[CUBE_EDGE / 2] * 3, rgbaColor=CUBE_RGBA, physicsClientId=c
+        ),
+        basePosition=CUBE_POS,
+        physicsClientId=c,
+    )
+    ra.set_arm_joints(robot, Q, c)
+    camera = Camera.looking_at(
+        [0.3, 0.0, 0.8], [0.3, 0.0, 0.0], [1.0, 0.0, 0.0], focal_px=800.0, image_size=(640, 480)
+    )
+    yield {
+        "client": c,
+        "robot": robot,
+        "table": table,
+        "cube": cube,
+        "camera": camera,
+        "bodies": {"ur3": robot, "table": table, "block": cube},
+    }
+    p.disconnect(c)
+
+
+@pytest.fixture(scope="module")
+def scene(world):
+    """The static HTML of the world at Q plus the camera frustum; server closed at once."""
+    c = world["client"]
+    ra.set_arm_joints(world["robot"], Q, c)
+    with viz3d.visualizer() as vis:
+        proc = vis.window.server_proc
+        assert viz3d.scene_from_pybullet(c, world["bodies"], vis=vis) is vis
+        viz3d.add_camera_frustum(vis, world["camera"], depth=0.4)
+        viz3d.set_camera_position(vis, [0.9, -0.9, 0.7])
+        html = viz3d.static_html(vis)
+    assert proc.returncode is not None  # killed and reaped on exit
+    cmds = commands(html)
+    poses = {name: viz3d.link_poses(c, b) for name, b in world["bodies"].items()}
+    names = {name: viz3d.link_names(c, b) for name, b in world["bodies"].items()}
+    return {"html": html, "cmds": cmds, "poses": poses, "names": names}
+
+
+def _trajectory(i: int) -> np.ndarray:
+    return Q + 0.1 * i * np.array([1.0, 0.5, -0.5, 0.3, 0.2, -1.0])
+
+
+@pytest.fixture(scope="module")
+def animated(world):
+    c, robot = world["client"], world["robot"]
+    n, fps = 6, 10
+    ra.set_arm_joints(robot, np.zeros(6), c)  # the scene is built in another pose than frame 0
+    with viz3d.visualizer() as vis:
+        viz3d.scene_from_pybullet(c, world["bodies"], vis=vis)
+        viz3d.set_camera_position(vis, [0.9, -0.9, 0.7])
+        anim = viz3d.animate(
+            vis, c, world["bodies"], lambda i: ra.set_arm_joints(robot, _trajectory(i), c), n, fps=fps
+        )
+        html = viz3d.static_html(vis)
+    ra.set_arm_joints(robot, Q, c)
+    return {"html": html, "cmds": commands(html), "anim": anim, "n": n, "fps": fps}
+
+
+# ----------------------------------------------------------------------------- HTML content
+
+
+def test_static_html_is_self_contained(scene):
+    html = scene["html"]
+    js = MAIN_JS.read_text(encoding="utf-8")
+    assert js in html  # the viewer bundle (three.js + meshcat) is inlined verbatim
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
+    assert not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", html, re.IGNORECASE)
+    assert not re.search(r"cdn|unpkg|jsdelivr|googleapis", html.replace(js, ""), re.IGNORECASE)
+    urls = set(re.findall(r"https?://[^\s\"'<>)]+", html))
+    assert all(u.startswith("http://www.w3.org/") for u in urls), urls  # XML namespaces only
+    # size: viewer + meshes (text, base64 = 4/3) + a little; Collada meshes dominate
+    mesh_bytes = sum((mesh_dir() / "visual" / f"{m}.dae").stat().st_size for m in MESH_LINKS.values())
+    assert len(js) + mesh_bytes < len(html) < len(js) + 1.4 * mesh_bytes + 200_000
+
+
+@pytest.mark.parametrize(
+    "ref", ['<script src="https://cdn.example/three.js">', "<link href='//fonts.example/a.css'>"]
+)
+def test_static_html_refuses_external_urls(ref):
+    class Stub:  # stands in for a visualizer whose server returns a page loading from the web
+        def static_html(self):
+            return f"<html><head>{ref}</head></html>"
+
+    with pytest.raises(RuntimeError, match="external URL"):
+        viz3d.static_html(Stub())
+
+
+def test_scene_has_every_visual_of_every_body(scene, world):
+    objs = by_path(scene["cmds"], "set_object")
+    for link, stem in MESH_LINKS.items():
+        obj = objs[f"/meshcat/ur3/{link}/visual_0"]["object"]
+        (geom,) = obj["geometries"]
+        assert geom["type"] == "_meshfile_geometry" and geom["format"] == "dae"
+        assert geom["data"] == (mesh_dir() / "visual" / f"{stem}.dae").read_text(encoding="utf-8")
+        assert obj["materials"][0]["color"] == 0xFFFFFF  # pybullet's rgba for these links
+    # one object per pybullet visual shape, nothing else under the robot
+    n_visual = len(p.getVisualShapeData(world["robot"], physicsClientId=world["client"]))
+    assert len([k for k in objs if k.startswith("/meshcat/ur3/")]) == n_visual == 8
+    assert objs["/meshcat/ur3/ee_link/visual_0"]["object"]["geometries"][0]["type"] == "BoxGeometry"
+
+    def box(path):
+        obj = objs[path]["object"]
+        g = obj["geometries"][0]
+        return [g["width"], g["height"], g["depth"]], obj["materials"][0]
+
+    dims, mat = box("/meshcat/table/link0/visual_0")
+    assert dims == pytest.approx([2 * h for h in TABLE_HALF])
+    assert mat["color"] == 0x998066 and mat["opacity"] == 1.0
+    dims, mat = box("/meshcat/block/link0/visual_0")
+    assert dims == pytest.approx([CUBE_EDGE] * 3)
+    assert mat["color"] == 0xD91F1A
+
+
+def test_link_transforms_equal_pybullet_link_poses(scene, world):
+    tfs = by_path(scene["cmds"], "set_transform")
+    n_links = 0
+    for body, poses in scene["poses"].items():
+        for idx, T in poses.items():
+            path = f"/meshcat/{body}/{scene['names'][body][idx]}"
+            np.testing.assert_allclose(matrix(tfs[path]), T, atol=1e-12)
+            n_links += 1
+    assert n_links == 11 + 1 + 1  # UR3: root 'world' + 10 links; table; cube
+    # independent of viz3d.link_poses: robot_assets' frames (link frame, not centre of mass --
+    # upper_arm_link and forearm_link have their inertial origin 0.12 / 0.11 m off the frame)
+    W = ra.world_from_ur_base(world["robot"], world["client"])
+    for idx, name in scene["names"]["ur3"].items():
+        T_ref = W @ ra.link_pose_in_ur_base(world["robot"], idx, world["client"])
+        np.testing.assert_allclose(matrix(tfs[f"/meshcat/ur3/{name}"]), T_ref, atol=1e-9)
+    # independent of pybullet's FK: the flange equals the DH model at Q
+    T_flange = ra.world_from_ur_base(world["robot"], world["client"]) @ ur3_fk(Q)
+    np.testing.assert_allclose(matrix(tfs["/meshcat/ur3/tool0"]), T_flange, atol=1e-6)
+    np.testing.assert_allclose(matrix(tfs["/meshcat/block/link0"])[:3, 3], CUBE_POS, atol=1e-12)
+    # the arm is really bent: wrist_3 is far from its zero-configuration pose
+    T0 = ra.world_from_ur_base(world["robot"], world["client"]) @ ur3_fk(np.zeros(6))
+    assert np.linalg.norm(T_flange[:3, 3] - T0[:3, 3]) > 0.1
+    for link in MESH_LINKS:  # UR3 visual frames coincide with the link frames
+        np.testing.assert_allclose(matrix(tfs[f"/meshcat/ur3/{link}/visual_0"]), np.eye(4), atol=1e-12)
+
+
+def test_update_from_pybullet_pushes_new_poses(world):
+    c, robot = world["client"], world["robot"]
+    q2 = Q + np.array([0.5, 0.2, -0.3, 0.1, 0.4, -0.6])
+    ra.set_arm_joints(robot, Q, c)
+    vis = viz3d.scene_from_pybullet(c, {"ur3": robot})  # owns a new server
+    try:
+        ra.set_arm_joints(robot, q2, c)
+        viz3d.update_from_pybullet(vis, c, {"ur3": robot})
+        tfs = by_path(commands(viz3d.static_html(vis)), "set_transform")
+    finally:
+        viz3d.close(vis)
+        ra.set_arm_joints(robot, Q, c)
+    T = ra.world_from_ur_base(robot, c) @ ur3_fk(q2)
+    np.testing.assert_allclose(matrix(tfs["/meshcat/ur3/tool0"]), T, atol=1e-6)
+
+
+def test_primitive_shapes_local_frames_and_mesh_scale(world):
+    """Box, sphere, cylinder, capsule, scaled mesh on one body whose inertial frame is offset."""
+    c = world["client"]
+    stl = mesh_dir() / "collision" / "wrist3.stl"
+    orn = p.getQuaternionFromEuler([0.1, 0.2, 0.3])
+    frames = [[0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3], [0.1, 0.1, 0.1], [-0.1, 0, 0]]
+    vs = p.createVisualShapeArray(
+        shapeTypes=[p.GEOM_BOX, p.GEOM_SPHERE, p.GEOM_CYLINDER, p.GEOM_CAPSULE, p.GEOM_MESH],
+        halfExtents=[[0.1, 0.2, 0.3]] + [[0, 0, 0]] * 4,
+        radii=[0, 0.05, 0.04, 0.03, 0],
+        lengths=[0, 0, 0.2, 0.15, 0],
+        fileNames=["", "", "", "", str(stl)],
+        meshScales=[[1, 1, 1]] * 4 + [[2, 2, 2]],
+        visualFramePositions=frames,
+        visualFrameOrientations=[orn] * 5,
+        physicsClientId=c,
+    )
+    body = p.createMultiBody(
+        1.0, -1, vs, basePosition=[1, 2, 3], baseInertialFramePosition=[0, 0, 0.5], physicsClientId=c
+    )
+    try:
+        with viz3d.visualizer() as vis:
+            viz3d.scene_from_pybullet(c, {"probe": body}, vis=vis)
+            cmds = commands(viz3d.static_html(vis))
+    finally:
+        p.removeBody(body, physicsClientId=c)
+    objs, tfs = by_path(cmds, "set_object"), by_path(cmds, "set_transform")
+    root = "/meshcat/probe/link0"  # pybullet names a createMultiBody root "link0"
+    # the link frame is basePosition, not the (offset) centre of mass pybullet reports
+    np.testing.assert_allclose(matrix(tfs[root])[:3, 3], [1, 2, 3], atol=1e-12)
+    local = [ra.pose_matrix(f, orn) for f in frames]
+    geoms = [objs[f"{root}/visual_{i}"]["object"]["geometries"][0] for i in range(5)]
+    rx90 = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+    assert geoms[0]["type"] == "BoxGeometry"
+    assert [geoms[0][k] for k in ("width", "height", "depth")] == pytest.approx([0.2, 0.4, 0.6])
+    assert geoms[1]["type"] == "SphereGeometry" and geoms[1]["radius"] == pytest.approx(0.05)
+    for i, (length, radius) in ((2, (0.2, 0.04)), (3, (0.15, 0.03))):
+        assert geoms[i]["type"] == "CylinderGeometry"
+        assert (geoms[i]["height"], geoms[i]["radiusTop"]) == pytest.approx((length, radius))
+        T = matrix(tfs[f"{root}/visual_{i}"])
+        np.testing.assert_allclose(T, local[i] @ rx90, atol=1e-12)
+        np.testing.assert_allclose(T[:3, 1], local[i][:3, 2], atol=1e-12)  # axis = pybullet z
+    for k, y in (("cap_0", -0.075), ("cap_1", 0.075)):  # capsule end spheres
+        assert objs[f"{root}/visual_3/{k}"]["object"]["geometries"][0]["radius"] == pytest.approx(0.03)
+        np.testing.assert_allclose(matrix(tfs[f"{root}/visual_3/{k}"])[1, 3], y)
+    assert geoms[4]["format"] == "stl" and geoms[4]["data"].data == stl.read_bytes()
+    for i in (0, 1):
+        np.testing.assert_allclose(matrix(tfs[f"{root}/visual_{i}"]), local[i], atol=1e-12)
+    np.testing.assert_allclose(matrix(tfs[f"{root}/visual_4"]), local[4] @ np.diag([2, 2, 2, 1]), atol=1e-12)
+
+
+def test_unshowable_shape_warns(world):
+    c = world["client"]
+    vs = p.createVisualShape(
+        p.GEOM_MESH, vertices=[[0, 0, 0], [1, 0, 0], [0, 1, 0]], indices=[0, 1, 2], physicsClientId=c
+    )
+    body = p.createMultiBody(0, -1, vs, physicsClientId=c)
+    try:
+        with viz3d.visualizer() as vis, pytest.warns(UserWarning, match="cannot show mesh"):
+            viz3d.scene_from_pybullet(c, {"odd": body}, vis=vis)
+    finally:
+        p.removeBody(body, physicsClientId=c)
+
+
+def test_ros_collision_stl():
+    dae = mesh_dir() / "visual" / "forearm.dae"
+    assert viz3d.ros_collision_stl(dae) == mesh_dir() / "collision" / "forearm.stl"
+    assert viz3d.ros_collision_stl(mesh_dir() / "collision" / "forearm.stl") is None
+
+
+# ----------------------------------------------------------------------------- camera frustum
+
+
+def test_frustum_rays_are_the_backprojected_image_corners(scene, world):
+    cam = world["camera"]
+    obj = by_path(scene["cmds"], "set_object")["/meshcat/camera/lines"]["object"]
+    assert obj["object"]["type"] == "LineSegments"
+    pos = (
+        np.frombuffer(obj["geometries"][0]["data"]["attributes"]["position"]["array"].data, dtype=np.float32)
+        .reshape(-1, 3)
+        .astype(float)
+    )
+    assert pos.shape == (16, 3)  # 4 rays + 4 edges of the far rectangle, as point pairs
+    w, h = cam.image_size
+    corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
+    on_table = cam.backproject(corners, 0.0)
+    expected = (on_table - cam.position) / np.linalg.norm(on_table - cam.position, axis=1)[:, None]
+    starts, ends = pos[0:8:2], pos[1:8:2]
+    np.testing.assert_allclose(starts, np.tile(cam.position, (4, 1)), atol=1e-6)
+    got = (ends - starts) / np.linalg.norm(ends - starts, axis=1)[:, None]
+    np.testing.assert_allclose(got, expected, atol=1e-6)
+    np.testing.assert_allclose((ends - cam.position) @ cam.rotation[2], 0.4, atol=1e-6)  # depth
+    # the far rectangle joins consecutive corners
+    np.testing.assert_allclose(pos[8:16:2], ends, atol=1e-7)
+    np.testing.assert_allclose(pos[9:16:2], np.roll(ends, -1, axis=0), atol=1e-7)
+    tfs = by_path(scene["cmds"], "set_transform")
+    np.testing.assert_allclose(matrix(tfs["/meshcat/camera/centre"])[:3, 3], cam.position, atol=1e-12)
+    np.testing.assert_allclose(matrix(tfs["/meshcat/camera/axes"])[:3, :3], cam.rotation.T, atol=1e-12)
+
+
+def test_frustum_rejects_bad_depth(world):
+    with pytest.raises(ValueError, match="depth"):
+        viz3d.frustum_points(world["camera"], depth=0.0)
+
+
+# ----------------------------------------------------------------------------- animation
+
+
+def test_animation_records_every_frame(animated, world):
+    (cmd,) = [c for c in animated["cmds"] if c["type"] == "set_animation"]
+    assert cmd["options"]["play"] is False
+    clips = {a["path"]: a["clip"] for a in cmd["animations"]}
+    assert "/meshcat/ur3/tool0" in clips and "/meshcat/block/link0" in clips
+    n, fps = animated["n"], animated["fps"]
+    clip = clips["/meshcat/ur3/tool0"]
+    assert clip["fps"] == fps
+    tracks = {t["name"]: t for t in clip["tracks"]}
+    assert [k["time"] for k in tracks[".position"]["keys"]] == list(range(n))
+    W = ra.world_from_ur_base(world["robot"], world["client"])
+    for i, key in enumerate(tracks[".position"]["keys"]):
+        np.testing.assert_allclose(key["value"], (W @ ur3_fk(_trajectory(i)))[:3, 3], atol=1e-6)
+    for i, key in enumerate(tracks[".quaternion"]["keys"]):  # three.js order (x, y, z, w)
+        R = (W @ ur3_fk(_trajectory(i)))[:3, :3]
+        q = np.array(key["value"])
+        np.testing.assert_allclose(ra.pose_matrix([0, 0, 0], q)[:3, :3], R, atol=1e-6)
+    for path, c in clips.items():
+        assert all(len(t["keys"]) == n for t in c["tracks"]), path
+    # the static pose (what shows before "play") is frame 0, not the last frame
+    T = matrix(by_path(animated["cmds"], "set_transform")["/meshcat/ur3/tool0"])
+    np.testing.assert_allclose(T, W @ ur3_fk(_trajectory(0)), atol=1e-6)
+
+
+def test_animate_rejects_no_frames(world):
+    with viz3d.visualizer() as vis, pytest.raises(ValueError, match="n_frames"):
+        viz3d.animate(vis, world["client"], {}, lambda i: None, 0)
+
+
+# ----------------------------------------------------------------------------- embedding
+
+
+def test_embed_html_iframe_srcdoc(scene):
+    out = viz3d.embed_html(scene["html"], height=420)
+    m = re.fullmatch(
+        r'<div[^>]*><iframe srcdoc="([^"]*)" style="([^"]*)"></iframe></div>', out.data, re.DOTALL
+    )
+    assert m, out.data[:200]
+    assert html_mod.unescape(m.group(1)) == scene["html"]
+    assert "<" not in m.group(1) and "height: 420px" in m.group(2)
+
+
+def test_write_html(tmp_path):
+    path = viz3d.write_html("<p>é</p>", tmp_path / "a" / "b.html")
+    assert path.read_text(encoding="utf-8") == "<p>é</p>"
+
+
+# ----------------------------------------------------------------------------- browser
+
+_EARLY = """<script>window.__net = [];(function () {
+  var f = window.fetch; window.fetch = function (u) { var s = String(u && u.url || u);
+    if (s.slice(0, 5) !== "data:") window.__net.push(s); return f.apply(this, arguments); };
+  var o = XMLHttpRequest.prototype.open; XMLHttpRequest.prototype.open = function (m, u) {
+    window.__net.push(String(u)); return o.apply(this, arguments); };
+  var W = window.WebSocket; window.WebSocket = function (u) { window.__net.push(String(u)); return new W(u); };
+})();</script>"""
+
+_PROBE = """<script>(function () {
+  var t0 = Date.now();
+  function meshes() { var n = 0, v = 0; viewer.scene.traverse(function (o) {
+    if (o.isMesh && o.geometry && o.geometry.attributes.position) { n++; v += o.geometry.attributes.position.count; } });
+    return [n, v]; }
+  function report() { var m = meshes(), gl = viewer.renderer.getContext();
+    var out = {webgl: gl instanceof WebGLRenderingContext || gl instanceof WebGL2RenderingContext,
+      drawing_buffer: [gl.drawingBufferWidth, gl.drawingBufferHeight],
+      canvas: document.querySelectorAll("canvas").length, meshes: m[0], vertices: m[1],
+      animation_duration: viewer.animator.duration, net: window.__net,
+      resources: performance.getEntriesByType("resource").map(function (e) { return e.name; })};
+    var pre = document.createElement("pre"); pre.id = "probe"; pre.textContent = JSON.stringify(out);
+    document.body.appendChild(pre); }
+  function poll() { if (meshes()[0] >= EXPECTED || Date.now() - t0 > 6000) report(); else setTimeout(poll, 100); }
+  setTimeout(poll, 100);
+})();</script>"""
+
+
+def _chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    if not Path(CHROMIUM).exists():
+        pytest.skip("headless chromium not installed")
+    profile = tmp_path / "profile"
+    profile.mkdir(exist_ok=True)
+    return subprocess.run(
+        [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={profile}",
+            "--host-resolver-rules=MAP * ~NOTFOUND",
+            "--window-size=900,700",
+            "--virtual-time-budget=8000",
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def _probe(html: str, expected_meshes: int, tmp_path: Path) -> dict:
+    head = html.index("<head>") + len("<head>")
+    body = html.rindex("</body>")
+    page = (
+        html[:head]
+        + _EARLY
+        + html[head:body]
+        + _PROBE.replace("EXPECTED", str(expected_meshes))
+        + html[body:]
+    )
+    path = viz3d.write_html(page, tmp_path / "probe.html")
+    res = _chromium(tmp_path, "--dump-dom", path.as_uri())
+    m = re.search(r'<pre id="probe">(.*?)</pre>', res.stdout, re.DOTALL)
+    assert m, f"probe did not report; stderr tail:\n{res.stderr[-2000:]}"
+    return json.loads(html_mod.unescape(m.group(1)))
+
+
+# UR3: 7 Collada meshes + ee_link box; table; cube; (+ frustum centre sphere)
+@pytest.mark.parametrize("which, expected", [("scene", 11), ("animated", 10)])
+def test_browser_renders_offline_with_webgl(which, expected, scene, animated, tmp_path):
+    src = {"scene": scene, "animated": animated}[which]
+    out = _probe(src["html"], expected, tmp_path)
+    assert out["webgl"] and out["canvas"] == 1 and min(out["drawing_buffer"]) > 0
+    assert out["meshes"] == expected  # every mesh parsed by three.js in the page
+    assert out["vertices"] > 100_000  # the UR3's Collada meshes, not empty geometry
+    assert out["net"] == [] and out["resources"] == []  # nothing fetched beyond data: URLs
+    if which == "animated":
+        assert out["animation_duration"] == pytest.approx((animated["n"] - 1) / animated["fps"])
+
+
+def test_browser_screenshot_of_embedded_iframe_shows_robot(scene, tmp_path):
+    from PIL import Image
+
+    wrapper = (
+        "<!DOCTYPE html><html><body style='margin:0'>"
+        + viz3d.embed_html(scene["html"], height=680).data
+        + "</body></html>"
+    )
+    page = viz3d.write_html(wrapper, tmp_path / "embedded.html")
+    shot = tmp_path / "shot.png"
+    res = _chromium(tmp_path, f"--screenshot={shot}", page.as_uri())
+    assert shot.is_file(), res.stderr[-2000:]
+    shutil.copy(shot, Path("/tmp") / "gmm_grasp_viz3d_screenshot.png")  # for a human to look at
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    lo, hi = img.min(axis=2), img.max(axis=2)
+    white = (lo > 170) & (hi - lo < 25)  # the (white, shaded) arm; the sky is blue, the table brown
+    red = (img[..., 0] > 150) & (img[..., 1] < 70) & (img[..., 2] < 70)  # the cube
+    brown = (abs(img[..., 0] - 153) < 30) & (abs(img[..., 1] - 128) < 30) & (abs(img[..., 2] - 102) < 30)
+    assert white.sum() > 3000, white.sum()
+    assert red.sum() > 20, red.sum()
+    assert brown.sum() > 20_000, brown.sum()
+
+
+# ----------------------------------------------------------------------------- processes
+
+
+def test_close_kills_the_server_and_is_idempotent():
+    vis = viz3d.new_visualizer()
+    proc = vis.window.server_proc
+    assert proc.poll() is None
+    viz3d.close(vis)
+    assert proc.returncode is not None and not Path(f"/proc/{proc.pid}").exists()
+    viz3d.close(vis)
+
+
+def test_own_server_closed_when_building_fails(world, monkeypatch):
+    made = []
+    real = viz3d.new_visualizer
+
+    def spy():
+        made.append(real())
+        return made[-1]
+
+    monkeypatch.setattr(viz3d, "new_visualizer", spy)
+    with pytest.raises(p.error):
+        viz3d.scene_from_pybullet(world["client"], {"missing": 9999})
+    (vis,) = made
+    assert vis.window.server_proc is None and own_children("meshcat.servers.zmqserver") == []
+
+
+def test_no_meshcat_server_left_behind(scene, animated):
+    # runs last in this module: every visualizer above was closed
+    assert own_children("meshcat.servers.zmqserver") == []

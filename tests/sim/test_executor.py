@@ -1,0 +1,196 @@
+"""Tests for gmm_grasp.sim.executor: the vectorised kinematic executor, its inverse-kinematics
+helper, and its agreement with the physical executor (physics trials: a 60-trial check here, the
+300-trial check marked slow)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from gmm_grasp.data import load_table1, load_table2
+from gmm_grasp.robot import kinematics as kin
+from gmm_grasp.robot.gripper import PAD_HEIGHT
+from gmm_grasp.sim import executor as K
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.trial import TrialResult
+
+DEMOS = load_table1()
+NEW = load_table2()
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return Layout.from_demonstrations()
+
+
+@pytest.fixture(scope="module")
+def ex(layout):
+    return K.KinematicExecutor(layout)
+
+
+@pytest.fixture(scope="module")
+def world(layout):
+    from gmm_grasp.sim.world import GraspWorld
+
+    with GraspWorld(layout=layout) as w:
+        yield w
+
+
+# ----------------------------------------------------------------- capture geometry
+
+
+def test_capture_table_was_measured_at_the_demonstrations_tool_yaw():
+    yaw = np.degrees(kin.tool_yaw(DEMOS.joints))
+    rel = 0.0 - yaw.mean()
+    assert (rel + 45) % 90 - 45 == pytest.approx(K.DEFAULT_CAPTURE_RELATIVE_YAW_DEG, abs=0.1)
+
+
+# ----------------------------------------------------------------- the rule
+
+
+def test_demonstrations_succeed_and_30mm_off_fails(ex, layout):
+    q = DEMOS.joints
+    tcp = layout.tcp_position(q)
+    r = ex.run(q, tcp[:, :2])
+    assert r.success.all() and all(x is None for x in r.reason)
+    np.testing.assert_allclose(r.delta_d_mm, 0.0, atol=1e-9)
+    assert np.max(np.linalg.norm(r.observed_pixel - DEMOS.pixels, axis=1)) < 2.0
+    off = ex.run(q, tcp[:, :2] + [0.03, 0.0])
+    assert not off.success.any()
+    assert set(off.reason) <= {"missed", "collision"}
+    np.testing.assert_allclose(off.delta_d_mm, 30.0, atol=1e-9)
+    far = ex.run(q, tcp[:, :2] + [0.2, 0.0])
+    assert list(far.reason) == ["missed"] * 12
+
+
+def test_observed_pixel_is_the_block_top_point_below_the_tcp(ex, layout):
+    q = NEW.joints
+    r = ex.run(q, np.zeros((6, 2)) + [0.3, 0.0])
+    tcp = layout.tcp_position(q)
+    np.testing.assert_allclose(
+        r.observed_pixel, layout.camera.project(np.c_[tcp[:, :2], np.full(6, layout.block_top_z)])
+    )
+    np.testing.assert_allclose(r.delta_d_mm, 1000 * np.hypot(*(tcp[:, :2] - [0.3, 0.0]).T))
+
+
+def test_capture_radius_is_direction_dependent_and_periodic(ex):
+    d = K.DEFAULT_CAPTURE_DIRECTIONS_DEG
+    np.testing.assert_allclose(ex.capture_radius(d), K.DEFAULT_CAPTURE_RADIUS_MM)
+    np.testing.assert_allclose(ex.capture_radius(d + 360.0), K.DEFAULT_CAPTURE_RADIUS_MM)
+    np.testing.assert_allclose(
+        ex.capture_radius(357.5), 0.5 * (K.DEFAULT_CAPTURE_RADIUS_MM[-1] + K.DEFAULT_CAPTURE_RADIUS_MM[0])
+    )
+    assert 8 < K.DEFAULT_CAPTURE_RADIUS_MM.min() < 14 < 25 < K.DEFAULT_CAPTURE_RADIUS_MM.max() < 40
+    iso = K.KinematicExecutor(ex.layout, 12.0)
+    np.testing.assert_allclose(iso.capture_radius([0, 90, 200]), 12.0)
+    with pytest.raises(ValueError):
+        K.KinematicExecutor(ex.layout, [10.0, 12.0])
+
+
+def test_direction_is_measured_in_the_gripper_frame(ex, layout):
+    q = DEMOS.joints[9]
+    tcp = layout.tcp_position(q)
+    yaw = kin.tool_yaw(q)
+    for psi, r_mm in ((0.0, 15.0), (0.0, 17.0), (170.0, 30.0), (240.0, 12.0), (240.0, 10.0)):
+        a = yaw + np.radians(psi)
+        xy = tcp[:2] + r_mm / 1000 * np.array([np.cos(a), np.sin(a)])
+        res = ex.run(q[None], xy[None])
+        assert (res.direction_deg[0] - psi + 180) % 360 - 180 == pytest.approx(0.0, abs=1e-6)
+        assert res.success[0] == (r_mm < ex.capture_radius(psi))
+
+
+def test_height_rule(ex, layout):
+    q = DEMOS.joints[9]
+    xy = layout.tcp_position(q)[:2]
+    tip = layout.tcp_position(q)[2] - PAD_HEIGHT / 2
+
+    def at_tip(z):
+        q2 = kin.tcp_shifted(q, [0, 0, z - tip], layout.tcp_offset)
+        r = ex.run(q2[None], xy[None])
+        return r.success[0], r.reason[0]
+
+    assert at_tip(0.001) == (True, None)
+    assert at_tip(0.0001) == (False, "collision")
+    assert at_tip(layout.block_top_z - 0.003) == (True, None)
+    assert at_tip(layout.block_top_z - 0.001) == (False, "missed")
+
+
+def test_invalid_joint_vectors(ex, layout):
+    q = np.array([DEMOS.joints[0], np.full(6, np.nan), DEMOS.joints[0] + [0, 0, -1.5, 0, 0, 0]])
+    r = ex.run(q, np.broadcast_to(layout.tcp_position(DEMOS.joints[0])[:2], (3, 2)))
+    assert list(r.success) == [True, False, False]
+    assert list(r.reason) == [None, "physics error", "joint limit"]
+    assert np.isnan(r.delta_d_mm[1]) and np.all(np.isnan(r.observed_pixel[1]))
+    with pytest.raises(ValueError):
+        ex.run(np.zeros((2, 5)), np.zeros((2, 2)))
+
+
+def test_trial_returns_the_physical_result_type(ex, layout):
+    q = DEMOS.joints[4]
+    xy = layout.tcp_position(q)[:2]
+    t = ex.trial(q, xy)
+    assert isinstance(t, TrialResult) and t.success and t.reason is None
+    assert t.block_pose_final[0][2] == pytest.approx(layout.block_centre_z + 0.08)
+    f = ex.trial(q, xy + [0.05, 0])
+    assert not f.success and f.reason == "collision" and f.delta_d_mm == pytest.approx(50.0)
+    with pytest.raises(AttributeError):  # dataclasses.FrozenInstanceError
+        t.success = False
+
+
+def test_other_block_yaw_warns(ex, layout):
+    q = DEMOS.joints[:2]
+    xy = layout.tcp_position(q)[:, :2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ex.run(q, xy, block_yaw=[0.0, np.pi / 2])  # a square: 90 deg is the same block
+    with pytest.warns(UserWarning, match="relative to"):
+        ex.run(q, xy, block_yaw=[0.3, 0.0])
+
+
+@pytest.mark.filterwarnings("ignore:.*relative to the fingers:UserWarning")
+def test_vectorised_speed(ex, layout):
+    rng = np.random.default_rng(0)
+    n = 100_000
+    q = DEMOS.joints[rng.integers(12, size=n)] + rng.normal(0, 0.01, (n, 6))
+    xy = layout.tcp_position(q)[:, :2] + rng.normal(0, 0.01, (n, 2))
+    t = time.perf_counter()
+    r = ex.run(q, xy)
+    dt = time.perf_counter() - t
+    assert len(r) == n and 0.2 < r.success_rate < 0.99
+    assert dt < 5.0  # benchmarks/bench_sim.py reports the rate (>= 100k trials/s expected)
+
+
+# ----------------------------------------------------------------- against the physics
+
+
+def test_physical_and_kinematic_agree_on_60_boundary_trials(world):
+    from gmm_grasp.sim.validation import compare_executors
+
+    out = compare_executors(world, 60, seed=123)
+    assert 0.25 < out["physical"].mean() < 0.75  # drawn around the boundary
+    assert out["agreement"] >= 0.90, out["agreement"]
+
+
+def test_a_wrong_capture_radius_would_be_caught(world):
+    """The agreement check has power: an executor with half the capture radius disagrees."""
+    from gmm_grasp.sim.validation import compare_executors
+
+    half = K.KinematicExecutor(
+        world.layout, K.DEFAULT_CAPTURE_RADIUS_MM / 2, capture_directions_deg=K.DEFAULT_CAPTURE_DIRECTIONS_DEG
+    )
+    out = compare_executors(world, 30, seed=7, executor=half)
+    # trials are drawn up to 2 x half-radius = the true radius: nearly all succeed physically,
+    # but the wrong rule calls half of them failures
+    assert out["agreement"] < 0.8
+
+
+@pytest.mark.slow
+def test_physical_and_kinematic_agree_on_300_boundary_trials(world):
+    from gmm_grasp.sim.validation import compare_executors
+
+    out = compare_executors(world, 300, seed=2024)
+    assert 0.35 < out["physical"].mean() < 0.65
+    assert out["agreement"] >= 0.95, out["agreement"]

@@ -1,0 +1,377 @@
+"""Tests for gmm_grasp.sim.world: the physical pybullet grasp trial.
+
+Physics trials cost ~0.1 s each; the module shares one world where it can. The 1000-trial
+memory test is marked slow.
+"""
+
+from __future__ import annotations
+
+import resource
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from gmm_grasp.data import load_table1
+from gmm_grasp.robot import assets as ra
+from gmm_grasp.robot import gripper as G
+from gmm_grasp.robot.kinematics import tcp_shifted, ur3_fk
+from gmm_grasp.sim import world as W
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.trial import TrialResult
+
+DEMOS = load_table1()
+
+
+@pytest.fixture(scope="module")
+def world():
+    with W.GraspWorld(seed=0) as w:
+        yield w
+
+
+def _tcp(world, q):
+    return world.layout.tcp_position(q)
+
+
+def _place_under(world, q, offset=(0.0, 0.0)):
+    world.place_cube(_tcp(world, q)[:2] + np.asarray(offset))
+
+
+# ----------------------------------------------------------------- scene
+
+
+def test_world_frame_is_the_ur_base_frame(world):
+    q = DEMOS.joints[4]
+    world.set_visual_state(q, 0.0, [0.5, 0.3, 0.015, 0, 0, 0, 1])
+    flange = ra.pose_matrix(
+        *p.getLinkState(
+            world.robot, world.flange_link, computeForwardKinematics=True, physicsClientId=world.client
+        )[4:6]
+    )
+    np.testing.assert_allclose(flange, ur3_fk(q), atol=1e-6)
+    np.testing.assert_allclose(world.tcp_pose()[:3, 3], world.layout.tcp_position(q), atol=1e-6)
+    base = ra.link_index(world.robot, ra.UR_BASE_LINK, world.client)
+    st = p.getLinkState(world.robot, base, computeForwardKinematics=True, physicsClientId=world.client)
+    np.testing.assert_allclose(ra.pose_matrix(st[4], st[5]), np.eye(4), atol=1e-9)
+
+
+def test_table_top_at_zero_covers_work_area_and_block_rests(world):
+    lo, hi = p.getAABB(world.table, physicsClientId=world.client)
+    assert hi[2] == pytest.approx(world.layout.table_top_z, abs=1e-6)
+    assert lo[0] <= 0.15 and hi[0] >= 0.5 and lo[1] <= -0.3 and hi[1] >= 0.2
+    world.place_cube([0.33, -0.02], yaw=0.3)
+    pos, orn = world.block_pose()
+    np.testing.assert_allclose(pos[:2], [0.33, -0.02], atol=2e-4)
+    assert pos[2] == pytest.approx(world.layout.block_centre_z, abs=5e-4)
+    assert p.getEulerFromQuaternion(orn)[2] == pytest.approx(0.3, abs=1e-3)
+    lo, hi = p.getAABB(world.block, physicsClientId=world.client)
+    assert hi[2] - lo[2] == pytest.approx(world.layout.block.edge, abs=2e-3)  # AABB margin
+    dyn = p.getDynamicsInfo(world.block, -1, physicsClientId=world.client)
+    assert dyn[0] == pytest.approx(world.layout.block.mass)
+    assert dyn[1] == pytest.approx(world.layout.block.friction)
+
+
+def test_home_pose_is_documented_and_invisible_to_the_camera(world):
+    T = ur3_fk(W.HOME_Q)
+    np.testing.assert_allclose(world.layout.tcp_position(W.HOME_Q), W.HOME_TCP, atol=2e-4)
+    np.testing.assert_allclose(W._home_q(), W.HOME_Q, atol=1e-4)
+    assert T[2, 2] < -0.9999  # tool pointing down
+    world.place_cube([0.31, -0.05])
+    np.testing.assert_allclose(world.arm_q(), W.HOME_Q, atol=1e-3)
+    np.testing.assert_allclose(world.gripper_q(), 0.0, atol=1e-4)  # open
+    img_home = world.render()
+    # the same scene with the arm folded upright over its base, outside the field of view
+    pos, orn = world.block_pose()
+    world.set_visual_state([0, -np.pi / 2, 0, -np.pi / 2, 0, 0], 0.0, [*pos, *orn])
+    img_away = world.render()
+    assert img_home.shape == (1200, 1600, 3) and img_home.dtype == np.uint8
+    assert np.array_equal(img_home, img_away)
+
+
+def test_render_shows_the_block_where_the_camera_projects_it(world):
+    x, y = 0.33, -0.10
+    world.place_cube([x, y])
+    img = world.render().astype(int)
+    red = (img[..., 0] > 120) & (img[..., 1] < 60) & (img[..., 2] < 60)
+    cam, e, top = world.layout.camera, world.layout.block.edge, world.layout.block_top_z
+
+    def is_red(pts):
+        uv = np.rint(cam.project(np.asarray(pts))).astype(int)
+        return red[uv[:, 1], uv[:, 0]]
+
+    k = 0.4 * e
+    assert is_red([[x + dx, y + dy, top] for dx in (-k, 0, k) for dy in (-k, 0, k)]).all()
+    f = 1.5 * e
+    assert not is_red([[x + dx, y + dy, 0.0] for dx, dy in ((-f, 0), (f, 0), (0, -f), (0, f))]).any()
+
+
+def test_composited_render_equals_the_full_render(world):
+    q = DEMOS.joints[3]
+    world.place_cube(world.layout.tcp_position(q)[:2] + [0.005, 0.0], yaw=0.4)
+    world.set_visual_state(q, 0.01, np.r_[world.block_pose()[0], world.block_pose()[1]])  # arm in view
+    fast = world.render()
+    full = world.render(composite=False)
+    assert np.array_equal(fast, full)
+    assert (fast != world._background[0]).any(axis=2).sum() > 20000  # block and gripper are in it
+    # the table's visual is restored after a composited render
+    rgba = p.getVisualShapeData(world.table, physicsClientId=world.client)[0][7]
+    assert rgba[3] == 1.0
+
+
+def test_gripper_geometry_matches_the_documented_numbers(world):
+    """Rays from the TCP outwards hit each pad's face at the open/closed radius, only within
+    the pad's height, and the TCP is layout.tcp_offset from the flange."""
+    q = DEMOS.joints[9]
+    assert G.GRIPPER_URDF.is_file()
+    for travel, radius in ((0.0, G.FINGER_OPEN_RADIUS), (G.FINGER_STROKE, G.FINGER_CLOSED_RADIUS)):
+        world.set_visual_state(q, travel, [0.6, 0.4, 0.015, 0, 0, 0, 1])
+        T = ur3_fk(q)
+        tcp = world.layout.tcp_position(q)
+        np.testing.assert_allclose(world.tcp_pose()[:3, 3], tcp, atol=1e-6)
+        for k in range(3):
+            a = np.radians(120 * k)
+            u = T[:3, 0] * np.cos(a) + T[:3, 1] * np.sin(a)
+            if travel == 0:
+                start = tcp
+            else:  # closed pads overlap on the axis; start the ray inside the pad's own face
+                start = tcp + u * (radius - 1e-3)
+            hit = p.rayTest(start.tolist(), (tcp + 0.1 * u).tolist(), physicsClientId=world.client)[0]
+            assert hit[0] == world.robot and hit[1] == world.finger_joints[k]
+            dist = np.dot(np.array(hit[3]) - tcp, u)
+            if travel == 0:
+                assert dist == pytest.approx(radius, abs=2e-4)
+            # below the pad (beyond the fingertip) the ray passes
+            below = tcp + T[:3, 2] * (G.PAD_HEIGHT / 2 + 0.002)
+            miss = p.rayTest(below.tolist(), (below + 0.1 * u).tolist(), physicsClientId=world.client)[0]
+            assert miss[0] == -1
+    # the open span leaves room around the block; the closed span is smaller than the block
+    edge = world.layout.block.edge
+    assert 2 * G.FINGER_OPEN_RADIUS > 1.6 * edge
+    assert 2 * G.FINGER_CLOSED_RADIUS < edge
+
+
+def test_bigger_block_layout_moves_the_gripper_tcp():
+    from gmm_grasp.cell import BlockSpec, CellSetup
+
+    layout = Layout.from_demonstrations(setup=CellSetup(block=BlockSpec(edge=0.04)))
+    with W.GraspWorld(layout=layout) as w:
+        q = DEMOS.joints[9]
+        w.set_visual_state(q, 0.0, [0.6, 0.4, 0.02, 0, 0, 0, 1])
+        np.testing.assert_allclose(w.tcp_pose()[:3, 3], layout.tcp_position(q), atol=1e-6)
+
+
+# ----------------------------------------------------------------- trials
+
+
+@pytest.mark.parametrize("i", range(12))
+def test_each_demonstration_grasps_its_block_and_misses_it_30mm_away(world, i):
+    q = DEMOS.joints[i]
+    _place_under(world, q)
+    r = world.grasp(q)
+    assert isinstance(r, TrialResult)
+    assert r.success and r.reason is None, r
+    assert r.delta_d_mm == pytest.approx(0.0, abs=1e-6)
+    assert r.lift_mm > 1000 * W.SUCCESS_LIFT
+    assert r.block_pose_final[0][2] > world.layout.block_centre_z + W.SUCCESS_LIFT
+    # the camera convention of the tables: the block-top point below the TCP
+    assert np.linalg.norm(r.observed_pixel - DEMOS.pixels[i]) < 2.0
+    _place_under(world, q, (0.030, 0.0))
+    r = world.grasp(q)
+    assert not r.success and r.reason in {"missed", "collision"}, r
+    assert r.delta_d_mm == pytest.approx(30.0, abs=1e-6)
+    assert r.block_pose_final[0][2] < world.layout.block_centre_z + 0.01
+
+
+def test_trial_moves_physically_and_records_phases(world):
+    world.record = True
+    try:
+        q = DEMOS.joints[2]
+        _place_under(world, q, (0.004, -0.003))
+        r = world.grasp(q)
+    finally:
+        world.record = False
+    tr = r.trajectory
+    assert r.success and tr is not None
+    T = len(tr.t)
+    assert tr.arm_q.shape == (T, 6) and tr.gripper_q.shape == (T, 3) and tr.block_pose.shape == (T, 7)
+    assert list(tr.phases) == ["approach", "descend", "close", "lift", "hold"]
+    starts = [a for a, _ in tr.phases.values()]
+    assert starts == sorted(starts) and tr.phases["hold"][1] == pytest.approx(tr.t[-1])
+    assert r.sim_time_s == pytest.approx(tr.t[-1])
+    # no teleporting: joint speeds stay within the limits used (plus tracking slack)
+    dq = np.abs(np.diff(tr.arm_q, axis=0)) / world.time_step
+    assert np.all(dq.max(axis=0) < 1.25 * W.ARM_MAX_SPEED)
+    assert np.max(np.linalg.norm(np.diff(tr.block_pose[:, :3], axis=0), axis=1)) < 0.01
+    # the arm reaches the grasp pose before the gripper closes
+    k = np.searchsorted(tr.t, tr.phases["close"][0])
+    np.testing.assert_allclose(tr.arm_q[k], q, atol=3e-3)
+    # the block rises with the gripper during the lift, and not before
+    k_lift = np.searchsorted(tr.t, tr.phases["lift"][0])
+    assert np.all(tr.block_pose[:k_lift, 2] < world.layout.block_centre_z + 0.003)
+    assert tr.block_pose[-1, 2] > world.layout.block_centre_z + 0.07
+    # the fingers stay coupled while squeezing the block
+    assert np.max(np.ptp(tr.gripper_q, axis=1)) < 5e-4
+
+
+def test_fingers_move_together_and_close_fully_on_nothing(world):
+    world.record = True
+    try:
+        q = DEMOS.joints[9]
+        world.place_cube([0.60, 0.35])  # far from the gripper
+        r = world.grasp(q)
+    finally:
+        world.record = False
+    assert not r.success and r.reason == "missed"
+    g = r.trajectory.gripper_q
+    assert np.max(np.ptp(g, axis=1)) < 1e-4  # coupled: equal travel at every step
+    a, b = r.trajectory.phases["close"]
+    closing = (r.trajectory.t > a) & (r.trajectory.t < b)
+    assert np.ptp(g[closing, 0]) > 0.9 * G.FINGER_STROKE  # they did move
+    np.testing.assert_allclose(g[-1], G.FINGER_STROKE, atol=2e-4)  # closed span reached
+    # the travel is limited by the gripper motor's speed
+    v = np.diff(g[:, 0]) / world.time_step
+    assert v.max() < 1.05 * G.GRIPPER_SPEED
+
+
+def test_one_motor_drives_three_fingers(world):
+    c = world.client
+    followers = world.finger_joints[1:]
+    gears = [
+        p.getConstraintInfo(p.getConstraintUniqueId(k, physicsClientId=c), physicsClientId=c)
+        for k in range(p.getNumConstraints(physicsClientId=c))
+    ]
+    assert sorted(g[3] for g in gears if g[4] == p.JOINT_GEAR) == sorted(followers)
+    assert all(g[1] == world.finger_joints[0] for g in gears if g[4] == p.JOINT_GEAR)
+
+
+def test_collision_when_a_finger_lands_on_the_block(world):
+    q = DEMOS.joints[9]
+    T = ur3_fk(q)
+    _place_under(world, q, 0.024 * T[:2, 0] / np.linalg.norm(T[:2, 0]))  # below finger 0
+    r = world.grasp(q)
+    assert not r.success and r.reason == "collision"
+
+
+def test_grasp_height_too_high_misses_and_too_low_hits_the_table(world):
+    q = DEMOS.joints[9]
+    _place_under(world, q)
+    r = world.grasp(tcp_shifted(q, [0, 0, 0.030], world.layout.tcp_offset))  # pads above the block
+    assert not r.success and r.reason == "missed"
+    _place_under(world, q)
+    r = world.grasp(tcp_shifted(q, [0, 0, -0.010], world.layout.tcp_offset))
+    assert not r.success and r.reason == "collision"
+
+
+def test_blow_ups_are_failed_trials_not_exceptions(world):
+    q = DEMOS.joints[0]
+    _place_under(world, q)
+    r = world.grasp(np.full(6, np.nan))
+    assert not r.success and r.reason == "physics error" and np.isnan(r.delta_d_mm)
+    assert np.all(np.isnan(r.observed_pixel))
+    _place_under(world, q)
+    beyond = q.copy()
+    beyond[2] = -3.5  # elbow beyond -pi
+    r = world.grasp(beyond)
+    assert not r.success and r.reason == "joint limit"
+    # a real blow-up mid-trial: a block shot off the table
+    _place_under(world, q)
+    p.resetBaseVelocity(world.block, [80.0, 0, 0], [0, 0, 0], physicsClientId=world.client)
+    r = world.grasp(q)
+    assert not r.success and r.reason == "physics error"
+    # the world recovers
+    _place_under(world, q)
+    assert world.grasp(q).success
+
+
+def test_nan_state_is_caught_and_the_world_rebuilt(world):
+    q = DEMOS.joints[1]
+    _place_under(world, q)
+    p.resetBaseVelocity(world.block, [np.nan, 0, 0], [0, 0, 0], physicsClientId=world.client)
+    r = world.grasp(q)
+    assert not r.success and r.reason == "physics error"
+    _place_under(world, q)
+    assert world.grasp(q).success
+
+
+def test_grasp_needs_place_cube_first(world):
+    q = DEMOS.joints[0]
+    _place_under(world, q)
+    world.grasp(q)
+    with pytest.raises(RuntimeError, match="place_cube"):
+        world.grasp(q)
+    world.set_visual_state(q, 0.0, [0.3, -0.1, 0.015, 0, 0, 0, 1])
+    with pytest.raises(RuntimeError, match="place_cube"):
+        world.grasp(q)
+    with pytest.raises(ValueError):
+        world.place_cube([5.0, 0.0])
+
+
+def test_set_visual_state_sets_joints_and_block(world):
+    q = DEMOS.joints[6]
+    world.set_visual_state(q, [0.01, 0.01, 0.01], [0.3, -0.1, 0.05, 0, 0, 0, 1])
+    np.testing.assert_allclose(world.arm_q(), q, atol=1e-12)
+    np.testing.assert_allclose(world.gripper_q(), 0.01, atol=1e-12)
+    np.testing.assert_allclose(world.block_pose()[0], [0.3, -0.1, 0.05], atol=1e-12)
+
+
+def test_same_seed_same_trial_same_result_and_no_state_leaks(world):
+    q = DEMOS.joints[3]
+    off = (0.012, 0.005)
+
+    def trial(w, q=q, off=off):
+        _place_under(w, q, off)
+        r = w.grasp(q)
+        return r.success, r.reason, tuple(r.block_pose_final[0]), tuple(r.block_pose_final[1])
+
+    first = trial(world)
+    trial(world, DEMOS.joints[5], (0.03, 0.0))  # a collision in between
+    again = trial(world)
+    trial(world, DEMOS.joints[7], (0.0, 0.0))
+    with W.GraspWorld(seed=0) as fresh:
+        other = trial(fresh)
+    assert first == again == other  # bit for bit
+
+
+def test_closed_world_raises():
+    w = W.GraspWorld()
+    client = w.client
+    with w:
+        pass
+    assert w.closed
+    with pytest.raises(W.WorldClosedError):
+        w.place_cube([0.3, -0.1])
+    with pytest.raises(W.WorldClosedError):
+        w.render()
+    with pytest.raises(W.WorldClosedError):
+        _ = w.client
+    assert not p.isConnected(client)
+    w.close()  # idempotent
+
+
+# ----------------------------------------------------------------- slow
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * resource.getpagesize() / 2**20
+
+
+@pytest.mark.slow
+def test_1000_trials_do_not_leak_memory():
+    with W.GraspWorld() as w:
+        # the cheapest real trial: straight below home, so the approach is a short vertical move
+        home_z = w.layout.tcp_position(W.HOME_Q)[2]
+        q = tcp_shifted(W.HOME_Q, [0, 0, w.layout.block_centre_z - home_z], w.layout.tcp_offset)
+        xy = w.layout.tcp_position(q)[:2]
+        for _ in range(50):  # warm-up: allocator pools, lazy imports
+            w.place_cube(xy)
+            w.grasp(q)
+        before = _rss_mb()
+        ok = 0
+        for _ in range(1000):
+            w.place_cube(xy)
+            ok += w.grasp(q).success
+        grown = _rss_mb() - before
+    assert ok == 1000
+    assert grown < 50.0, f"RSS grew by {grown:.1f} MB over 1000 trials"
