@@ -15,16 +15,20 @@ wrist 1, wrist 2, wrist 3); Δd in mm. See ``data/README.md`` for provenance.
 
 Every loader returns a :class:`SampleSet`; a malformed file raises :class:`DataError`, a
 ``ValueError`` that names the file, the 1-based line and the reason, e.g.
-``data/table1.csv, line 4: pixel_x 'abc' is not a number``.
+``data/table1.csv, line 4: pixel_x 'abc' is not a number``. What is read at all is bounded
+(:data:`MAX_FILE_BYTES`, :data:`MAX_CELL_CHARS`, regular files only); see :func:`load_samples`.
 """
 
 from __future__ import annotations
 
+import array
 import csv
 import io
 import math
 import os
 import re
+import stat
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +45,8 @@ __all__ = [
     "DATA_DIR",
     "TABLE1_PATH",
     "TABLE2_PATH",
+    "MAX_FILE_BYTES",
+    "MAX_CELL_CHARS",
     "DataError",
     "SampleSet",
     "load_samples",
@@ -61,6 +67,29 @@ TABLE2_COLUMNS: tuple[str, ...] = ("sample", *PIXEL_NAMES, "delta_d_mm", *JOINT_
 DATA_DIR: Path = Path(__file__).resolve().parent.parent / "data"
 TABLE1_PATH: Path = DATA_DIR / "table1.csv"
 TABLE2_PATH: Path = DATA_DIR / "table2.csv"
+
+MAX_FILE_BYTES: int = 1 << 20
+"""Largest sample table read, in bytes (1 MiB).
+
+The paper's tables are 657 and 398 bytes; 1 MiB leaves room for over ten thousand rows of the
+same layout, so no real sample set comes near it, while what the loader holds in memory (the
+bytes, the decoded text and the csv reader's buffer, about 5x the file, plus 8 bytes a number
+and a few dozen a row for the values read) stays within tens of MiB. A larger file is refused
+from its size, before any of it is read."""
+
+MAX_CELL_CHARS: int = 100
+"""Longest cell read, in characters (after stripping surrounding spaces).
+
+The longest shortest-round-trip repr of a float64 is 24 characters
+(``-1.2345678901234567e-308``) and the paper prints at most 4 significant digits, so a longer
+cell is damage. The limit also keeps every cell far below Python's 4300-digit limit for
+``int()`` of a string (which would otherwise raise a bare ``ValueError`` for a long sample
+number) and keeps error messages short."""
+
+# How much of an over-long header name or cell an error message quotes, and how many unknown
+# column names it lists.
+_QUOTE_CHARS = 40
+_LIST_NAMES = 5
 
 # Any |angle| above one full turn in either direction cannot come from a UR controller
 # reading in rad; the usual cause is a column typed in degrees.
@@ -256,6 +285,13 @@ def load_samples(path: str | os.PathLike[str], *, with_delta_d: bool) -> SampleS
     each further line is one sample. The file is UTF-8 (a byte-order mark is accepted),
     comma-separated, and may end with blank lines.
 
+    Limits: ``path`` must name a regular file (a symbolic link to one is followed); a
+    directory, FIFO, socket or device is refused without being opened for reading, so a FIFO
+    cannot block the call. The file may hold at most :data:`MAX_FILE_BYTES` bytes (1 MiB; the
+    paper's tables are under 1 kB), checked from its size before it is read, and each cell at
+    most :data:`MAX_CELL_CHARS` characters (100; a float64 needs at most 24). Rows are
+    validated as they are read, so memory stays a small multiple of the (capped) file size.
+
     Parameters
     ----------
     path : path-like
@@ -272,80 +308,153 @@ def load_samples(path: str | os.PathLike[str], *, with_delta_d: bool) -> SampleS
     Raises
     ------
     FileNotFoundError
-        The file does not exist.
+        The file does not exist (``PermissionError`` and other ``OSError`` likewise pass
+        through: nothing in the file is at fault).
     DataError
         With the file, the 1-based line (None for whole-file problems) and the reason, when:
-        the file is empty or has no data rows; a column is missing, unknown or duplicated;
-        a row is short or long, or blank before the last data row; a cell is empty, not a
-        plain decimal number, NaN or infinite; a sample number is not a positive integer or
-        repeats an earlier one; a joint angle lies outside [-2π, 2π] rad; a pixel lies
-        outside the 1600x1200 sensor (0 <= x < 1600, 0 <= y < 1200); Δd is negative.
+        the path is not a regular file; the file is larger than :data:`MAX_FILE_BYTES`; it is
+        not valid UTF-8 or not well-formed CSV; it is empty or has no data rows; a column is
+        missing, unknown or duplicated; a row is short or long, or blank before the last data
+        row; a cell is empty, longer than :data:`MAX_CELL_CHARS`, not a plain decimal number,
+        NaN or infinite; a sample number is not a positive integer or repeats an earlier one;
+        a joint angle lies outside [-2π, 2π] rad; a pixel lies outside the 1600x1200 sensor
+        (0 <= x < 1600, 0 <= y < 1200); Δd is negative. The first problem in file order is
+        reported.
     """
     path = Path(path)
-    raw = path.read_bytes()  # FileNotFoundError already names the path
+    raw = _read_capped(path)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise DataError(path, line, f"not valid UTF-8 (byte {raw[exc.start]:#04x})") from None
+    del raw
 
-    rows = _read_rows(path, text)
-    while rows and _is_blank(rows[-1][1]):
-        rows.pop()
-    if not rows:
-        raise DataError(path, None, "file is empty (expected a header row and data rows)")
-
-    header_line, header = rows[0]
-    if _is_blank(header):
-        raise DataError(path, header_line, "blank line where the header row was expected")
     expected = TABLE2_COLUMNS if with_delta_d else TABLE1_COLUMNS
-    names = _check_header(path, header_line, header, expected, with_delta_d)
-    if len(rows) == 1:
-        raise DataError(path, None, "header row but no data rows")
-
-    n = len(rows) - 1
-    values = {name: np.empty(n, dtype=np.int64 if name == "sample" else float) for name in names}
+    names: list[str] | None = None
+    values: dict[str, array.array] = {}  # 8 bytes a number, not a Python object each
     first_seen: dict[int, int] = {}
-    for i, (line, cells) in enumerate(rows[1:]):
+    # Blank rows are only counted, not kept (a capped file can still hold a million of them);
+    # this is the first line of the current run of blank rows, an error only if a row follows.
+    blank_since: int | None = None
+    for line, cells in _rows(path, text):
         if _is_blank(cells):
-            raise DataError(path, line, "blank line inside the table (only trailing blank lines are allowed)")
+            if blank_since is None:
+                blank_since = line
+            continue
+        if names is None:
+            if blank_since is not None:
+                raise DataError(path, blank_since, "blank line where the header row was expected")
+            names = _check_header(path, line, cells, expected, with_delta_d)
+            values = {name: array.array("q" if name == "sample" else "d") for name in names}
+            continue
+        if blank_since is not None:
+            raise DataError(
+                path, blank_since, "blank line inside the table (only trailing blank lines are allowed)"
+            )
         if len(cells) != len(names):
             size = "short" if len(cells) < len(names) else "long"
             raise DataError(
                 path, line, f"row too {size}: {len(cells)} cells, but the header has {len(names)}"
             )
         for name, cell in zip(names, cells):
-            values[name][i] = _parse_cell(path, line, name, cell.strip())
-        number = int(values["sample"][i])
+            values[name].append(_parse_cell(path, line, name, cell.strip()))
+        number = int(values["sample"][-1])
         if number in first_seen:
             raise DataError(
                 path, line, f"duplicate sample number {number} (already on line {first_seen[number]})"
             )
         first_seen[number] = line
+    if names is None:
+        raise DataError(path, None, "file is empty (expected a header row and data rows)")
+    if not first_seen:
+        raise DataError(path, None, "header row but no data rows")
 
+    columns = {name: np.array(v, dtype=np.int64 if name == "sample" else float) for name, v in values.items()}
     return SampleSet(
-        sample=values["sample"],
-        pixels=np.column_stack([values[c] for c in PIXEL_NAMES]),
-        joints=np.column_stack([values[c] for c in JOINT_NAMES]),
-        delta_d_mm=values["delta_d_mm"] if with_delta_d else None,
+        sample=columns["sample"],
+        pixels=np.column_stack([columns[c] for c in PIXEL_NAMES]),
+        joints=np.column_stack([columns[c] for c in JOINT_NAMES]),
+        delta_d_mm=columns["delta_d_mm"] if with_delta_d else None,
         source=path,
     )
 
 
-def _read_rows(path: Path, text: str) -> list[tuple[int, list[str]]]:
-    """Rows of the CSV, each with the 1-based line on which it starts."""
+def _read_capped(path: Path) -> bytes:
+    """The bytes of ``path``, after checking that it is a regular file of at most MAX_FILE_BYTES.
+
+    The checks come from ``os.stat`` before the file is opened, so a FIFO (whose open() would
+    wait for a writer) or a device such as /dev/zero (which never ends) is refused unopened.
+    They are repeated on the open descriptor, which is opened non-blocking, in case the path
+    was replaced in between; and at most MAX_FILE_BYTES + 1 bytes are ever read, in case the
+    file grew.
+    """
+    _check_file(path, os.stat(path))  # FileNotFoundError / PermissionError name the path
+    flags = (
+        os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+    )
+    fd = os.open(path, flags)
+    try:
+        _check_file(path, os.fstat(fd))
+        chunks: list[bytes] = []
+        remaining = MAX_FILE_BYTES + 1
+        while remaining > 0:
+            chunk = os.read(fd, remaining)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            remaining -= len(chunk)
+    finally:
+        os.close(fd)
+    raw = b"".join(chunks)
+    if len(raw) > MAX_FILE_BYTES:
+        raise DataError(
+            path, None, f"file grew past the {MAX_FILE_BYTES}-byte limit for a sample table while read"
+        )
+    return raw
+
+
+_FILE_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+)
+
+
+def _check_file(path: Path, st: os.stat_result) -> None:
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for is_kind, k in _FILE_KINDS if is_kind(st.st_mode)), "a special file")
+        raise DataError(path, None, f"not a regular file but {kind}; a sample table must be a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise DataError(
+            path,
+            None,
+            f"file is {st.st_size} bytes, more than the {MAX_FILE_BYTES}-byte limit for a sample table "
+            "(the paper's tables are under 1 kB): wrong file?",
+        )
+
+
+def _rows(path: Path, text: str) -> Iterator[tuple[int, list[str]]]:
+    """Rows of the CSV, one at a time, each with the 1-based line on which it starts."""
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-    rows: list[tuple[int, list[str]]] = []
     end = 0
     try:
         for cells in reader:
             # line_num counts physical lines consumed so far; a quoted cell may span lines,
             # so the row starts just after where the previous one ended.
-            rows.append((end + 1, cells))
+            yield end + 1, cells
             end = reader.line_num
     except csv.Error as exc:
         raise DataError(path, reader.line_num or 1, f"malformed CSV: {exc}") from None
-    return rows
+
+
+def _quote(s: str) -> str:
+    """repr(s), shortened for a message when s is long."""
+    if len(s) <= _QUOTE_CHARS:
+        return repr(s)
+    return f"{s[:_QUOTE_CHARS]!r}... ({len(s)} characters)"
 
 
 def _is_blank(cells: list[str]) -> bool:
@@ -359,7 +468,7 @@ def _check_header(
     seen: set[str] = set()
     for name in names:
         if name in seen:
-            raise DataError(path, line, f"duplicated column {name!r} in the header")
+            raise DataError(path, line, f"duplicated column {_quote(name)} in the header")
         seen.add(name)
     missing = [c for c in expected if c not in seen]
     unknown = [c for c in names if c not in expected]
@@ -367,7 +476,10 @@ def _check_header(
     if missing:
         problems.append("missing column(s) " + ", ".join(map(repr, missing)))
     if unknown:
-        msg = "unknown column(s) " + ", ".join(map(repr, unknown))
+        shown = ", ".join(map(_quote, unknown[:_LIST_NAMES]))
+        if len(unknown) > _LIST_NAMES:
+            shown += f" and {len(unknown) - _LIST_NAMES} more"
+        msg = "unknown column(s) " + shown
         if "delta_d_mm" in unknown and not with_delta_d:
             msg += " (delta_d_mm belongs to Table 2 files: use load_table2 or with_delta_d=True)"
         problems.append(msg)
@@ -379,6 +491,15 @@ def _check_header(
 def _parse_cell(path: Path, line: int, name: str, cell: str) -> int | float:
     if not cell:
         raise DataError(path, line, f"{name} is empty")
+    if len(cell) > MAX_CELL_CHARS:
+        # Checked before any conversion: int() refuses more than 4300 digits with a bare
+        # ValueError, and float() accepts any length although no number here needs 25 characters.
+        raise DataError(
+            path,
+            line,
+            f"{name} is {len(cell)} characters long ({cell[:_QUOTE_CHARS]!r}...), more than the "
+            f"{MAX_CELL_CHARS} allowed for a cell: damaged file?",
+        )
     if name == "sample":
         # Sample numbers identify rows of the paper; "1.5" or "-2" means a damaged file,
         # so they are refused rather than rounded or abs()-ed.

@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import errno
 import math
+import os
 import pickle
 import re
+import socket
+import threading
+import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -444,6 +450,246 @@ def test_missing_file_raises_file_not_found(tmp_path):
 def test_with_delta_d_is_keyword_only(tmp_path):
     with pytest.raises(TypeError):
         load_samples(write(tmp_path, VALID1), False)  # type: ignore[misc]
+
+
+# --------------------------------------------------------------------------- what is read at all
+#
+# The loader refuses, before reading anything large: a file above data.MAX_FILE_BYTES, anything
+# that is not a regular file (a FIFO would block open() forever, /dev/zero would never end), and
+# cells longer than data.MAX_CELL_CHARS (int() refuses more than 4300 digits with a bare
+# ValueError). Every refusal is a DataError in the file/line/reason form.
+
+# Upper bound on a DataError's reason: a refusal quotes at most a short piece of the offending cell.
+_REASON_CHARS = 300
+
+
+def _call_with_deadline(fn, seconds=10.0):
+    """Run fn() in a daemon thread for at most ``seconds``; return the thread and its outcome.
+
+    ``outcome`` holds ``"value"`` or ``"error"`` once fn() has ended; the thread is still alive if
+    it has not. A loader that opens a FIFO for reading blocks until a writer appears; the deadline
+    turns that regression into a failure instead of a hung test run.
+    """
+    outcome = {}
+
+    def target():
+        try:
+            outcome["value"] = fn()
+        except BaseException as exc:  # handed back to the test thread
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    return thread, outcome
+
+
+def _refusal(path, **kwargs):
+    with pytest.raises(DataError) as info:
+        load_samples(path, with_delta_d=kwargs.get("with_delta_d", False))
+    e = info.value
+    assert e.path == Path(path)
+    assert len(e.reason) < _REASON_CHARS, e.reason[:_REASON_CHARS]
+    return e
+
+
+def test_size_cap_constant_is_generous_for_a_table():
+    # Table 1 is well under 1 kB; the cap leaves three orders of magnitude for longer sample sets.
+    assert data.MAX_FILE_BYTES == 1 << 20
+    assert data.TABLE1_PATH.stat().st_size * 1000 < data.MAX_FILE_BYTES
+    # The longest shortest-round-trip repr of a double is 24 characters ('-1.2345678901234567e-308');
+    # the cell cap must leave room for it and stay far below int()'s 4300-digit limit.
+    assert 24 <= data.MAX_CELL_CHARS < 4300
+
+
+def test_file_at_the_cap_loads(tmp_path):
+    # Trailing blank lines are allowed, so padding a valid table to exactly the cap is valid.
+    text = VALID1 + "\n" * (data.MAX_FILE_BYTES - len(VALID1))
+    path = write(tmp_path, text)
+    assert path.stat().st_size == data.MAX_FILE_BYTES
+    assert load_samples(path, with_delta_d=False).sample.tolist() == [1, 2, 3]
+
+
+def test_file_above_the_cap_is_refused_before_reading(tmp_path):
+    # A sparse 256 MiB file costs no disk; the old loader read it whole (and decoded it) before
+    # refusing it. The refusal must come from its size, without reading it.
+    path = tmp_path / "huge.csv"
+    with open(path, "wb") as f:
+        f.write(VALID1.encode())
+        f.truncate(256 << 20)
+    tracemalloc.start()
+    try:
+        e = _refusal(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert e.line is None
+    assert str(256 << 20) in e.reason and str(data.MAX_FILE_BYTES) in e.reason
+    assert peak < data.MAX_FILE_BYTES, peak
+
+
+def test_file_one_byte_above_the_cap_is_refused(tmp_path):
+    path = write(tmp_path, VALID1 + "\n" * (data.MAX_FILE_BYTES - len(VALID1) + 1))
+    e = _refusal(path)
+    assert e.line is None and "limit" in e.reason
+
+
+def test_memory_stays_a_small_multiple_of_the_file(tmp_path):
+    # A capped file can still hold a million lines; rows must not be kept as Python lists
+    # (the old loader peaked at ~160x the file size for blank lines).
+    path = write(tmp_path, VALID1 + "\n" * (data.MAX_FILE_BYTES - len(VALID1)))
+    inner = write(tmp_path, H1 + "\n" + "\n" * (data.MAX_FILE_BYTES - 200) + row1("1") + "\n", "inner.csv")
+    for p in (path, inner):
+        tracemalloc.start()
+        try:
+            try:
+                load_samples(p, with_delta_d=False)
+            except DataError:
+                pass
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert peak < 10 * p.stat().st_size, (p.name, peak / p.stat().st_size)
+    assert _refusal(inner).line == 2  # and the blank-line rule still names the first blank line
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs os.mkfifo")
+def test_fifo_is_refused_without_blocking(tmp_path, monkeypatch):
+    fifo = tmp_path / "table.csv"
+    os.mkfifo(fifo)
+    opened = []
+    real_open = os.open
+    monkeypatch.setattr(
+        os, "open", lambda path, *a, **k: opened.append(Path(path)) or real_open(path, *a, **k)
+    )
+    thread, outcome = _call_with_deadline(lambda: load_samples(fifo, with_delta_d=False))
+    if thread.is_alive():
+        # Unblock the reader stuck in open() (a writer appearing and closing gives it EOF),
+        # so the thread ends, then fail.
+        os.close(real_open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        thread.join(10)
+        pytest.fail("load_samples blocked on a FIFO")
+    e = outcome.get("error")
+    assert isinstance(e, DataError), outcome
+    assert e.line is None and e.path == fifo
+    assert "not a regular file" in e.reason and "FIFO" in e.reason
+    assert fifo not in opened  # refused from its file type, never opened
+    # Nothing holds the FIFO open for reading: a non-blocking writer finds no reader.
+    with pytest.raises(OSError) as info:
+        os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+    assert info.value.errno == errno.ENXIO
+
+
+def test_directory_is_refused(tmp_path):
+    d = tmp_path / "table.csv"
+    d.mkdir()
+    e = _refusal(d)
+    assert e.line is None and "not a regular file" in e.reason and "directory" in e.reason
+
+
+@pytest.mark.skipif(not hasattr(socket, "AF_UNIX"), reason="needs AF_UNIX sockets")
+def test_socket_is_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # bind a short relative name: AF_UNIX paths are limited to ~108 bytes
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.bind("t.sock")
+        thread, outcome = _call_with_deadline(lambda: load_samples(tmp_path / "t.sock", with_delta_d=False))
+        assert not thread.is_alive(), "load_samples blocked on a socket"
+    e = outcome.get("error")
+    assert isinstance(e, DataError), outcome
+    assert e.line is None and "not a regular file" in e.reason and "socket" in e.reason
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/null"), reason="needs /dev/null")
+def test_character_device_is_refused():
+    # /dev/null reads as empty (the old loader called it an empty table); /dev/zero never ends.
+    e = _refusal("/dev/null")
+    assert e.line is None and "not a regular file" in e.reason and "character device" in e.reason
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="needs symlinks")
+def test_symlinks_are_followed(tmp_path):
+    target = write(tmp_path, VALID1, "real.csv")
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    t = load_samples(link, with_delta_d=False)
+    assert t.sample.tolist() == [1, 2, 3] and t.source == link
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to(tmp_path / "gone.csv")
+    with pytest.raises(FileNotFoundError, match="dangling.csv"):
+        load_samples(dangling, with_delta_d=False)
+    d = tmp_path / "dir"
+    d.mkdir()
+    to_dir = tmp_path / "to_dir.csv"
+    to_dir.symlink_to(d)
+    assert "directory" in _refusal(to_dir).reason
+
+
+def test_unreadable_file_is_still_an_os_error(tmp_path):
+    # Permission problems stay OSError, as for a missing file: nothing in the file is wrong.
+    path = write(tmp_path, VALID1)
+    path.chmod(0)
+    try:
+        if os.access(path, os.R_OK):
+            pytest.skip("running with privileges that ignore file modes")
+        with pytest.raises(PermissionError):
+            load_samples(path, with_delta_d=False)
+    finally:
+        path.chmod(0o644)
+
+
+LONG = 5000  # above int()'s 4300-digit limit
+
+
+@pytest.mark.parametrize(
+    ("name", "row", "with_delta_d"),
+    [
+        pytest.param("sample", row1("9" * LONG), False, id="sample-5000-digits"),
+        pytest.param("sample", row1("0" * (LONG - 1) + "1"), False, id="sample-leading-zeros"),
+        pytest.param("pixel_x", row1("1", x="1" * LONG), False, id="pixel-5000-digits"),
+        pytest.param("pixel_y", row1("1", y="0." + "1" * LONG), False, id="pixel-long-fraction"),
+        pytest.param(
+            "wrist3", row1("1", joints=J.replace("0.007", "0." + "0" * LONG + "7")), False, id="joint"
+        ),
+        pytest.param("delta_d_mm", row2("1", d="1" + "0" * LONG), True, id="delta-d"),
+        pytest.param("base", row1("1", joints="abc" * LONG + J[6:]), False, id="long-text"),
+    ],
+)
+def test_over_long_cell_is_refused(tmp_path, name, row, with_delta_d):
+    header = H2 if with_delta_d else H1
+    path = write(tmp_path, "\n".join([header, row2("2") if with_delta_d else row1("2"), row]) + "\n")
+    e = _refusal(path, with_delta_d=with_delta_d)
+    assert e.line == 3
+    assert e.reason.startswith(name + " ")
+    assert "characters" in e.reason and str(data.MAX_CELL_CHARS) in e.reason
+
+
+def test_cell_at_the_length_limit_is_accepted(tmp_path):
+    n = data.MAX_CELL_CHARS
+    x = "0" * (n - 3) + "239"  # leading zeros are plain decimal notation
+    joints = J.replace("0.007", "0.007" + "0" * (n - 5))
+    sample = "0" * (n - 1) + "1"
+    t = load_samples(write(tmp_path, "\n".join([H1, row1(sample, x, "88", joints)])), with_delta_d=False)
+    assert t.sample.tolist() == [1] and t.pixels.tolist() == [[239.0, 88.0]] and t.joints[0, 5] == 0.007
+    e = _refusal(write(tmp_path, "\n".join([H1, row1(sample, "0" + x, "88", joints)]), "over.csv"))
+    assert e.line == 2 and e.reason.startswith("pixel_x ")
+
+
+def test_cell_above_the_csv_field_limit_is_a_data_error(tmp_path):
+    # csv refuses fields above its own limit (131072 characters) before the cell check sees them.
+    path = write(tmp_path, "\n".join([H1, row1("1"), row1("2", x="1" * 200_000)]) + "\n")
+    e = _refusal(path)
+    assert e.line == 3
+
+
+def test_long_header_name_is_quoted_briefly(tmp_path):
+    path = write(tmp_path, H1 + "," + "c" * 100_000 + "\n" + row1("1") + ",0\n")
+    e = _refusal(path)
+    assert e.line == 1 and "unknown column(s)" in e.reason and "100000 characters" in e.reason
+    many = ",".join(f"extra{i}" for i in range(10_000))
+    e = _refusal(write(tmp_path, H1 + "," + many + "\n" + row1("1") + ",0" * 10_000 + "\n", "many.csv"))
+    assert e.line == 1 and "'extra0'" in e.reason and "and 9995 more" in e.reason
+    e = _refusal(write(tmp_path, H1 + ",pixel_x" + "\n" + row1("1") + ",0\n", "dup.csv"))
+    assert e.reason == "duplicated column 'pixel_x' in the header"
 
 
 # --------------------------------------------------------------------------- property test

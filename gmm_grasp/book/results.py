@@ -8,7 +8,8 @@ number its prose quotes. Each call
 * stores the value in ``results/<stem>.json`` (relative to the working directory, which the
   pipeline sets to a staging folder) so researchers can compare runs without parsing HTML.
 
-The file is rewritten atomically after every record, so it always parses.
+The file is rewritten atomically after every record, so it always parses; a record whose write
+fails is neither glued nor kept, and leaves the previous file as it was.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
+import secrets
 from numbers import Integral, Real
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -61,20 +62,30 @@ class Results:
         self._glue = glue
 
     def record(self, key: str, value: Any) -> Any:
-        """Glue ``value`` under ``key`` and store it in the results JSON; return ``value``.
+        """Store ``value`` under ``key`` in the results JSON, then glue it; return ``value``.
 
         Scalars are glued as plain Python numbers (their ``text/plain`` is then a literal that
         myst-nb formats with a format spec); lists and dicts are stored but glued as JSON text.
+        If writing the file fails, the error propagates and the value is neither kept nor glued.
         """
         plain = to_plain(value)
         if key in self.values and self.values[key] != plain:
             raise ValueError(f"result {key!r} recorded twice with different values")
+        new_key = key not in self.values
         self.values[key] = plain
+        try:
+            self._write()
+        except BaseException:
+            # A value that did not reach the file is forgotten: the next write must not carry it
+            # in behind the caller's back, and the caller may record the key again.
+            if new_key:
+                del self.values[key]
+            raise
+        # Glued only once stored, so the prose never quotes a number the results JSON lacks.
         if self._glue:
             from myst_nb import glue  # imported lazily: only notebooks need it
 
             glue(key, plain if not isinstance(plain, (list, dict)) else json.dumps(plain), display=False)
-        self._write()
         return value
 
     def record_many(self, values: dict[str, Any]) -> dict[str, Any]:
@@ -84,16 +95,46 @@ class Results:
         return values
 
     def _write(self) -> None:
+        """Replace the results file by one holding ``self.values``, atomically.
+
+        The document goes to a temporary file in the same directory, which then replaces the
+        results file in one ``os.replace``: a reader sees the old file or the new one, never a
+        part. On any failure (including KeyboardInterrupt) the temporary file is removed and the
+        previous results file is left as it was.
+        """
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.stem}.", suffix=".json")
+        fh, tmp = _create_temporary(self.path.parent, prefix=f".{self.stem}.", suffix=".json.tmp")
         try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            with fh:
                 json.dump({"notebook": self.stem, "results": self.values}, fh, indent=2, sort_keys=True)
                 fh.write("\n")
             os.replace(tmp, self.path)
         except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
             raise
+
+
+def _create_temporary(directory: Path, prefix: str, suffix: str) -> tuple[TextIO, Path]:
+    """Open a new, uniquely named text file in ``directory`` for writing.
+
+    Unlike ``tempfile.mkstemp``, which creates its file with mode 0600 (the mode the results
+    file then kept after ``os.replace``), the file is created with 0666 minus the umask, like any
+    file the run writes with ``open``.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        path = directory / f"{prefix}{secrets.token_hex(8)}{suffix}"
+        try:
+            fd = os.open(path, flags, 0o666)
+        except FileExistsError:
+            continue
+        try:
+            return os.fdopen(fd, "w", encoding="utf-8"), path
+        except BaseException:
+            os.close(fd)
+            path.unlink(missing_ok=True)
+            raise
+    raise FileExistsError(f"no free temporary name {prefix}*{suffix} in {directory}")
 
 
 def load_results(path: str | Path) -> dict[str, Any]:

@@ -1,10 +1,14 @@
 """Tests for gmm_grasp.book.results: values are stored as JSON-ready numbers, atomically."""
 
+import errno
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
 
+from gmm_grasp.book import results as results_module
 from gmm_grasp.book.results import Results, load_results, to_plain
 
 
@@ -40,12 +44,91 @@ def test_conflicting_rerecord_is_refused(tmp_path):
         res.record("k", 2.0)
 
 
-def test_failed_write_keeps_previous_file(tmp_path):
+def test_unrecordable_value_is_refused_before_writing(tmp_path):
     res = Results("x", tmp_path, glue=False)
     res.record("good", 1)
     with pytest.raises(TypeError):
         res.record("bad", object())
     assert load_results(tmp_path / "x.json") == {"good": 1}
+    assert res.values == {"good": 1}
+
+
+def _dump_half_then_fail(obj, fh, **kwargs):
+    """json.dump that gets half a document into the file, then fails as a full disk would."""
+    fh.write('{"notebook": "x", "resu')
+    fh.flush()
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def _dump_then_interrupt(obj, fh, **kwargs):
+    fh.write("{")
+    raise KeyboardInterrupt
+
+
+def _replace_fails(src, dst):
+    raise OSError(errno.EXDEV, "Invalid cross-device link")
+
+
+FAILURES = [
+    pytest.param("json.dump", _dump_half_then_fail, OSError, id="disk-full-while-dumping"),
+    pytest.param("json.dump", _dump_then_interrupt, KeyboardInterrupt, id="interrupted-while-dumping"),
+    pytest.param("os.replace", _replace_fails, OSError, id="replace-fails"),
+]
+
+
+def _patch(monkeypatch, target, fake):
+    module, name = target.split(".")
+    monkeypatch.setattr({"json": results_module.json, "os": results_module.os}[module], name, fake)
+
+
+@pytest.mark.parametrize(("target", "fake", "error"), FAILURES)
+def test_failed_write_keeps_previous_file(tmp_path, monkeypatch, target, fake, error):
+    res = Results("x", tmp_path, glue=False)
+    res.record("good", 1)
+    before = (tmp_path / "x.json").read_bytes()
+    glued = []
+    monkeypatch.setattr(res, "_glue", True)
+    import myst_nb
+
+    monkeypatch.setattr(myst_nb, "glue", lambda key, value, display: glued.append(key))
+    with monkeypatch.context() as m:
+        _patch(m, target, fake)
+        with pytest.raises(error):
+            res.record("bad", 2.5)  # a valid value: the failure is inside the atomic write
+    assert (tmp_path / "x.json").read_bytes() == before
+    assert load_results(tmp_path / "x.json") == {"good": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.json"]  # no temporary file left
+    # The failed value is forgotten: not glued, not resurrected by the next successful write,
+    # and it may be recorded again with another value.
+    assert glued == [] and res.values == {"good": 1}
+    res.record("later", 3)
+    assert load_results(tmp_path / "x.json") == {"good": 1, "later": 3}
+    res.record("bad", 4.5)
+    assert load_results(tmp_path / "x.json") == {"bad": 4.5, "good": 1, "later": 3}
+    assert glued == ["later", "bad"]
+
+
+@pytest.mark.parametrize(("target", "fake", "error"), FAILURES)
+def test_failed_first_write_leaves_nothing(tmp_path, monkeypatch, target, fake, error):
+    res = Results("x", tmp_path / "results", glue=False)
+    _patch(monkeypatch, target, fake)
+    with pytest.raises(error):
+        res.record("a", 1)
+    assert list((tmp_path / "results").iterdir()) == []
+    assert res.values == {}
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002], ids=oct)
+def test_results_file_mode_follows_umask(tmp_path, umask):
+    # mkstemp creates its file 0600; the results JSON must get the mode any other file written
+    # by the run gets (0644 under the usual umask), or other users cannot read results/.
+    old = os.umask(umask)
+    try:
+        Results("x", tmp_path, glue=False).record("a", 1)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "x.json").stat().st_mode) == 0o666 & ~umask
 
 
 def test_glue_emits_a_plain_literal(tmp_path, monkeypatch):
