@@ -14,7 +14,7 @@ This module imports nothing else from the package: it is the bottom of the depen
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 __all__ = [
@@ -47,6 +47,11 @@ PIXEL_DIMS: tuple[int, int] = (6, 7)
 REFERENCE_DEMONSTRATION: int = 10
 
 
+def _is_real(value: Any) -> bool:
+    """A finite int or float, not a bool (``True`` is an ``int`` to Python, never a length here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 @dataclass(frozen=True)
 class BlockSpec:
     """The cube to be grasped: edge (m), mass (kg), Coulomb friction coefficient, RGB colour.
@@ -64,7 +69,7 @@ class BlockSpec:
     def __post_init__(self) -> None:
         for name in ("edge", "mass", "friction"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (_is_real(value) and value > 0):
                 raise ValueError(f"BlockSpec.{name} must be a finite number > 0, got {value!r}")
 
 
@@ -104,25 +109,22 @@ class CellSetup:
     pixel_dims = PIXEL_DIMS
 
     def __post_init__(self) -> None:
-        w, h = self.sensor_size_px
-        if not all(isinstance(s, int) and s > 0 for s in (w, h)):
-            raise ValueError(f"sensor_size_px must be two positive integers, got {self.sensor_size_px!r}")
+        size = self.sensor_size_px
+        if not (
+            isinstance(size, tuple)
+            and len(size) == 2
+            and all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size)
+        ):
+            raise ValueError(f"sensor_size_px must be two positive integers, got {size!r}")
         for name in ("focal_length_mm", "pixel_pitch_um", "acceptance_mm"):
             value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (math.isfinite(value) and value > 0)
-            ):
+            if not (_is_real(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not math.isfinite(self.table_top_z):
-            raise ValueError(f"table_top_z must be finite, got {self.table_top_z!r}")
-        if isinstance(self.reference_demonstration, bool) or not isinstance(
-            self.reference_demonstration, int
-        ):
-            raise ValueError(
-                f"reference_demonstration must be a Table 1 sample number, got {self.reference_demonstration!r}"
-            )
+        if not _is_real(self.table_top_z):
+            raise ValueError(f"table_top_z must be a finite number (m), got {self.table_top_z!r}")
+        ref = self.reference_demonstration
+        if isinstance(ref, bool) or not isinstance(ref, int) or ref < 1:
+            raise ValueError(f"reference_demonstration must be a Table 1 sample number (>= 1), got {ref!r}")
 
     @property
     def focal_px(self) -> float:
@@ -140,33 +142,53 @@ class CellSetup:
         return self.table_top_z + self.block.edge
 
     @classmethod
+    def parameter_names(cls) -> tuple[str, ...]:
+        """The chapter-parameter names :meth:`from_parameters` understands, in a fixed order."""
+        return tuple(_PARAMETERS)
+
+    @classmethod
     def from_parameters(cls, **parameters: Any) -> CellSetup:
         """The cell described by a chapter's parameters, in the units the chapters use.
 
-        Recognised names: ``focal_length_mm``, ``pixel_pitch_um``, ``acceptance_mm``,
-        ``block_edge_mm``, ``block_mass_g``, ``block_friction``, ``table_top_mm`` and
-        ``reference_demonstration``; everything not given keeps its default. An unknown name
-        raises ``TypeError`` naming it, so that a misspelt parameter cannot silently fall back
-        to a default.
+        Recognised names (:meth:`parameter_names`): ``focal_length_mm``, ``pixel_pitch_um``,
+        ``acceptance_mm``, ``block_edge_mm``, ``block_mass_g``, ``block_friction``,
+        ``table_top_mm`` and ``reference_demonstration``; everything not given keeps its default.
+        An unknown name raises ``TypeError`` naming it, so that a misspelt parameter cannot
+        silently fall back to a default.
         """
-        block_keys = {
-            "block_edge_mm": ("edge", 1000.0),
-            "block_mass_g": ("mass", 1000.0),
-            "block_friction": ("friction", 1.0),
-        }
-        direct = {f.name for f in fields(cls)} - {"block", "table_top_z", "sensor_size_px"}
-        unknown = sorted(set(parameters) - direct - set(block_keys) - {"table_top_mm"})
+        unknown = sorted(set(parameters) - set(_PARAMETERS))
         if unknown:
             raise TypeError(f"CellSetup.from_parameters: unknown parameter(s) {', '.join(unknown)}")
-        block = replace(
-            BlockSpec(),
-            **{
-                attr: parameters[key] / per_unit
-                for key, (attr, per_unit) in block_keys.items()
-                if key in parameters
-            },
-        )
-        kwargs = {k: v for k, v in parameters.items() if k in direct}
-        if "table_top_mm" in parameters:
-            kwargs["table_top_z"] = parameters["table_top_mm"] / 1000.0
-        return cls(block=block, **kwargs)
+        cell_kwargs: dict[str, Any] = {}
+        block_kwargs: dict[str, Any] = {}
+        for name, value in parameters.items():
+            target, attr, per_unit = _PARAMETERS[name]
+            converted = value if per_unit is None else value / per_unit
+            (block_kwargs if target == "block" else cell_kwargs)[attr] = converted
+        return cls(block=replace(BlockSpec(), **block_kwargs), **cell_kwargs)
+
+    def to_parameters(self) -> dict[str, Any]:
+        """This cell as chapter parameters (the inverse of :meth:`from_parameters`).
+
+        ``CellSetup().to_parameters()`` gives the defaults a chapter's ``parameters`` cell must
+        declare for these names; ``from_parameters(**cell.to_parameters())`` equals ``cell``.
+        """
+        values = {}
+        for name, (target, attr, per_unit) in _PARAMETERS.items():
+            value = getattr(self.block if target == "block" else self, attr)
+            values[name] = value if per_unit is None else value * per_unit
+        return values
+
+
+#: chapter parameter -> (where it lives: "cell" or "block", attribute, chapter units per SI unit;
+#: None: the same value). Shared by :meth:`CellSetup.from_parameters` and its inverse.
+_PARAMETERS: dict[str, tuple[str, str, float | None]] = {
+    "focal_length_mm": ("cell", "focal_length_mm", None),
+    "pixel_pitch_um": ("cell", "pixel_pitch_um", None),
+    "acceptance_mm": ("cell", "acceptance_mm", None),
+    "block_edge_mm": ("block", "edge", 1000.0),
+    "block_mass_g": ("block", "mass", 1000.0),
+    "block_friction": ("block", "friction", 1.0),
+    "table_top_mm": ("cell", "table_top_z", 1000.0),
+    "reference_demonstration": ("cell", "reference_demonstration", None),
+}

@@ -185,21 +185,24 @@ def _replace_dir(new: Path, old: Path) -> None:
     shutil.rmtree(trash, ignore_errors=True)
 
 
-def build_book(
+def execute_book(
     overrides: dict[str, str] | None = None,
     *,
     book_dir: Path = BOOK_DIR,
     results_dir: Path = RESULTS_DIR,
+    notebook_dir: Path = NOTEBOOK_DIR,
     log=print,
-) -> BookTiming:
-    """Execute every TOC notebook, then build ``<book_dir>/_build/html`` with Jupyter Book.
+) -> dict[str, float]:
+    """Execute every TOC notebook with papermill; return the seconds each took, by stem.
 
-    Executed notebooks go to ``<book_dir>/chapters/`` and their results JSONs to
-    ``results_dir``; both are replaced only after every notebook succeeded.
+    A book-wide override reaches every chapter that declares the parameter (a name no chapter
+    declares is refused). Executed notebooks go to ``<book_dir>/chapters/`` and their results
+    JSONs to ``results_dir``; both are replaced only after every notebook succeeded. A TOC
+    entry ``chapters/<stem>`` is executed from ``<notebook_dir>/<stem>.ipynb``.
     """
     book_dir = Path(book_dir).resolve()
     results_dir = Path(results_dir).resolve()
-    notebooks = book_notebooks(book_dir)
+    notebooks = book_notebooks(book_dir, notebook_dir)
     params = _book_parameters(notebooks, overrides or {})
     staging = _staging_dir(book_dir)
     timing: dict[str, float] = {}
@@ -220,7 +223,20 @@ def build_book(
             os.replace(json_file, results_dir / json_file.name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    return timing
 
+
+def build_book(
+    overrides: dict[str, str] | None = None,
+    *,
+    book_dir: Path = BOOK_DIR,
+    results_dir: Path = RESULTS_DIR,
+    log=print,
+) -> BookTiming:
+    """Execute every TOC notebook (:func:`execute_book`), then build ``<book_dir>/_build/html``
+    with Jupyter Book, which executes nothing again."""
+    book_dir = Path(book_dir).resolve()
+    timing = execute_book(overrides, book_dir=book_dir, results_dir=results_dir, log=log)
     start = time.perf_counter()
     log("building the HTML with Jupyter Book ...")
     _sphinx_build(book_dir)

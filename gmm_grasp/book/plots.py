@@ -347,7 +347,7 @@ def error_map(
     acceptance_mm: float,
     new_pixels: ArrayLike | None = None,
 ) -> Figure:
-    """Δd (mm) of a model's prediction over a pixel grid, with the tolerance contour."""
+    """Δd (mm) of a model's prediction over a pixel grid, with the contour Δd = ``acceptance_mm``."""
     dd = np.asarray(delta_d_mm, float)
     fig = Figure(figsize=(8, 4.8), layout="constrained")
     ax = fig.subplots()

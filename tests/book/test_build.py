@@ -1,5 +1,7 @@
-"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML."""
+"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML; execute the
+book's chapters with a book-wide override and check that it reached every chapter."""
 
+import json
 import re
 import shutil
 from html.parser import HTMLParser
@@ -7,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from gmm_grasp.book.pipeline import BOOK_DIR, build_book
+from gmm_grasp.book.parameters import notebook_parameters
+from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, build_book, execute_book
+from gmm_grasp.cell import CellSetup
 
 pytestmark = pytest.mark.slow
 
@@ -34,11 +38,16 @@ def _parse(path: Path) -> _Collector:
     return c
 
 
+def _copy_book(root: Path) -> Path:
+    book = root / "book"
+    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+    return book
+
+
 @pytest.fixture(scope="module")
 def built_book(tmp_path_factory):
     root = tmp_path_factory.mktemp("book")
-    book = root / "book"
-    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+    book = _copy_book(root)
     timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
     return book / "_build" / "html", root / "results", timing
 
@@ -167,3 +176,30 @@ def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
     inner = html_lib.unescape(frames[0])
     assert "MeshCat" in inner or "meshcat" in inner
     assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline
+
+
+def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
+    """``gmm-grasp book -p focal_length_mm 12``: every chapter that calibrates a camera uses the
+    12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json."""
+    book = _copy_book(tmp_path)
+    results = tmp_path / "results"
+    execute_book({"focal_length_mm": "12"}, book_dir=book, results_dir=results, log=lambda *a: None)
+    stems = [nb.stem for nb in book_notebooks(book)]
+    assert sorted(p.name for p in results.glob("*.json")) == sorted(f"{s}.json" for s in stems)
+    recorded = {}
+    for stem in stems:
+        data = json.loads((results / f"{stem}.json").read_text(encoding="utf-8"))
+        assert data["notebook"] == stem
+        recorded[stem] = data["results"]
+    with_camera = {stem for stem, values in recorded.items() if "camera_focal_px" in values}
+    assert with_camera == {"01_data", "03_conditioning", "05_simulation"}
+    # ... which are exactly the chapters that declare the lens
+    assert with_camera == {
+        nb.stem for nb in book_notebooks(book) if "focal_length_mm" in notebook_parameters(nb)
+    }
+    expected = CellSetup(focal_length_mm=12.0).focal_px
+    assert expected == pytest.approx(12e-3 / 4.4e-6)
+    for stem in sorted(with_camera):
+        assert recorded[stem]["camera_focal_px"] == pytest.approx(expected, rel=1e-9), stem
+        if "focal_length_mm" in recorded[stem]:
+            assert recorded[stem]["focal_length_mm"] == 12.0, stem

@@ -94,6 +94,52 @@ def test_notebook_without_results_is_a_failure(tmp_path):
     assert list((tmp_path / "out").iterdir()) == []
 
 
+def test_notebook_recording_under_another_stem_is_a_failure(tmp_path):
+    nb = _notebook(tmp_path / "mine.ipynb", RECORD.format(stem="someone_else"))
+    with pytest.raises(PipelineError, match="wrote no results/mine.json"):
+        pipeline.run_notebook(nb, {}, tmp_path / "out")
+
+
+def _toc(book: Path, stems: list[str]) -> Path:
+    book.mkdir()
+    chapters = "".join(f"  - file: chapters/{stem}\n" for stem in stems)
+    (book / "_toc.yml").write_text(f"format: jb-book\nroot: intro\nchapters:\n{chapters}", encoding="utf-8")
+    return book
+
+
+def test_execute_book_gives_an_override_to_every_chapter_that_declares_it(tmp_path):
+    """A book-wide parameter reaches each chapter declaring it; the others keep their defaults,
+    and each chapter's results go to results/<its stem>.json."""
+    src = tmp_path / "notebooks"
+    src.mkdir()
+    body = "from gmm_grasp.book.results import Results\nres = Results('{stem}', glue=False)\nres.record('x', x)\n"
+    _notebook(src / "a.ipynb", body.format(stem="a"), params="x: int = 1  # shared")
+    _notebook(
+        src / "b.ipynb",
+        body.format(stem="b") + "res.record('y', y)\n",
+        params="x: int = 1  # shared\ny: int = 5  # b only",
+    )
+    _notebook(
+        src / "c.ipynb",
+        "from gmm_grasp.book.results import Results\nResults('c', glue=False).record('z', z)\n",
+        params="z: int = 0  # c only",
+    )
+    book = _toc(tmp_path / "book", ["a", "b", "c"])
+    results = tmp_path / "results"
+    timing = pipeline.execute_book(
+        {"x": "7", "y": "9"}, book_dir=book, results_dir=results, notebook_dir=src, log=lambda *a: None
+    )
+    assert list(timing) == ["a", "b", "c"]
+    assert sorted(p.name for p in results.iterdir()) == ["a.json", "b.json", "c.json"]
+    values = {stem: json.loads((results / f"{stem}.json").read_text()) for stem in "abc"}
+    assert {stem: v["notebook"] for stem, v in values.items()} == {"a": "a", "b": "b", "c": "c"}
+    assert values["a"]["results"] == {"x": 7}
+    assert values["b"]["results"] == {"x": 7, "y": 9}
+    assert values["c"]["results"] == {"z": 0}
+    assert sorted(p.name for p in (book / "chapters").iterdir()) == ["a.ipynb", "b.ipynb", "c.ipynb"]
+    assert not list(book.glob(".staging-*"))
+
+
 def test_book_refuses_a_parameter_no_chapter_declares(capsys):
     assert main(["book", "-p", "no_such_parameter", "1"]) == 2
     assert "no chapter declares parameter(s) no_such_parameter" in capsys.readouterr().err
