@@ -3,7 +3,7 @@
 Every chapter notebook has exactly one code cell tagged ``parameters``. Each of its lines
 declares one parameter as an annotated assignment with a trailing comment::
 
-    tolerance_mm: float = 10.0  # acceptance radius for a grasp, mm (the paper's Δd < 10 mm)
+    acceptance_mm: float = 10.0  # acceptance radius for a grasp, mm (the paper's Δd < 10 mm)
 
 This module parses that cell with :mod:`ast` (nothing is executed), so the CLI can refuse
 unknown names and badly typed values *before* papermill starts a kernel: papermill itself only

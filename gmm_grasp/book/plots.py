@@ -394,9 +394,11 @@ def error_vs_distance(
     fig = Figure(figsize=(7.5, 4.5), layout="constrained")
     ax = fig.subplots()
     ok = dd < acceptance_mm
-    ax.scatter(dist[ok], dd[ok], s=12, color="tab:green", label="Δd < tolerance")
-    ax.scatter(dist[~ok], dd[~ok], s=12, color="tab:red", label="Δd ≥ tolerance")
-    ax.axhline(acceptance_mm, color="k", linestyle="--", linewidth=1, label=f"tolerance {acceptance_mm:g} mm")
+    ax.scatter(dist[ok], dd[ok], s=12, color="tab:green", label="Δd < acceptance radius")
+    ax.scatter(dist[~ok], dd[~ok], s=12, color="tab:red", label="Δd ≥ acceptance radius")
+    ax.axhline(
+        acceptance_mm, color="k", linestyle="--", linewidth=1, label=f"acceptance radius {acceptance_mm:g} mm"
+    )
     for i, (label, (d_curve, s_curve)) in enumerate((std_curves_mm or {}).items()):
         centres, medians = _binned_median(
             np.ravel(np.asarray(d_curve, float)), np.ravel(np.asarray(s_curve, float))
@@ -468,12 +470,13 @@ def vision_pipeline(
 def trial_anatomy(
     t: ArrayLike,
     arm_q: ArrayLike,
-    gripper_q: ArrayLike,
+    finger_travel_mm: ArrayLike,
     block_z_mm: ArrayLike,
     *,
     phases: dict[str, float] | None = None,
 ) -> Figure:
-    """One physical grasp trial over time: arm joints, gripper opening, block height."""
+    """One physical grasp trial over time: arm joints (rad), finger travel (mm, 0 = open) and the
+    block centre's height above the table (mm), with the trial's phases marked."""
     t = np.asarray(t, float)
     fig = Figure(figsize=(9, 7), layout="constrained")
     ax_q, ax_g, ax_z = fig.subplots(3, 1, sharex=True)
@@ -481,9 +484,8 @@ def trial_anatomy(
         ax_q.plot(t, np.asarray(arm_q)[:, j], label=JOINT_LABELS[name])
     ax_q.set_ylabel("joint angle (rad)")
     ax_q.legend(fontsize="x-small", ncol=3)
-    g = np.asarray(gripper_q)
-    ax_g.plot(t, g if g.ndim == 1 else g, linewidth=1)
-    ax_g.set_ylabel("finger joints (rad)")
+    ax_g.plot(t, np.asarray(finger_travel_mm), linewidth=1)
+    ax_g.set_ylabel("finger travel (mm)")
     ax_z.plot(t, block_z_mm, color="tab:red")
     ax_z.set(ylabel="block centre height (mm)", xlabel="simulated time (s)")
     for ax in (ax_q, ax_g, ax_z):

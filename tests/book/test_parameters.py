@@ -14,7 +14,7 @@ from gmm_grasp.book.pipeline import NOTEBOOK_DIR
 
 SOURCE = """\
 seed: int = 0  # random seed
-tolerance_mm: float = 10.0  # acceptance radius, mm
+acceptance_mm: float = 10.0  # acceptance radius, mm
 label: str = "x"  # a label
 fit_focal: bool = False  # also fit the focal length
 grid: list[float] = [1.0, 2.0]  # grid spacing
@@ -24,9 +24,9 @@ table1_path: str | None = None  # path to Table 1 (None: the shipped file)
 
 def test_parse_reads_types_defaults_and_docs():
     params = parse_parameters_source(SOURCE)
-    assert list(params) == ["seed", "tolerance_mm", "label", "fit_focal", "grid", "table1_path"]
-    assert params["tolerance_mm"].default == 10.0
-    assert params["tolerance_mm"].doc == "acceptance radius, mm"
+    assert list(params) == ["seed", "acceptance_mm", "label", "fit_focal", "grid", "table1_path"]
+    assert params["acceptance_mm"].default == 10.0
+    assert params["acceptance_mm"].doc == "acceptance radius, mm"
     assert params["grid"].base_type == "list"
     assert params["table1_path"].optional and params["table1_path"].base_type == "str"
     assert params["seed"].line == 1
@@ -36,8 +36,8 @@ def test_parse_reads_types_defaults_and_docs():
     "name, text, expected",
     [
         ("seed", "7", 7),
-        ("tolerance_mm", "2.5", 2.5),
-        ("tolerance_mm", "3", 3.0),
+        ("acceptance_mm", "2.5", 2.5),
+        ("acceptance_mm", "3", 3.0),
         ("label", "hello world", "hello world"),
         ("fit_focal", "true", True),
         ("fit_focal", "0", False),
@@ -57,7 +57,7 @@ def test_convert_accepts_well_typed_values(name, text, expected):
     [
         ("seed", "1.5", "not an integer"),
         ("seed", "abc", "not an integer"),
-        ("tolerance_mm", "ten", "not a number"),
+        ("acceptance_mm", "ten", "not a number"),
         ("fit_focal", "maybe", "not a boolean"),
         ("grid", "{'a': 1}", "not a list"),
         ("grid", "[1, ", "not a list"),
