@@ -13,9 +13,10 @@ kinematic trials, and the physical-vs-kinematic agreement.
 (5) The gripper's capture tolerance: physical success rate vs offset of the block from the TCP,
     24 directions per offset (``measure_capture_curve``) - the book plots it.
 
-It prints, never asserts. Run ``.venv/bin/python benchmarks/bench_sim.py``; pass
-``--measure-capture`` to re-measure the capture-radius table of gmm_grasp.sim.executor by
-bisection (576 physical trials) and print it, ``--quick`` for fewer repetitions.
+It prints, never asserts. Run ``.venv/bin/python benchmarks/bench_sim.py``; ``--quick`` for fewer
+repetitions. (The executor's measured parameters - the capture-radius table, the height
+thresholds - are re-measured by ``.venv/bin/python -m gmm_grasp.sim.measured capture_radius`` /
+``height_tolerance``, which print the difference to the stored files; see gmm_grasp.sim.measured.)
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 
 from gmm_grasp.data import load_table1
 from gmm_grasp.sim import executor as K
-from gmm_grasp.sim.capture import measure_capture_curve, measure_capture_radius
+from gmm_grasp.sim.capture import measure_capture_curve
 from gmm_grasp.sim.validation import compare_executors
 from gmm_grasp.sim.world import GraspWorld
 
@@ -158,32 +159,12 @@ def bench_capture_curve(world: GraspWorld) -> None:
         print(f"    {o:9.1f}  {out['success_rate'][i]:12.2f}   {row}")
 
 
-def remeasure_capture(world: GraspWorld) -> None:
-    t0 = time.perf_counter()
-    r = measure_capture_radius(world, K.DEFAULT_CAPTURE_DIRECTIONS_DEG, tol_mm=0.25)
-    print(
-        f"capture radius by bisection ({time.perf_counter() - t0:.1f} s), directions "
-        f"{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[0]:.0f}..{K.DEFAULT_CAPTURE_DIRECTIONS_DEG[-1]:.0f} "
-        "step 5 deg:"
-    )
-    print("DEFAULT_CAPTURE_RADIUS_MM = np.array([" + ", ".join(f"{v:.2f}" for v in r) + "])")
-    print(f"max |new - stored| = {np.max(np.abs(r - K.DEFAULT_CAPTURE_RADIUS_MM)):.2f} mm")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument(
-        "--measure-capture",
-        action="store_true",
-        help="re-measure the capture-radius table by bisection and print it",
-    )
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
     args = ap.parse_args()
     one_core()
     with GraspWorld() as world:
-        if args.measure_capture:
-            remeasure_capture(world)
-            return
         bench_physical(world, 1 if args.quick else 4)
         bench_render(world, 2 if args.quick else 6)
         bench_kinematic(100_000 if args.quick else 1_000_000)

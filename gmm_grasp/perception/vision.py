@@ -4,7 +4,7 @@ The paper finds "the pixel coordinates x and y in the centre of the object" "by 
 mean of the coordinates of edge points of the block". This module does the same on an RGB image:
 
 1. **Segment the block by colour** (:func:`block_mask`). The block is a saturated colour (default:
-   the layout's red, :class:`gmm_grasp.sim.layout.BlockSpec`) on a grey, unsaturated table. A pixel
+   the red of :class:`gmm_grasp.cell.BlockSpec`) on a grey, unsaturated table. A pixel
    belongs to the block when its hue is within ``hue_tol_deg`` of the reference hue (circular
    distance, so both ends of the red hue range are caught), its HSV saturation is at least
    ``min_saturation`` and its value (brightness) at least ``min_value``. Shading changes value,
@@ -39,7 +39,7 @@ on, is the centre of the block's *top face*. The calibrated camera is 0.67 m abo
 its nadir (the table point straight below it, pixel ~(734, 720)) lies ~0.2 m from the work area,
 so it also sees the one or two side faces that face it; they appear between the top face and the
 nadir, and the silhouette's edge points, spread over them too, have their mean pulled towards the
-nadir. Measured at 1600 x 1200 with TinyRenderer in the scene of ``tests/test_vision.py``
+nadir. Measured at 1600 x 1200 with TinyRenderer in the scene of ``tests/perception/test_vision.py``
 (210 blocks on 60 mm grids over x in [0.275, 0.40] m, y in [-0.16, 0.03] m -- Tables 1 and 2 lie
 inside -- at yaws 0-75 deg; the tests check 108 of them; error = distance from
 ``camera.project(top centre)``):
@@ -85,6 +85,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from gmm_grasp.cell import BlockSpec
+
 __all__ = [
     "BlockDetection",
     "BlockNotFoundError",
@@ -98,8 +100,8 @@ __all__ = [
     "top_face_mask",
 ]
 
-#: Reference block colour, RGB in [0, 1]: the red of :class:`gmm_grasp.sim.layout.BlockSpec`.
-DEFAULT_COLOR: tuple[float, float, float] = (0.85, 0.12, 0.10)
+#: Reference block colour, RGB in [0, 1]: the red of :class:`gmm_grasp.cell.BlockSpec`.
+DEFAULT_COLOR: tuple[float, float, float] = BlockSpec().color
 #: Accepted values of ``target``.
 TARGETS: tuple[str, ...] = ("top", "silhouette")
 

@@ -4,7 +4,7 @@ physics), vectorised.
 The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.1 s of CPU per trial;
 large experiments (Monte Carlo over thousands of predictions) use this module instead. It
 applies the *same* outcome rule that the physical gripper exhibits, with the rule's parameters
-measured on the physical gripper (:func:`gmm_grasp.sim.capture.measure_capture_curve`).
+measured on the physical gripper (:mod:`gmm_grasp.sim.capture`).
 
 The rule
 --------
@@ -16,7 +16,8 @@ A trial with joint vector ``q`` and a block (edge ``e``) resting at ``(x_b, y_b)
    :meth:`Layout.tcp_position`), the fingertips (``PAD_HEIGHT / 2`` below the TCP) stay above
    the table, ``z - PAD_HEIGHT/2 > table_top_z + TIP_CLEARANCE_MIN`` (else ``"collision"``: the
    physical arm is stopped by the table), and the pads reach the block's side by at least
-   ``MIN_PAD_OVERLAP``: ``z - PAD_HEIGHT/2 < block_top_z - MIN_PAD_OVERLAP`` (else ``"missed"``);
+   ``MIN_PAD_OVERLAP``: ``z - PAD_HEIGHT/2 < block_top_z - MIN_PAD_OVERLAP`` (else ``"missed"``;
+   both thresholds measured, :func:`gmm_grasp.sim.capture.measure_height_thresholds`);
 3. **horizontal capture** - the horizontal distance ``Δd`` between the TCP and the block centre is
    below the capture radius ``r(ψ)`` of the offset's direction ``ψ``, measured in the gripper
    frame (angle of the block centre seen from the TCP, relative to finger 0, which is tool0's
@@ -38,10 +39,20 @@ block yaw 0 and the demonstrations' tool yaw (tool0's x axis at -98.1° in the b
 than 2° the table does not apply: :meth:`KinematicExecutor.run` warns (measure a table for that
 configuration with :func:`gmm_grasp.sim.capture.measure_capture_radius` and pass it in).
 
+Where the numbers live
+----------------------
+The measured parameters are data, not code: ``gmm_grasp/sim/measured/capture_radius.json`` (the
+table and its relative yaw) and ``gmm_grasp/sim/measured/height_tolerance.json`` (the two height
+thresholds), each with its units, the conditions of the measurement, its date and the command
+that regenerates it (``python -m gmm_grasp.sim.measured capture_radius``, ``... height_tolerance``;
+see :mod:`gmm_grasp.sim.measured`). They are read once, at import, into the read-only module constants
+below (:func:`read_capture_table`, :func:`read_height_thresholds`); a malformed file stops the
+import with an error naming the file and what is wrong.
 """
 
 from __future__ import annotations
 
+import os
 import warnings
 from dataclasses import dataclass
 
@@ -50,7 +61,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from gmm_grasp.robot.gripper import FINGER_OUTER_RADIUS, PAD_HEIGHT
 from gmm_grasp.robot.kinematics import tool_yaw, ur3_fk, within_joint_limits
+from gmm_grasp.sim import measured
 from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.measured import Measurement
 from gmm_grasp.sim.trial import TrialResult
 
 __all__ = [
@@ -59,117 +72,99 @@ __all__ = [
     "DEFAULT_CAPTURE_DIRECTIONS_DEG",
     "DEFAULT_CAPTURE_RADIUS_MM",
     "DEFAULT_CAPTURE_RELATIVE_YAW_DEG",
+    "CaptureTable",
     "KinematicTrials",
     "KinematicExecutor",
     "capture_placements",
     "kinematic_capture_curve",
+    "read_capture_table",
+    "read_height_thresholds",
 ]
 
-#: Minimum clearance (m) of the fingertips above the table for the descent to end freely,
-#: measured with :func:`gmm_grasp.sim.capture.measure_height_tolerance` (block centred under
-#: demonstration 10's TCP, grasp pose lowered in 0.05 mm steps): tips 0.24 mm above the table
-#: still grasp, 0.19 mm and lower end in the protective stop on the table ("collision") -
-#: pybullet's contacts push before the surfaces touch.
-TIP_CLEARANCE_MIN = 0.00022
-#: Minimum vertical overlap (m) of the pads with the block's side for a grasp to hold, measured
-#: the same way raising the pose: tips 28.39 mm above the table (1.61 mm below the 30 mm block
-#: top) hold, 28.49 mm slip.
-MIN_PAD_OVERLAP = 0.00156
+# --------------------------------------------------------------------------- measured parameters
+
+
+@dataclass(frozen=True, eq=False)
+class CaptureTable:
+    """A capture-radius table: ``radius_mm[i]`` in direction ``directions_deg[i]`` (gripper frame,
+    strictly increasing in [0, 360)), valid at block yaw minus tool yaw ``relative_yaw_deg``
+    (mod 90). Arrays are read-only; ``source`` is the file's :class:`Measurement`."""
+
+    directions_deg: NDArray[np.float64]
+    radius_mm: NDArray[np.float64]
+    relative_yaw_deg: float
+    source: Measurement
+
+
+def read_capture_table(path: str | os.PathLike | None = None) -> CaptureTable:
+    """The capture-radius table stored in ``path`` (default: the package's
+    ``measured/capture_radius.json``, read once), checked: as many radii as directions, directions
+    strictly increasing in [0°, 360°), radii > 0, a relative yaw in [0°, 90°).
+
+    Raises :class:`~gmm_grasp.sim.measured.MeasurementFileError` naming the file and the problem.
+    """
+    m = measured.load("capture_radius") if path is None else measured.read(path)
+    dirs = m.get("direction", "deg")
+    radius = m.get("radius", "mm", size=np.size(dirs))
+    yaw = m.get("relative_yaw", "deg")
+    if np.ndim(dirs) != 1 or np.ndim(yaw) != 0:
+        raise m.error("values.direction must be a list and values.relative_yaw a single number")
+    if not (np.all(np.diff(dirs) > 0) and dirs[0] >= 0.0 and dirs[-1] < 360.0):
+        raise m.error("values.direction must be strictly increasing within [0, 360) deg")
+    if not np.all(radius > 0):
+        raise m.error(f"values.radius must be > 0 mm, got {float(radius.min())} mm")
+    if not 0.0 <= yaw < 90.0:
+        raise m.error(f"values.relative_yaw must be in [0, 90) deg (it is taken mod 90), got {yaw}")
+    return CaptureTable(directions_deg=dirs, radius_mm=radius, relative_yaw_deg=float(yaw), source=m)
+
+
+def read_height_thresholds(path: str | os.PathLike | None = None) -> tuple[float, float]:
+    """``(TIP_CLEARANCE_MIN, MIN_PAD_OVERLAP)`` in metres from ``path`` (default: the package's
+    ``measured/height_tolerance.json``, read once), stored there in mm, each a single number in
+    [0, pad height)."""
+    m = measured.load("height_tolerance") if path is None else measured.read(path)
+    out = []
+    for key in ("tip_clearance_min", "min_pad_overlap"):
+        v = m.get(key, "mm")
+        if np.ndim(v) != 0 or not 0.0 <= v < PAD_HEIGHT * 1000.0:
+            raise m.error(f"values.{key} must be a single number in [0, {PAD_HEIGHT * 1000:g}) mm, got {v!r}")
+        out.append(v / 1000.0)
+    return out[0], out[1]
+
+
+_TABLE = read_capture_table()
+_TIP_CLEARANCE_MIN, _MIN_PAD_OVERLAP = read_height_thresholds()
+
+#: Minimum clearance (m) of the fingertips above the table for the descent to end freely: with the
+#: block centred under demonstration 10's TCP and the grasp pose lowered in 0.05 mm steps, the
+#: fingertips still grasp 0.24 mm above the table and end in the protective stop ("collision")
+#: 0.19 mm above it - pybullet's contacts push before the surfaces touch. Stored in
+#: ``measured/height_tolerance.json`` with the measurement's conditions
+#: (:func:`gmm_grasp.sim.capture.measure_height_thresholds`).
+TIP_CLEARANCE_MIN = _TIP_CLEARANCE_MIN
+#: Minimum vertical overlap (m) of the pads with the block's side for a grasp to hold, measured the
+#: same way raising the pose (0.1 mm steps): tips 28.39 mm above the table (1.61 mm below the
+#: 30 mm block top) hold, 28.49 mm slip. Stored with :data:`TIP_CLEARANCE_MIN`.
+MIN_PAD_OVERLAP = _MIN_PAD_OVERLAP
 
 #: Directions (deg) at which the capture radius is tabulated: in the gripper frame, seen from
 #: above, 0° = towards finger 0 (tool0's x axis), counter-clockwise about the base z axis (finger
-#: 1 at 120°, finger 2 at 240° for a tool pointing down).
-DEFAULT_CAPTURE_DIRECTIONS_DEG = np.arange(0.0, 360.0, 5.0)
+#: 1 at 120°, finger 2 at 240° for a tool pointing down); every 5°. Read-only.
+DEFAULT_CAPTURE_DIRECTIONS_DEG = _TABLE.directions_deg
 #: Capture radius (mm) per direction: the offset of the block from the TCP at which the physical
-#: gripper stops lifting it, found by bisection (0-40 mm, to 0.25 mm) with physical trials:
-#: ``measure_capture_radius(GraspWorld(), DEFAULT_CAPTURE_DIRECTIONS_DEG)`` - default world,
-#: demonstration 10's grasp pose, block yaw 0 (576 trials). Regenerate with
-#: ``python benchmarks/bench_sim.py --measure-capture``. Between 11.5 mm (towards finger 2,
-#: which lands on the block's edge) and 32 mm (between fingers 1 and 2, where the closing fingers
-#: sweep the block in). Where the boundary is not a single radius (near 275-280°: captured to
-#: ~14 mm, not beyond, and again from ~21 to ~26 mm a few degrees on) bisection finds one of the
-#: transitions.
-DEFAULT_CAPTURE_RADIUS_MM = np.array(
-    [
-        16.64,
-        16.48,
-        16.48,
-        16.64,
-        16.80,
-        17.42,
-        18.20,
-        19.30,
-        20.55,
-        22.27,
-        24.45,
-        23.83,
-        22.42,
-        21.33,
-        21.64,
-        18.67,
-        17.27,
-        16.17,
-        15.23,
-        14.61,
-        14.14,
-        13.67,
-        13.36,
-        13.36,
-        13.83,
-        14.45,
-        15.08,
-        16.02,
-        17.27,
-        18.83,
-        20.86,
-        23.52,
-        27.27,
-        32.27,
-        31.95,
-        32.11,
-        30.39,
-        28.83,
-        29.30,
-        28.98,
-        29.61,
-        22.11,
-        17.27,
-        14.30,
-        12.27,
-        11.95,
-        11.80,
-        11.64,
-        11.48,
-        11.64,
-        11.80,
-        11.95,
-        12.27,
-        12.73,
-        13.36,
-        14.14,
-        25.70,
-        25.39,
-        25.55,
-        26.33,
-        27.42,
-        28.98,
-        30.70,
-        27.42,
-        24.61,
-        22.58,
-        20.86,
-        19.61,
-        18.67,
-        17.89,
-        17.27,
-        16.95,
-    ]
-)
-DEFAULT_CAPTURE_DIRECTIONS_DEG.flags.writeable = False
+#: gripper stops lifting it, found by bisection (0-40 mm, to 0.25 mm) with physical trials
+#: (:func:`gmm_grasp.sim.capture.measure_capture_radius`): default world, demonstration 10's grasp
+#: pose, block yaw 0, 576 trials; rounded to 0.01 mm. Stored in ``measured/capture_radius.json`` with
+#: the conditions, the date and the command that regenerates it
+#: (``python -m gmm_grasp.sim.measured capture_radius``). Between 11.5 mm (towards finger 2, which
+#: lands on the block's edge) and 32 mm (between fingers 1 and 2, where the closing fingers sweep
+#: the block in). Where the boundary is not a single radius (near 275-280°: captured to ~14 mm,
+#: not beyond, and again from ~21 to ~26 mm a few degrees on) bisection finds one of the
+#: transitions. Read-only.
+DEFAULT_CAPTURE_RADIUS_MM = _TABLE.radius_mm
 #: Block yaw minus tool yaw (deg, mod 90) of the measurement: 0 - (-98.14°) = 8.14° (Table 1's
 #: demonstration 10).
-DEFAULT_CAPTURE_RELATIVE_YAW_DEG = 8.14
-DEFAULT_CAPTURE_RADIUS_MM.flags.writeable = False
+DEFAULT_CAPTURE_RELATIVE_YAW_DEG = _TABLE.relative_yaw_deg
 
 
 @dataclass(frozen=True)

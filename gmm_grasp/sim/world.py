@@ -15,15 +15,16 @@ Scene
   y ∈ [-0.55, 0.45] m (the work area x ∈ [0.15, 0.5], y ∈ [-0.3, 0.2] with margin), friction
   0.5 (block-on-table 0.5 × 0.8 = 0.4: pybullet multiplies the two bodies' coefficients).
 * **Block**: a cube per ``layout.block`` (30 mm, 30 g, friction 0.8, red), dynamic.
-* **Gripper**: ``assets/three_finger_gripper.urdf`` composed onto ``tool0`` into *one* body with
-  the arm (so pybullet's parent/child collision filtering applies, and no constraint can drift).
-  Three prismatic fingers at 0°/120°/240° about the tool axis. Pad inner faces at 32 mm from the
-  axis when open (span 64 mm = 2.13 × the 30 mm edge, so a block off-centre by 10 mm or more
-  still fits between the fingers: the measured capture radius is 11.5-32 mm depending on the
-  direction, see :mod:`gmm_grasp.sim.executor`) and 6 mm when closed (span 12 mm < edge, so closing on nothing is visible
-  as full travel). Pads 16 mm high (fingertips 7 mm above the table when the TCP is at the
-  block's mid-height: Table 2's sample 1, one of the paper's own grasps, puts the TCP 4.8 mm
-  lower than that), 14 mm wide, friction 1.0 (rubber; pad-on-block 1.0 × 0.8).
+* **Gripper**: ``gmm_grasp/robot/urdf/three_finger_gripper.urdf`` (:mod:`gmm_grasp.robot.gripper`)
+  composed onto ``tool0`` into *one* body with the arm (so pybullet's parent/child collision
+  filtering applies, and no constraint can drift). Three prismatic fingers at 0°/120°/240° about
+  the tool axis. Pad inner faces at 32 mm from the axis when open (span 64 mm = 2.13 × the 30 mm
+  edge, so a block off-centre by 10 mm or more still fits between the fingers: the measured
+  capture radius is 11.5-32 mm depending on the direction, see :mod:`gmm_grasp.sim.executor`) and
+  6 mm when closed (span 12 mm < edge, so closing on nothing is visible as full travel). Pads
+  16 mm high (fingertips 7 mm above the table when the TCP is at the block's mid-height: Table 2's
+  sample 1, one of the paper's own grasps, puts the TCP 4.8 mm lower than that), 14 mm wide,
+  friction 1.0 (rubber; pad-on-block 1.0 × 0.8).
   The TCP is ``layout.tcp_offset`` (≈ 0.173 m) from the flange at mid-height of the pads; a spacer
   of ``layout.tcp_offset - 0.173`` m between flange and palm keeps that true for other layouts.
 * **One degree of freedom**: pybullet has no mimic joints. ``finger_0_joint`` carries the single
@@ -49,7 +50,7 @@ From :data:`HOME_Q` (gripper open):
 
 1. **approach** - synchronised joint move ("movej", one trapezoidal profile for all joints) to
    the *pre-grasp* pose: the grasp joint vector with the TCP raised by ``PREGRASP_HEIGHT`` =
-   60 mm and the tool orientation unchanged (:func:`gmm_grasp.sim.executor.tcp_shifted`: damped
+   60 mm and the tool orientation unchanged (:func:`gmm_grasp.robot.kinematics.tcp_shifted`: damped
    Newton steps on our own DH Jacobian, same arm configuration). Joint speed ≤ π/2 rad/s for
    base, shoulder and elbow and ≤ π rad/s for the wrists, acceleration ≤ 4π rad/s² - half the
    UR3's rated speeds (π and 2π rad/s), faster than a cautious operator's program (URScript's
@@ -92,6 +93,7 @@ None of these raise: an experiment of thousands of trials must not end on one ba
 
 from __future__ import annotations
 
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,11 +111,13 @@ from gmm_grasp.robot.gripper import (
     compose_robot_urdf,
 )
 from gmm_grasp.robot.kinematics import UR3_JOINT_LOWER, UR3_JOINT_UPPER, tcp_shifted, within_joint_limits
+from gmm_grasp.sim import measured
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.trial import Trajectory, TrialResult
 
 __all__ = [
     "HOME_Q",
+    "HOME_TCP",
     "PREGRASP_HEIGHT",
     "LIFT_HEIGHT",
     "SUCCESS_LIFT",
@@ -126,15 +130,91 @@ __all__ = [
     "TABLE_EXTENT",
     "GraspWorld",
     "WorldClosedError",
+    "home_q_record",
+    "read_home_q",
 ]
 
-#: Home pose (rad): TCP at (0.24, -0.06, 0.15) m, tool pointing down with the demonstrations'
-#: tool yaw - above the near edge of the work area, between the demonstrated area (y -0.15 to
-#: -0.07 m) and the new area (y -0.05 to 0.03 m), and close enough to the base that no part of
-#: the arm or gripper appears in the camera image (tests check this). Computed once with
-#: ``tcp_shifted`` from demonstration 5 of Table 1, rounded to 0.1 mrad and written out.
-HOME_Q = np.array([0.2233, -1.2527, -1.7865, -1.6752, 1.5735, 0.3653])
-HOME_Q.flags.writeable = False
+#: Where the home pose puts the TCP (m): above the near edge of the work area, between the
+#: demonstrated area (y -0.15 to -0.07 m) and the new area (y -0.05 to 0.03 m), and close enough
+#: to the base that no part of the arm or gripper appears in the camera image (tests check this).
+HOME_TCP = (0.24, -0.06, 0.15)
+
+
+def _home_q() -> NDArray[np.float64]:
+    """How :data:`HOME_Q` is derived: demonstration 5's pose with the TCP moved to
+    :data:`HOME_TCP` (:func:`tcp_shifted`, tool orientation and arm configuration kept), unrounded."""
+    from gmm_grasp.data import load_table1
+
+    q5 = load_table1().joints[4]
+    L = Layout.from_demonstrations()
+    tcp = L.tcp_position(q5)
+    return tcp_shifted(q5, np.array(HOME_TCP) - tcp, L.tcp_offset, iterations=30)
+
+
+def home_q_record() -> dict:
+    """Derive the home pose afresh (:func:`_home_q`, rounded to 0.1 mrad) and return it as the
+    record of ``measured/home_q.json`` (written by ``python -m gmm_grasp.sim.measured home_q``)."""
+    import datetime
+
+    from gmm_grasp.sim.measured import code_version
+
+    decimals = 4
+    q = np.round(_home_q(), decimals)
+    return {
+        "quantity": "home pose of the arm",
+        "description": (
+            "The joint angles every physical trial starts from (gmm_grasp.sim.world.HOME_Q): "
+            "TCP at HOME_TCP, tool pointing down with the demonstrations' tool yaw, gripper "
+            "open; out of the camera's view. Derived, not measured: demonstration 5's pose with "
+            "its TCP moved to HOME_TCP, rounded."
+        ),
+        "values": {
+            "home_q": {
+                "unit": "rad",
+                "meaning": "UR3 joint angles: base, shoulder, elbow, wrist 1, wrist 2, wrist 3",
+                "value": [float(v) for v in q],
+            }
+        },
+        "conditions": {
+            "start": "Table 1, demonstration 5 (its joint vector)",
+            "home_tcp_m": list(HOME_TCP),
+            "method": (
+                "gmm_grasp.sim.world._home_q: tcp_shifted(q5, HOME_TCP - tcp(q5), tcp_offset of "
+                "Layout.from_demonstrations(), iterations=30) - damped Newton steps on the DH "
+                "Jacobian, same arm configuration, tool orientation kept"
+            ),
+            "decimals": decimals,
+            "rounding_rad": 10.0**-decimals,
+        },
+        "command": ".venv/bin/python -m gmm_grasp.sim.measured home_q",
+        "date": datetime.date.today().isoformat(),
+        "commit": code_version(),
+        "notes": "",
+    }
+
+
+def read_home_q(path: str | os.PathLike | None = None) -> NDArray[np.float64]:
+    """The home pose (6,) rad stored in ``path`` (default: the package's ``measured/home_q.json``,
+    read once; read-only), checked: six angles within the joint limits, derived for the
+    :data:`HOME_TCP` of this module (else the stored pose is stale). Raises
+    :class:`~gmm_grasp.sim.measured.MeasurementFileError` naming the file and the problem."""
+    m = measured.load("home_q") if path is None else measured.read(path)
+    q = m.get("home_q", "rad", size=6)
+    if not within_joint_limits(q):
+        raise m.error(f"values.home_q {q.tolist()} is outside the UR3's joint limits")
+    tcp = m.condition("home_tcp_m")
+    if tuple(tcp) != HOME_TCP:
+        raise m.error(
+            f"conditions.home_tcp_m {list(tcp)} is not HOME_TCP {list(HOME_TCP)}: the stored pose "
+            f"is stale; regenerate it with {m.command}"
+        )
+    return q
+
+
+#: Home pose (rad): TCP at :data:`HOME_TCP`, tool pointing down with the demonstrations' tool yaw.
+#: Derived by :func:`_home_q` and rounded to 0.1 mrad; stored in ``measured/home_q.json``
+#: (:func:`read_home_q`; regenerated by ``python -m gmm_grasp.sim.measured home_q``). Read-only.
+HOME_Q = read_home_q()
 PREGRASP_HEIGHT = 0.060
 LIFT_HEIGHT = 0.080
 SUCCESS_LIFT = 0.050
@@ -833,16 +913,3 @@ class _TrialRun:
         w = self.w
         pts = self.p.getContactPoints(w.robot, w.block, physicsClientId=self.c)
         return any(pt[3] in w.finger_links for pt in pts)
-
-
-HOME_TCP = (0.24, -0.06, 0.15)
-
-
-def _home_q() -> NDArray[np.float64]:
-    """How :data:`HOME_Q` was computed: demonstration 5's pose, TCP moved to :data:`HOME_TCP`."""
-    from gmm_grasp.data import load_table1
-
-    q5 = load_table1().joints[4]
-    L = Layout.from_demonstrations()
-    tcp = L.tcp_position(q5)
-    return tcp_shifted(q5, np.array(HOME_TCP) - tcp, L.tcp_offset, iterations=30)

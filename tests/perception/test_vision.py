@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from gmm_grasp.data import load_table1, load_table2
 from gmm_grasp.perception.vision import (
     DEFAULT_COLOR,
+    TARGETS,
     BlockDetection,
     BlockNotFoundError,
     block_mask,
@@ -422,6 +423,32 @@ def test_detection_result_fields():
     nb_in = m[:-2, 1:-1] | m[2:, 1:-1] | m[1:-1, :-2] | m[1:-1, 2:]
     boundary = (d.mask & nb_out) | (~d.mask & nb_in)
     assert np.all(boundary[d.edges])
+
+
+# a 41 x 31 px block (cv2.rectangle's corners are inclusive) in the 320 x 240 image of blank():
+# top-left corner touching one image edge, and one pixel short of it
+EDGE_BLOCKS = {
+    "left": ((0, 100), (1, 100)),
+    "right": ((279, 100), (278, 100)),
+    "top": ((140, 0), (140, 1)),
+    "bottom": ((140, 209), (140, 208)),
+}
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("edge", list(EDGE_BLOCKS))
+def test_touches_border_is_flagged_at_each_image_edge(edge, target):
+    """Each of the four edges is checked (a block on it, and only on it, is flagged) and only the
+    outermost row or column counts (one pixel in, it is not)."""
+    for (x0, y0), touching in zip(EDGE_BLOCKS[edge], (True, False)):
+        img = blank()
+        cv2.rectangle(img, (x0, y0), (x0 + 40, y0 + 30), TOP_RGB, thickness=-1)
+        d = detect_block(img, target=target)
+        m = d.block_mask
+        on = {"left": m[:, 0].any(), "right": m[:, -1].any(), "top": m[0].any(), "bottom": m[-1].any()}
+        assert on == {e: touching and e == edge for e in EDGE_BLOCKS}  # the scene is as intended
+        assert d.touches_border is touching, (edge, x0, y0)
+        assert d.block_mask.sum() == 41 * 31
 
 
 # ---------------------------------------------------------------------- input validation

@@ -1,12 +1,27 @@
-"""Tests for gmm_grasp.sim.capture: physical measurements of the gripper's tolerances."""
+"""Tests for gmm_grasp.sim.capture: physical measurements of the gripper's tolerances, and the
+stored measurements (gmm_grasp/sim/measured/*.json) against fresh ones.
+
+The fresh measurements here are cheap (a few directions, a few heights, ~30 trials); the full
+regeneration of the height thresholds (~350 trials) is marked slow. ``python -m gmm_grasp.sim.measured
+capture_radius --dry-run`` compares the whole capture table (576 trials, ~45 s).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from gmm_grasp.robot.gripper import PAD_HEIGHT
+from gmm_grasp.robot.kinematics import tcp_shifted
 from gmm_grasp.sim import executor as K
-from gmm_grasp.sim.capture import measure_capture_curve, measure_capture_radius
+from gmm_grasp.sim import measured
+from gmm_grasp.sim.capture import (
+    capture_radius_record,
+    height_tolerance_record,
+    measure_capture_curve,
+    measure_capture_radius,
+    measure_height_thresholds,
+)
 from gmm_grasp.sim.world import GraspWorld
 
 
@@ -16,6 +31,13 @@ def world():
         yield w
 
 
+def _reference(world, record):
+    """The grasp pose a record was measured at (the layout's reference demonstration, which must
+    be the one the record names)."""
+    assert world.layout.setup.reference_demonstration == record.condition("reference_demonstration")
+    return world.layout.joints_or_reference(None)
+
+
 def test_capture_curve_is_measured_from_physical_trials(world):
     out = measure_capture_curve(world, [0.0, 6.0, 30.0], [0.0, 90.0, 270.0])
     assert out["success"].shape == (3, 3)
@@ -23,9 +45,77 @@ def test_capture_curve_is_measured_from_physical_trials(world):
     assert set(out["reasons"][2]) <= {"collision", "missed"}
 
 
-def test_default_capture_table_matches_a_fresh_measurement(world):
-    dirs = np.array([0.0, 120.0, 240.0])
-    fresh = measure_capture_radius(world, dirs, tol_mm=0.5)
-    np.testing.assert_allclose(
-        fresh, np.interp(dirs, K.DEFAULT_CAPTURE_DIRECTIONS_DEG, K.DEFAULT_CAPTURE_RADIUS_MM), atol=1.0
+def test_stored_capture_table_matches_a_fresh_measurement(world):
+    """Four tabulated directions (towards each finger, and between fingers 0 and 1) re-measured
+    under the stored conditions at 0.5 mm tolerance (7 trials each): each fresh radius within
+    that tolerance of the stored one."""
+    table = K.read_capture_table()
+    rec = table.source
+    assert rec is measured.load("capture_radius")
+    picks = np.flatnonzero(np.isin(table.directions_deg, [0.0, 60.0, 120.0, 240.0]))
+    assert len(picks) == 4
+    fresh = measure_capture_radius(
+        world,
+        table.directions_deg[picks],
+        joints=_reference(world, rec),
+        lo_mm=rec.condition("lo_mm"),
+        hi_mm=rec.condition("hi_mm"),
+        tol_mm=0.5,
+        yaw=np.radians(rec.condition("block_yaw_deg")),
     )
+    np.testing.assert_allclose(fresh, table.radius_mm[picks], atol=0.5)
+    # the table's relative yaw is the measurement's: block yaw - tool yaw (mod 90)
+    yaw = rec.condition("block_yaw_deg") - rec.condition("tool_yaw_deg")
+    assert yaw % 90 == pytest.approx(table.relative_yaw_deg, abs=0.01)
+
+
+def test_stored_height_thresholds_match_fresh_trials(world):
+    """Fingertips 0.1 mm (two of the measurement's steps) either side of each stored threshold:
+    above the table threshold the grasp succeeds, below it the descent ends on the table; below
+    the block-top threshold the grasp holds, above it it does not."""
+    rec = measured.load("height_tolerance")
+    q0 = _reference(world, rec)
+    L = world.layout
+    xy = L.tcp_position(q0)[:2]
+    tips0 = L.tcp_position(q0)[2] - PAD_HEIGHT / 2 - L.table_top_z
+    top = L.block.edge - K.MIN_PAD_OVERLAP  # fingertip height of the upper threshold
+
+    def trial(tips):
+        world.place_cube(xy)
+        r = world.grasp(tcp_shifted(q0, [0.0, 0.0, tips - tips0], L.tcp_offset))
+        return r.success, r.reason
+
+    assert trial(K.TIP_CLEARANCE_MIN + 1e-4) == (True, None)
+    assert trial(K.TIP_CLEARANCE_MIN - 1e-4) == (False, "collision")
+    assert trial(top - 1e-4) == (True, None)
+    assert trial(top + 1e-4) == (False, "slipped")
+
+
+def test_height_walk_brackets_the_stored_thresholds(world):
+    """measure_height_thresholds with coarse steps (1 mm down, 2 mm up: ~20 trials) brackets the
+    stored thresholds and names the failures."""
+    m = measure_height_thresholds(world, step_down_mm=1.0, step_up_mm=2.0)
+    assert m["tips_collide_mm"] < K.TIP_CLEARANCE_MIN * 1000 < m["tips_grasp_mm"]
+    assert m["tips_grasp_mm"] - m["tips_collide_mm"] == pytest.approx(1.0, abs=1e-4)
+    assert m["tips_hold_mm"] < (world.layout.block.edge - K.MIN_PAD_OVERLAP) * 1000 < m["tips_slip_mm"]
+    assert (m["reason_down"], m["reason_up"]) == ("collision", "slipped")
+    # down: tips 6.79, 5.79, ..., -0.21 mm (8 trials); up: 6.79, 8.79, ..., 28.79 mm (12 trials)
+    assert m["trials"] == 20
+
+
+def test_records_are_measured_only_in_a_default_world():
+    """A record says "GraspWorld() with its defaults"; another world is refused before any trial."""
+    with GraspWorld(time_step=1 / 480) as other:
+        with pytest.raises(ValueError, match="default GraspWorld"):
+            capture_radius_record([0.0], world=other)
+        with pytest.raises(ValueError, match="default GraspWorld"):
+            height_tolerance_record(world=other)
+
+
+@pytest.mark.slow
+def test_height_tolerance_regeneration_reproduces_the_stored_file():
+    """The regeneration (~350 trials, ~40 s) gives the stored values bit for bit."""
+    stored = measured.load("height_tolerance")
+    fresh = measured.parse(measured.to_json(height_tolerance_record()), "fresh")
+    assert measured.diff(stored, fresh) == []
+    assert dict(fresh.conditions) == dict(stored.conditions)

@@ -1,10 +1,9 @@
-"""Tests for gmm_grasp.sim.executor: the vectorised kinematic executor, its inverse-kinematics
-helper, and its agreement with the physical executor (physics trials: a 60-trial check here, the
-300-trial check marked slow)."""
+"""Tests for gmm_grasp.sim.executor: the vectorised kinematic executor, its measured parameters
+(read from gmm_grasp/sim/measured/), and its agreement with the physical executor (physics trials: a
+60-trial check here, the 300-trial check marked slow)."""
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -151,16 +150,25 @@ def test_other_block_yaw_warns(ex, layout):
 
 
 @pytest.mark.filterwarnings("ignore:.*relative to the fingers:UserWarning")
-def test_vectorised_speed(ex, layout):
+def test_vectorised_run_decides_each_trial_as_alone(ex, layout):
+    """One call over many trials decides each as a call for that trial alone would (no
+    broadcasting or masking slip between rows); the speed is benchmarks/bench_sim.py's (3)."""
     rng = np.random.default_rng(0)
-    n = 100_000
+    n = 400
     q = DEMOS.joints[rng.integers(12, size=n)] + rng.normal(0, 0.01, (n, 6))
-    xy = layout.tcp_position(q)[:, :2] + rng.normal(0, 0.01, (n, 2))
-    t = time.perf_counter()
+    q[::50] = np.nan  # a few non-finite rows among them
+    q[7::50, 2] = -3.5  # and a few beyond the elbow's limit
+    xy = layout.tcp_position(np.nan_to_num(q))[:, :2] + rng.normal(0, 0.01, (n, 2))
+    xy[3::50] += 0.2  # and blocks far from the gripper
     r = ex.run(q, xy)
-    dt = time.perf_counter() - t
     assert len(r) == n and 0.2 < r.success_rate < 0.99
-    assert dt < 5.0  # benchmarks/bench_sim.py reports the rate (>= 100k trials/s expected)
+    assert {"physics error", "joint limit", "missed", "collision"} <= set(r.reason) - {None}
+    for i in range(0, n, 7):
+        one = ex.run(q[i : i + 1], xy[i : i + 1])
+        assert one.success[0] == r.success[i] and one.reason[0] == r.reason[i], i
+        # (to rounding: a batch may take another BLAS path than one row)
+        np.testing.assert_allclose(one.delta_d_mm[0], r.delta_d_mm[i], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(one.observed_pixel[0], r.observed_pixel[i], rtol=1e-12)
 
 
 # ----------------------------------------------------------------- against the physics

@@ -16,6 +16,7 @@ from gmm_grasp.data import load_table1
 from gmm_grasp.robot import assets as ra
 from gmm_grasp.robot import gripper as G
 from gmm_grasp.robot.kinematics import tcp_shifted, ur3_fk
+from gmm_grasp.sim import measured
 from gmm_grasp.sim import world as W
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.trial import TrialResult
@@ -71,10 +72,20 @@ def test_table_top_at_zero_covers_work_area_and_block_rests(world):
     assert dyn[1] == pytest.approx(world.layout.block.friction)
 
 
+def test_stored_home_pose_is_a_fresh_derivation_rounded_as_recorded():
+    rec = measured.load("home_q")
+    decimals = rec.condition("decimals")
+    assert rec.condition("rounding_rad") == 10.0**-decimals
+    assert tuple(rec.condition("home_tcp_m")) == W.HOME_TCP
+    fresh = np.round(W._home_q(), decimals)
+    assert fresh.tobytes() == W.HOME_Q.tobytes()  # bit for bit
+    assert not W.HOME_Q.flags.writeable
+    assert W.read_home_q() is W.HOME_Q  # read once
+
+
 def test_home_pose_is_documented_and_invisible_to_the_camera(world):
     T = ur3_fk(W.HOME_Q)
     np.testing.assert_allclose(world.layout.tcp_position(W.HOME_Q), W.HOME_TCP, atol=2e-4)
-    np.testing.assert_allclose(W._home_q(), W.HOME_Q, atol=1e-4)
     assert T[2, 2] < -0.9999  # tool pointing down
     world.place_cube([0.31, -0.05])
     np.testing.assert_allclose(world.arm_q(), W.HOME_Q, atol=1e-3)
@@ -260,6 +271,42 @@ def test_grasp_height_too_high_misses_and_too_low_hits_the_table(world):
     _place_under(world, q)
     r = world.grasp(tcp_shifted(q, [0, 0, -0.010], world.layout.tcp_offset))
     assert not r.success and r.reason == "collision"
+
+
+def _fingers_touch_block(world) -> bool:
+    """Whether a finger touches the block now (after a trial: at its end)."""
+    pts = p.getContactPoints(world.robot, world.block, physicsClientId=world.client)
+    return any(pt[3] in world.finger_links for pt in pts)
+
+
+def test_lifted_but_not_held_is_slipped_not_success(world):
+    """Pads barely overlapping the block's side (demonstration 10's pose raised 21.6-21.9 mm: the
+    fingertips 1.2-1.6 mm below the block's top, about MIN_PAD_OVERLAP): the block rises with the
+    gripper, then slips out during the hold. Success is "lifted *and* held" at the end of the hold.
+    Some of these trials end with the falling block still >= SUCCESS_LIFT up but touching no
+    finger (lifted, not held): a "lifted or held" rule would call them successes. Others end with
+    it back on the table after it was lifted: "slipped", not "missed", because it was touched."""
+    q0 = DEMOS.joints[9]
+    rows = []
+    world.record = True
+    try:
+        for dz in np.arange(21.60, 21.90, 0.025):
+            _place_under(world, q0)
+            r = world.grasp(tcp_shifted(q0, [0, 0, dz / 1000], world.layout.tcp_offset))
+            z = r.trajectory.block_pose[:, 2]
+            rows.append((dz, r, (z.max() - z[0]) * 1000, _fingers_touch_block(world)))
+    finally:
+        world.record = False
+    lift = 1000 * W.SUCCESS_LIFT
+    for dz, r, _, held in rows:  # the rule, on every trial of the scan
+        assert r.success == (r.lift_mm >= lift and held), (dz, r.reason, r.lift_mm, held)
+    lifted_not_held = [(dz, r) for dz, r, _, held in rows if r.lift_mm >= lift and not held]
+    dropped = [(dz, r) for dz, r, peak, _ in rows if peak >= lift and r.lift_mm < 10.0]
+    assert lifted_not_held, "no trial ended with the block lifted but not held: re-centre the scan"
+    assert dropped, "no trial dropped the block back on the table"
+    for dz, r in lifted_not_held + dropped:
+        assert not r.success and r.reason == "slipped", (dz, r)
+    assert any(r.success for _, r, _, _ in rows)  # the scan starts where the grasp still holds
 
 
 def test_blow_ups_are_failed_trials_not_exceptions(world):
