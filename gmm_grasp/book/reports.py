@@ -370,7 +370,7 @@ def detection_positions(
     return xy, yaw
 
 
-def work_cell_summary(layout: Layout, demos: SampleSet) -> dict[str, float]:
+def work_cell_summary(layout: Layout) -> dict[str, float]:
     """The simulated cell's dimensions and its camera's calibration to the demonstrations.
 
     Block (``block_edge_mm``, ``block_mass_g``, ``block_friction``), gripper length
@@ -378,11 +378,10 @@ def work_cell_summary(layout: Layout, demos: SampleSet) -> dict[str, float]:
     (``focal_length_mm``, ``acceptance_mm``), the calibrated camera (``camera_focal_px``,
     ``camera_height_mm`` above the table, ``camera_tilt_deg``), the RMS distance (px) between
     each demonstration's pixel and the projection of the top centre of a block resting under its
-    tool point (``camera_calibration_rms_px``), and the finger span open / closed (mm).
+    tool point (``camera_calibration_rms_px``, the layout's own calibration), and the finger span
+    open / closed (mm).
     """
     cam = layout.camera
-    tops = np.c_[layout.tcp_position(demos.joints)[:, :2], np.full(len(demos), layout.block_top_z)]
-    calib = np.linalg.norm(cam.project(tops) - demos.pixels, axis=1)
     return {
         "block_edge_mm": float(layout.block.edge * 1000),
         "block_mass_g": float(layout.block.mass * 1000),
@@ -393,7 +392,7 @@ def work_cell_summary(layout: Layout, demos: SampleSet) -> dict[str, float]:
         "acceptance_mm": float(layout.setup.acceptance_mm),
         "camera_height_mm": float((cam.position[2] - layout.table_top_z) * 1000),
         "camera_tilt_deg": float(np.degrees(cam.tilt)),
-        "camera_calibration_rms_px": float(np.sqrt(np.mean(calib**2))),
+        "camera_calibration_rms_px": layout.calibration.rms_px,
         "finger_open_span_mm": float(2 * FINGER_OPEN_RADIUS * 1000),
         "finger_closed_span_mm": float(2 * FINGER_CLOSED_RADIUS * 1000),
     }

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gmm_grasp.cell import BlockSpec, CellSetup
 from gmm_grasp.data import SampleSet, load_table1
-from gmm_grasp.perception.calibration import fit_camera
+from gmm_grasp.perception.calibration import CameraFit, fit_camera
 from gmm_grasp.perception.camera import Camera
 from gmm_grasp.robot.kinematics import flange_position, ur3_fk
 
@@ -44,8 +44,9 @@ class Layout:
     ----------
     tcp_offset : float
         Flange -> TCP along the tool axis (the gripper length), m.
-    camera : Camera
-        The overhead camera, calibrated to the demonstrations.
+    calibration : CameraFit
+        The overhead camera's calibration to the demonstrations (its residuals included);
+        ``camera`` is ``calibration.camera``.
     setup : CellSetup
         The assumptions the layout was derived from (block, table, lens, acceptance radius).
     reference_joints : (6,) rad
@@ -53,9 +54,14 @@ class Layout:
     """
 
     tcp_offset: float
-    camera: Camera
+    calibration: CameraFit
     setup: CellSetup = field(default_factory=CellSetup)
     reference_joints: NDArray[np.float64] | None = None
+
+    @property
+    def camera(self) -> Camera:
+        """The overhead camera, calibrated to the demonstrations."""
+        return self.calibration.camera
 
     @property
     def block(self) -> BlockSpec:
@@ -89,12 +95,10 @@ class Layout:
         # moves ~0.7 mm from the flange's vertical
         tcp = _tcp_position(demos.joints, tcp_offset)
         tops = np.c_[tcp[:, :2], np.full(len(tcp), setup.block_top_z)]
-        camera = fit_camera(
-            demos, focal_px=setup.focal_px, points=tops, image_size=setup.sensor_size_px
-        ).camera
+        calibration = fit_camera(demos, focal_px=setup.focal_px, points=tops, image_size=setup.sensor_size_px)
         ref = np.flatnonzero(demos.sample == setup.reference_demonstration)
         reference = demos.joints[ref[0]].copy() if ref.size else None
-        return cls(tcp_offset=tcp_offset, camera=camera, setup=setup, reference_joints=reference)
+        return cls(tcp_offset=tcp_offset, calibration=calibration, setup=setup, reference_joints=reference)
 
     def tcp_position(self, joints: ArrayLike) -> NDArray[np.float64]:
         """TCP position (..., 3) for joint vectors (..., 6): flange + tcp_offset along the tool axis."""

@@ -340,7 +340,7 @@ def layouts(tables):
 def test_work_cell_summary_reports_the_cell_it_was_built_from(tables, layouts):
     train = tables[0]
     big_block, long_lens = layouts
-    s = work_cell_summary(big_block, train)
+    s = work_cell_summary(big_block)
     assert s["block_edge_mm"] == pytest.approx(40.0) and s["block_friction"] == 0.5
     assert s["acceptance_mm"] == 7.0 and s["focal_length_mm"] == 8.0
     assert s["camera_focal_px"] == pytest.approx(8e-3 / 4.4e-6)
@@ -349,13 +349,13 @@ def test_work_cell_summary_reports_the_cell_it_was_built_from(tables, layouts):
     assert s["tcp_offset_mm"] == pytest.approx(flange_z_mm - 20.0)
     assert s["camera_calibration_rms_px"] < 1.5  # one rigid camera explains Table 1
     assert s["finger_open_span_mm"] > s["block_edge_mm"] > s["finger_closed_span_mm"]
-    t = work_cell_summary(long_lens, train)
+    t = work_cell_summary(long_lens)
     assert t["focal_length_mm"] == 12.0 and t["camera_focal_px"] == pytest.approx(12e-3 / 4.4e-6)
     assert t["camera_height_mm"] > 1.3 * s["camera_height_mm"]  # a longer lens hangs higher
 
 
 def test_work_cell_table_shows_the_summary_numbers(tables, layouts):
-    s = work_cell_summary(layouts[0], tables[0])
+    s = work_cell_summary(layouts[0])
     table = work_cell_table(s, table_top_mm=0.0)["value"]
     assert table["block edge (mm)"] == s["block_edge_mm"]
     assert table["flange → TCP, gripper length (mm)"] == round(s["tcp_offset_mm"], 1)
