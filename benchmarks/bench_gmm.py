@@ -4,8 +4,10 @@
     ``GaussianMixture(covariance_type="full").fit`` on 100 000 x 8 seeded synthetic samples from
     4 well-separated components, 4 components, exactly 20 EM iterations (tol=0) from the same
     explicit start (weights, means, covariances / precisions). Best of several repeats.
-(2) GMR: ``GaussianMixture.predict(given, values, mode="mean")`` vs gmr's ``GMM.predict`` for
+(2) GMR: ``GaussianMixture.regress(given, values, mode="mean")`` vs gmr's ``GMM.predict`` for
     10 000 queries of the fitted 8-D model, given = 2 dimensions (the pixel block [6, 7]).
+(3) Densities: ``GaussianMixture.score_samples`` vs scikit-learn's on the same parameters, for the
+    100 000 samples (the E-step's log-density and log-sum-exp, without the M-step).
 
 Prints times and ratios ours / peer (target <= 1.0), the EM comparison once more with BLAS
 limited to one thread, and the BLAS thread pools in use. This is a
@@ -103,14 +105,27 @@ def main() -> None:
     rng = np.random.default_rng(1)
     queries = X[rng.choice(N_SAMPLES, N_QUERIES, replace=False)][:, GIVEN] + rng.normal(size=(N_QUERIES, 2))
     peer = GMM(N_COMPONENTS, priors=ours.weights_, means=ours.means_, covariances=ours.covariances_)
-    ours.predict(GIVEN, queries, mode="mean"), peer.predict(np.array(GIVEN), queries)  # warm-up
-    t_pred, y_ours = best_of(lambda: ours.predict(GIVEN, queries, mode="mean"))
+    ours.regress(GIVEN, queries, mode="mean"), peer.predict(np.array(GIVEN), queries)  # warm-up
+    t_pred, y_ours = best_of(lambda: ours.regress(GIVEN, queries, mode="mean"))
     t_gmr, y_gmr = best_of(lambda: peer.predict(np.array(GIVEN), queries))
     print(f"\n(2) GMR predict, {N_QUERIES} queries, given={GIVEN}, mode='mean', best of {REPEATS}")
     print(f"  max |ours - gmr| {np.abs(y_ours - y_gmr).max():.2e}")
     print(f"  ours {t_pred * 1e3:8.2f} ms")
     print(f"  gmr  {t_gmr * 1e3:8.2f} ms")
     print(f"  ratio ours/gmr = {t_pred / t_gmr:.2f}  (target <= 1.0)")
+
+    # Both models carry sklearn's fitted parameters, so the two evaluate the same densities.
+    same = GaussianMixture.from_parameters(sk.weights_, sk.means_, sk.covariances_)
+    same.score_samples(X), sk.score_samples(X)  # warm-up
+    t_dens, s_ours = best_of(lambda: same.score_samples(X))
+    t_dens_sk, s_sk = best_of(lambda: sk.score_samples(X))
+    print(
+        f"\n(3) score_samples, {N_SAMPLES} x {N_FEATURES}, K={N_COMPONENTS}, same parameters, best of {REPEATS}"
+    )
+    print(f"  max |ours - sklearn| {np.abs(s_ours - s_sk).max():.2e}")
+    print(f"  ours    {t_dens * 1e3:8.2f} ms")
+    print(f"  sklearn {t_dens_sk * 1e3:8.2f} ms")
+    print(f"  ratio ours/sklearn = {t_dens / t_dens_sk:.2f}  (target <= 1.0)")
 
     # Listed last, once numpy, scipy and scikit-learn have loaded every library they use.
     print("\nBLAS / OpenMP thread pools in use (threadpoolctl):")

@@ -16,11 +16,19 @@ and the M-step re-estimates every component from them (eq. 4)::
 
 — and predicts the joint angles for an observed pixel position ``o`` from the component of
 maximum posterior ``p(k | o)`` (end of section 2), each component's prediction being the
-Gaussian conditional mean of eq. 17.
+Gaussian conditional mean of eq. 17 (:meth:`GaussianMixture.regress` with ``mode="max"``;
+``mode="mean"`` is standard Gaussian mixture regression, as gmr's ``GMM.predict``).
 
 **Erratum.** Eq. 4 as printed gives ``μ_k = Σ_i r_ik x_i`` without the ``1/n_k``; that is not a
 mean (it scales with the number of samples) and is not the maximiser of the expected
 log-likelihood. This module implements ``μ_k = Σ_i r_ik x_i / n_k``.
+
+The estimators follow scikit-learn's conventions: :class:`GaussianMixture` is a
+``BaseEstimator`` (``get_params``, ``set_params`` and ``clone`` work) whose ``predict(X)`` returns
+component labels, and :class:`GaussianMixtureRegressor` wraps the pixel → joint-angle map as a
+regressor (``fit(pixels, joints)``, ``predict(pixels)``) for any scikit-learn pipeline. Every
+Gaussian computation — factorisation with its ridge, log-density, conditioning — is the one of
+:mod:`gmm_grasp.model.gaussian`.
 
 Numerics — the same formulas as scikit-learn's ``GaussianMixture(covariance_type="full")``, so
 that the two agree to rounding from the same start (the test-suite checks 1e-6 after 30
@@ -30,7 +38,9 @@ iterations):
   ``precisions_cholesky_[k] = L_k⁻ᵀ`` (upper triangular, ``Σ_k⁻¹ = P_k P_kᵀ``) comes from
   forward substitution on the triangular factor, never from inverting a covariance;
 * log-densities are ``−½ (d log 2π + ‖(x − μ_k) P_k‖²) + Σ log diag P_k``, and the E-step
-  normalises them with log-sum-exp, so far-away samples do not underflow to 0/0;
+  normalises them with log-sum-exp, so far-away samples do not underflow to 0/0; where even the
+  quadratic form overflows (a query ~1e155 σ from every component) the posterior is the exact
+  limit, one-hot on the component whose quadratic form is smallest, and the log-density −inf;
 * ``reg_covar`` is added to the diagonal of every covariance in every M-step;
 * ``n_k`` gets ``10·eps`` added before dividing, so an empty component gives no 0/0;
 * ``log_likelihood_[t]`` is the mean log-likelihood of the parameters *entering* iteration t
@@ -43,7 +53,7 @@ Where this module deliberately differs from scikit-learn:
   themselves, so its initial covariances are ``reg_covar·I``.)
 * Degenerate fits warn and carry on (see :class:`DegenerateDataWarning`) where sklearn raises:
   a component left with no responsibility keeps its previous mean and covariance; a covariance
-  that is singular to rounding gets a ridge relative to its own diagonal.
+  that is singular to rounding gets the bounded ridge of :func:`gaussian.cholesky`.
 * Samples are stored along the last axis and processed in blocks; with K and d small this makes
   an EM iteration several times faster than sklearn's (``benchmarks/bench_gmm.py``).
 """
@@ -51,23 +61,38 @@ Where this module deliberately differs from scikit-learn:
 from __future__ import annotations
 
 import math
-import numbers
-import warnings
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import solve_triangular
+from sklearn.base import BaseEstimator, DensityMixin, RegressorMixin
+from sklearn.exceptions import ConvergenceWarning as _SklearnConvergenceWarning
+from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
+from sklearn.utils.validation import check_is_fitted, validate_data
 
-from gmm_grasp.model.gaussian import condition
+from gmm_grasp.model import _checks
+from gmm_grasp.model.gaussian import (
+    _BLOCK,
+    DegenerateDataWarning,
+    _conditional,
+    _log_half_mahalanobis,
+    _log_normal,
+    _log_pdf_components,
+    _warn_ridge,
+    cholesky,
+    precision_cholesky,
+)
 
 __all__ = [
+    "ConditionalMixture",
     "ConvergenceWarning",
     "DegenerateDataWarning",
     "GaussianMixture",
+    "GaussianMixtureRegressor",
     "NotFittedError",
+    "assignment_agreement",
 ]
 
-_LOG_2PI = math.log(2.0 * math.pi)
 _EPS = np.finfo(np.float64).eps
 # A component whose summed responsibility n_k falls below this many samples' worth has lost all
 # its data (typically every r_ik underflowed to exactly 0). Its M-step estimate would be noise
@@ -76,184 +101,123 @@ _MIN_NK = 1e-8
 # Relative eigenvalue threshold (on the correlation matrix of X) below which X counts as not
 # spanning all its dimensions.
 _RANK_RTOL = 1e-10
-# Relative conditional variance (see _well_factored) below which a covariance counts as
-# numerically singular: at 1e-12 about 4 significant digits of it survive rounding. The paper's
-# Tables 1 + 2 fitted with 2 components and reg_covar = 1e-6 stay above ~5e-5.
-_SINGULAR_RTOL = 1e-12
+_MODES = ("max", "mean")
 
 
-class ConvergenceWarning(UserWarning):
-    """EM stopped at ``max_iter`` before the log-likelihood gain fell below ``tol``."""
+class ConvergenceWarning(_SklearnConvergenceWarning):
+    """EM stopped at ``max_iter`` before the log-likelihood gain fell below ``tol``.
 
-
-class DegenerateDataWarning(UserWarning):
-    """The data or the fit is degenerate (duplicate points, n ≤ d, an emptied component, ...).
-
-    The model is still valid (finite, SPD covariances); the warning says which part of it is
-    determined by ``reg_covar`` or by the initialisation rather than by the data.
+    A subclass of scikit-learn's ``ConvergenceWarning``, so that filters written for scikit-learn
+    estimators apply here too.
     """
 
 
-class NotFittedError(ValueError, AttributeError):
-    """A method that needs fitted parameters was called before :meth:`GaussianMixture.fit`."""
+class NotFittedError(_SklearnNotFittedError):
+    """A method that needs fitted parameters was called before :meth:`GaussianMixture.fit`.
 
-
-def _as_rng(random_state) -> np.random.Generator:
-    # default_rng passes a Generator through unchanged and seeds a new one from None / int /
-    # SeedSequence, so every source of randomness is explicit (no global RNG).
-    if isinstance(random_state, np.random.RandomState):
-        raise TypeError("random_state must be None, an int or a numpy.random.Generator, not RandomState")
-    return np.random.default_rng(random_state)
-
-
-def _check_X(X: ArrayLike, name: str = "X", n_features: int | None = None) -> NDArray[np.float64]:
-    try:
-        X = np.asarray(X, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of shape (n, d): {exc}") from None
-    if X.ndim != 2:
-        raise ValueError(f"{name} must be 2-D with shape (n, d), got shape {X.shape}")
-    if X.shape[0] < 1 or X.shape[1] < 1:
-        raise ValueError(f"{name} must have at least one sample and one feature, got shape {X.shape}")
-    if n_features is not None and X.shape[1] != n_features:
-        raise ValueError(f"{name} has {X.shape[1]} features, but the model was fitted with {n_features}")
-    if not np.all(np.isfinite(X)):
-        raise ValueError(f"{name} contains NaN or infinity")
-    return X
-
-
-def _cholesky_lower(cov: NDArray[np.float64]) -> NDArray[np.float64] | None:
-    try:
-        return np.linalg.cholesky(cov)
-    except np.linalg.LinAlgError:
-        return None
-
-
-def _inverse_lower(L: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``L⁻¹`` for a stack (K, d, d) of lower-triangular factors, by forward substitution.
-
-    Row i of ``Z = L⁻¹`` solves ``L[i, :i] Z[:i] + L[i, i] Z[i] = e_i``; vectorised over the K
-    factors, one step per row. This is what LAPACK's trsm does for ``L Z = I``, written with
-    numpy so that the EM loop never calls into scipy's separate BLAS, whose idle threads compete
-    with numpy's on a small machine. The result is exactly lower triangular.
+    A subclass of scikit-learn's ``NotFittedError`` (itself a ``ValueError`` and an
+    ``AttributeError``), so ``except sklearn.exceptions.NotFittedError`` catches it.
     """
-    K, d, _ = L.shape
-    Z = np.zeros_like(L)
-    for i in range(d):
-        row = -np.matmul(L[:, i : i + 1, :i], Z[:, :i, :])[:, 0, :]
-        row[:, i] += 1.0
-        Z[:, i, :] = row / L[:, i, i, None]
-    return Z
 
 
-def _well_factored(L: NDArray[np.float64], cov: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Whether each Cholesky factor describes a numerically non-singular covariance, shape (K,).
+class ConditionalMixture(NamedTuple):
+    """The mixture conditioned on observed dimensions: again a Gaussian mixture, one per query.
 
-    ``L_jj² / Σ_jj`` is the variance of dimension j left after regressing it on dimensions
-    0..j−1, relative to its own variance (1 − R²). It is scale-free, so pixels (px²) and joint
-    angles (rad²) are judged alike; below 1e-12 dimension j is numerically a linear function of
-    the others and log-densities computed from the factor would be dominated by rounding, even
-    though the factorisation itself succeeded.
+    For queries o* of shape (..., k) and a = d − k free dimensions (in increasing index order).
     """
-    var = np.diagonal(cov, axis1=-2, axis2=-1)
-    cond_var = np.diagonal(L, axis1=-2, axis2=-1) ** 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ok = (var > 0) & (cond_var >= _SINGULAR_RTOL * var)
-    return ok.all(axis=-1)
+
+    #: (..., K) posterior weights p(k | o*) ∝ α_k N(o*; μ_k,o, Σ_k,oo); each row sums to 1.
+    weights: NDArray[np.float64]
+    #: (..., K, a) each component's conditional mean (eq. 17).
+    means: NDArray[np.float64]
+    #: (K, a, a) each component's conditional covariance (eq. 18): the same for every query.
+    covariances: NDArray[np.float64]
 
 
-def _precision_cholesky(
-    covariances: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], list[tuple[int, float]]]:
-    """Upper-triangular ``P_k = L_k⁻ᵀ`` with ``Σ_k = L_k L_kᵀ``, i.e. ``Σ_k⁻¹ = P_k P_kᵀ``.
+# ----------------------------------------------------------------------------- posterior (eq. 3)
+def _far_posterior(
+    const: NDArray[np.float64], log_half_quad: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
+    """Log-normaliser (m,), posterior (K, m) and its argmax (m,) of queries whose every weighted
+    log-density ``const_k − ½ q_k`` came out −inf or NaN on the fast path (q_k overflowed).
 
-    This is scikit-learn's ``precisions_cholesky_`` convention. A covariance that is not
-    positive definite, or numerically singular (see :func:`_well_factored`), gets a ridge
-    ``t · diag(Σ_k)`` — relative to each dimension's own variance, so mixed units stay balanced
-    — with t = 1e-12, 1e-11, ... until it factors well. ``covariances`` is updated in place so
-    that it stays consistent with the returned factor. Returns the factors (K, d, d) and the list
-    of (component, t) for the components that needed a ridge.
+    ``const`` (K,) is ``log α_k − ½ log|Σ_k| − ½ D log 2π``; ``log_half_quad`` (K, m) is
+    ``log(½ q_k)``, finite for any finite query (see ``gaussian._log_half_mahalanobis``). Where
+    some ``½ q_k`` is still representable the ordinary log-sum-exp applies. Where none is, every
+    density is below the smallest float, so −inf is the exactly rounded log-density, and the
+    posterior is its limit far from the data: all weight on the component with the smallest
+    quadratic form — the gaps between the q_k are then ≳ 1e292, so every other responsibility is
+    exactly 0 — shared by α_k |Σ_k|^−½ only between components whose forms are equal. Components
+    with weight 0 never receive any.
     """
-    K, d, _ = covariances.shape
-    bumped: list[tuple[int, float]] = []
-    # One batched factorisation in the common case; per component only if one of them fails.
-    chols = _cholesky_lower(covariances)
-    ok = _well_factored(chols, covariances) if chols is not None else np.zeros(K, dtype=bool)
+    with np.errstate(over="ignore"):
+        terms = const[:, None] - np.exp(log_half_quad)
+    K, m = terms.shape
+    top = terms.max(axis=0)
+    ok = np.isfinite(top)
+    log_norm = np.full(m, -np.inf)
+    resp = np.zeros((K, m))
+    if ok.any():
+        w = np.exp(terms[:, ok] - top[ok])
+        total = w.sum(axis=0)
+        resp[:, ok] = w / total
+        log_norm[ok] = top[ok] + np.log(total)
     if not ok.all():
-        if chols is None:
-            chols = np.empty_like(covariances)
-        for k in np.flatnonzero(~ok):
-            C = covariances[k]
-            L = _cholesky_lower(C)
-            if L is not None and _well_factored(L, C):
-                chols[k] = L
-                continue
-            diag = np.diagonal(C).copy()
-            # A dimension with zero variance (e.g. duplicate points and reg_covar = 0) borrows
-            # the largest variance, or 1 if every dimension is constant.
-            base = np.where(diag > 0, diag, diag.max() if diag.max() > 0 else 1.0)
-            t = _SINGULAR_RTOL
-            while True:
-                trial = C + np.diag(t * base)
-                L = _cholesky_lower(trial)
-                if L is not None and _well_factored(L, trial):
-                    break
-                t *= 10.0
-            covariances[k] = trial
-            chols[k] = L
-            bumped.append((int(k), t))
-    return _inverse_lower(chols).transpose(0, 2, 1), bumped
+        valid = np.isfinite(const)[:, None]
+        lhq = np.where(valid, log_half_quad[:, ~ok], np.inf)
+        tied = valid & (lhq == lhq.min(axis=0))
+        c = np.where(tied, const[:, None], -np.inf)
+        w = np.exp(c - c.max(axis=0))
+        resp[:, ~ok] = w / w.sum(axis=0)
+    best = np.where(ok, terms.argmax(axis=0), resp.argmax(axis=0))
+    return log_norm, resp, best
 
 
-# Samples are processed in blocks of this many so that the (K·d, block) temporaries of the
-# E-step and the (d, block) ones of the M-step stay in cache instead of streaming through memory.
-_BLOCK = 8192
+def _normalise_log(weighted: NDArray[np.float64], far, with_best: bool = False):
+    """Log-sum-exp over components (axis 0 of ``weighted`` (K, n)): eq. 3 in log space.
 
-
-def _log_gaussian(
-    XT: NDArray[np.float64], means: NDArray[np.float64], prec_chol: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """``log N(x_i; μ_k, Σ_k)`` for all components and samples, shape (K, n).
-
-    ``XT`` is the data transposed, (d, n) C-contiguous: with samples along the last axis every
-    reduction over d or over K is a sum of contiguous rows, which numpy vectorises, instead of a
-    reduction along a short inner axis. All components share one matrix product:
-    ``[P_1 … P_K]ᵀ X ᵀ`` is (K·d, n), and ``y_ki = P_kᵀ (x_i − μ_k)`` is the whitened residual, so
-    ‖y_ki‖² is the Mahalanobis distance; ``log|Σ_k|^{-1/2} = Σ_j log (P_k)_jj``.
+    Returns ``(log Σ_k e^{w_k} (n,), posterior (K, n))`` and, with ``with_best``, the argmax of
+    ``weighted`` per column (n,). ``weighted`` is overwritten with the posterior. Subtracting the
+    maximum over components before exponentiating keeps every exponent ≤ 0, so a sample far from
+    every component still gets well-defined responsibilities. Columns whose maximum is not
+    finite — every quadratic form overflowed — are recomputed by :func:`_far_posterior` from
+    ``far(columns) -> (const (K,), log_half_quad (K, m))``.
     """
-    d, n = XT.shape
-    K = means.shape[0]
-    PT = prec_chol.transpose(0, 2, 1).reshape(K * d, d)  # rows of P_1ᵀ, ..., P_Kᵀ
-    offset = np.einsum("ki,kij->kj", means, prec_chol).reshape(K * d, 1)
-    out = np.empty((K, n))
-    for s in range(0, n, _BLOCK):
-        Y = PT @ XT[:, s : s + _BLOCK]
-        Y -= offset
-        np.square(Y, out=Y)
-        np.sum(Y.reshape(K, d, -1), axis=1, out=out[:, s : s + _BLOCK])
-    log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
-    out *= -0.5
-    out += (log_det - 0.5 * d * _LOG_2PI)[:, None]
-    return out
-
-
-def _normalise_log(
-    weighted: NDArray[np.float64], axis: int = 0
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Log-sum-exp over components (``axis``): returns (log Σ_k e^{w_k}, normalised e^{w}).
-
-    ``weighted`` is overwritten with the normalised probabilities. Subtracting the maximum over
-    components before exponentiating keeps every exponent ≤ 0, so a sample far from every
-    component still gets well-defined responsibilities (eq. 3 computed in log space).
-    """
-    top = weighted.max(axis=axis, keepdims=True)
+    best = weighted.argmax(axis=0) if with_best else None
+    top = weighted.max(axis=0, keepdims=True)
+    bad = ~np.isfinite(top[0])
+    any_bad = bool(bad.any())
+    if any_bad:
+        # placeholders, so that the shared fast path below stays free of inf − inf
+        top[0, bad] = 0.0
+        weighted[:, bad] = 0.0
     weighted -= top
     np.exp(weighted, out=weighted)
-    total = weighted.sum(axis=axis, keepdims=True)
+    total = weighted.sum(axis=0, keepdims=True)
     weighted /= total
-    return (top + np.log(total)).reshape(-1), weighted
+    log_norm = (top + np.log(total)).reshape(-1)
+    if any_bad:
+        cols = np.flatnonzero(bad)
+        log_norm[cols], weighted[:, cols], far_best = _far_posterior(*far(cols))
+        if best is not None:
+            best[cols] = far_best
+    return (log_norm, weighted, best) if with_best else (log_norm, weighted)
 
 
+def _far_terms(X, means, covs, log_w, prec_chol):
+    """The ``far`` callback of :func:`_normalise_log` for the full-dimensional densities."""
+
+    def far(cols):
+        d = means.shape[1]
+        lower = np.linalg.cholesky(covs)  # the factors the precisions came from
+        lhq = np.stack([_log_half_mahalanobis(X[cols] - means[k], lower[k]) for k in range(len(means))])
+        log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
+        return log_w + _log_normal(np.zeros(len(means)), log_det, d), lhq
+
+    return far
+
+
+# ----------------------------------------------------------------------------- EM (eqs. 2-4)
 def _m_step(
     X: NDArray[np.float64],
     XT: NDArray[np.float64],
@@ -347,11 +311,30 @@ def _hard_assignment(X: NDArray[np.float64], centres: NDArray[np.float64]) -> ND
     return resp
 
 
-class GaussianMixture:
+def _check_scale(X: NDArray[np.float64]) -> None:
+    """Refuse X whose squared deviations would overflow float64 in the M-step's sums.
+
+    Every covariance entry is a responsibility-weighted sum of n products of deviations, each at
+    most (max − min)² of its dimension; if n · d · range² overflows, EM cannot produce a finite
+    covariance (and retrying with a ridge cannot help). X ~ 1e155 is the typical case.
+    """
+    n, d = X.shape
+    with np.errstate(over="ignore"):
+        span = float((X.max(axis=0) - X.min(axis=0)).max())
+    limit = math.log(np.finfo(np.float64).max)
+    if not math.isfinite(span) or (span > 0 and 2.0 * math.log(span) + math.log(n * d) > limit):
+        raise ValueError(
+            f"X spans a range of {span:.3g} in one of its dimensions: its squared deviations overflow "
+            "float64, so no covariance can be computed; rescale X (e.g. standardise each column)"
+        )
+
+
+class GaussianMixture(DensityMixin, BaseEstimator):
     """Gaussian mixture with full covariances, fitted by EM (eqs. 2-4), with GMR prediction.
 
     The M-step is eq. 4 with one correction — erratum: eq. 4's mean lacks 1/n_k; here
-    ``μ_k = Σ_i r_ik x_i / n_k``.
+    ``μ_k = Σ_i r_ik x_i / n_k``. A mixture with known parameters (gmr's
+    ``GMM(n_components, priors, means, covariances)``) comes from :meth:`from_parameters`.
 
     Parameters
     ----------
@@ -379,10 +362,15 @@ class GaussianMixture:
         Starting means. With ``init="k-means++"`` they also serve as the centres of the hard
         assignment from which missing weights / covariances are computed.
     covariances_init : array (K, d, d), optional
-        Starting covariances, symmetric positive definite (used as given, without
-        ``reg_covar``).
+        Starting covariances, symmetric positive (semi-)definite, used as given (without
+        ``reg_covar``; a singular one gets the ridge of :func:`gaussian.cholesky`).
     random_state : None, int or numpy.random.Generator
-        Seed for the initialisation; unused when all three ``*_init`` are given.
+        Seed for the initialisation, and the default source of :meth:`sample`; unused by
+        :meth:`fit` when all three ``*_init`` are given. ``RandomState`` is refused (no path to
+        numpy's global RNG).
+
+    Hyperparameters are validated by :meth:`fit`, not by the constructor (scikit-learn's
+    convention, so that ``set_params`` and ``clone`` never raise).
 
     Attributes
     ----------
@@ -391,16 +379,20 @@ class GaussianMixture:
     covariances_ : (K, d, d)
     precisions_cholesky_ : (K, d, d)
         Upper-triangular ``P_k`` with ``Σ_k⁻¹ = P_k P_kᵀ`` (scikit-learn's convention).
+    precisions_ : (K, d, d)
+        ``Σ_k⁻¹ = P_k P_kᵀ``.
     converged_ : bool
-        True if EM stopped because of ``tol``.
+        True if EM stopped because of ``tol``. (Only after :meth:`fit`.)
     n_iter_ : int
-        Number of EM iterations run.
+        Number of EM iterations run. (Only after :meth:`fit`.)
     log_likelihood_ : ndarray (n_iter_,)
         Mean log-likelihood per sample (eq. 2), recorded in each iteration's E-step, i.e. of the
         parameters *before* that iteration's M-step — scikit-learn's ``lower_bounds_``
-        convention: ``log_likelihood_[-1]`` equals sklearn's ``lower_bound_``. ``score(X)`` of the
-        fitted model is one M-step further and so ≥ ``log_likelihood_[-1]`` (guaranteed by EM's
-        monotonicity for ``reg_covar = 0``; the ridge can in principle cost ~reg_covar).
+        convention. ``score(X)`` of the fitted model is one M-step further and so ≥
+        ``log_likelihood_[-1]`` (guaranteed by EM's monotonicity for ``reg_covar = 0``; the ridge
+        can in principle cost ~reg_covar). (Only after :meth:`fit`.)
+    lower_bound_ : float
+        ``log_likelihood_[-1]`` (−inf if no iteration ran): scikit-learn's ``lower_bound_``.
     init_params_ : tuple (weights, means, covariances)
         The starting parameters EM ran from.
     history_ : list of tuples (weights, means, covariances)
@@ -417,7 +409,8 @@ class GaussianMixture:
     component with no responsibility keeps its previous mean and covariance and a weight of
     ~1e-15; a covariance that is singular to rounding despite ``reg_covar`` gets a ridge
     relative to its own diagonal. Not converging within ``max_iter`` (with ``tol > 0``) issues a
-    :class:`ConvergenceWarning`.
+    :class:`ConvergenceWarning`. X so large that its squared deviations overflow float64 (~1e155)
+    is refused with a ValueError.
     """
 
     def __init__(
@@ -443,24 +436,48 @@ class GaussianMixture:
         self.covariances_init = covariances_init
         self.random_state = random_state
 
-    def __repr__(self) -> str:
-        return (
-            f"GaussianMixture(n_components={self.n_components}, max_iter={self.max_iter}, "
-            f"tol={self.tol}, reg_covar={self.reg_covar}, init={self.init!r})"
-        )
+    @classmethod
+    def from_parameters(
+        cls, weights: ArrayLike, means: ArrayLike, covariances: ArrayLike, **params
+    ) -> GaussianMixture:
+        """A mixture with the given parameters, ready to use without fitting (no EM is run).
+
+        The counterpart of gmr's ``GMM(n_components, priors, means, covariances)``: e.g. to draw
+        from a known mixture (:func:`gmm_grasp.model.synthetic.sample_mixture`) or to predict with
+        parameters obtained otherwise (the improved model's posterior components).
+
+        Parameters
+        ----------
+        weights : (K,)
+            α_k, non-negative, summing to 1.
+        means : (K, d)
+        covariances : (K, d, d), symmetric positive semi-definite
+            A singular one is factored with a ridge and a :class:`DegenerateDataWarning`.
+        **params
+            Further constructor parameters (e.g. ``random_state`` for :meth:`sample`).
+
+        The parameters are also stored as ``weights_init``, ``means_init``, ``covariances_init``,
+        so that ``clone(model).fit(X)`` starts EM from them. The EM diagnostics (``n_iter_``,
+        ``converged_``, ``log_likelihood_``, ``lower_bound_``) exist only after :meth:`fit`.
+        """
+        means = _checks.float_array("means", means)
+        if means.ndim != 2 or min(means.shape) < 1:
+            raise ValueError(f"means must have shape (K, d) with K, d >= 1, got {means.shape}")
+        K, d = means.shape
+        weights = _checks.weight_vector("weights", weights, K)
+        covs = _checks.symmetric_matrices("covariances", covariances, (K, d, d))
+        model = cls(K, weights_init=weights, means_init=means, covariances_init=covs, **params)
+        factor = cholesky(covs, name="covariances", warn="covariances")
+        model._set_parameters(weights, means, factor.cov, precision_cholesky(factor.lower))
+        model.n_features_in_ = d
+        return model
 
     # ------------------------------------------------------------------ validation
     def _check_hyperparameters(self) -> None:
-        K = self.n_components
-        if isinstance(K, bool) or not isinstance(K, numbers.Integral) or K < 1:
-            raise ValueError(f"n_components must be an integer >= 1, got {K!r}")
-        m = self.max_iter
-        if isinstance(m, bool) or not isinstance(m, numbers.Integral) or m < 0:
-            raise ValueError(f"max_iter must be an integer >= 0, got {m!r}")
-        for name in ("tol", "reg_covar"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (v >= 0) or not math.isfinite(v):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        _checks.integer_scalar("n_components", self.n_components, 1)
+        _checks.integer_scalar("max_iter", self.max_iter, 0)
+        _checks.nonnegative_scalar("tol", self.tol)
+        _checks.nonnegative_scalar("reg_covar", self.reg_covar)
         if self.init not in ("k-means++", "random"):
             raise ValueError(f"init must be 'k-means++' or 'random', got {self.init!r}")
 
@@ -468,50 +485,35 @@ class GaussianMixture:
         K = int(self.n_components)
         weights = means = covs = None
         if self.weights_init is not None:
-            weights = np.array(self.weights_init, dtype=np.float64)
-            if weights.shape != (K,):
-                raise ValueError(f"weights_init must have shape ({K},), got {weights.shape}")
-            if not np.all(np.isfinite(weights)) or np.any(weights < 0) or np.any(weights > 1):
-                raise ValueError("weights_init must be finite and in [0, 1]")
-            if abs(weights.sum() - 1.0) > 1e-8:
-                raise ValueError(f"weights_init must sum to 1, got sum {weights.sum()!r}")
-            weights /= weights.sum()
+            weights = _checks.weight_vector("weights_init", self.weights_init, K)
         if self.means_init is not None:
-            means = np.array(self.means_init, dtype=np.float64)
+            means = np.array(_checks.float_array("means_init", self.means_init), dtype=np.float64)
             if means.shape != (K, d):
                 raise ValueError(f"means_init must have shape ({K}, {d}), got {means.shape}")
-            if not np.all(np.isfinite(means)):
-                raise ValueError("means_init contains NaN or infinity")
         if self.covariances_init is not None:
-            covs = np.array(self.covariances_init, dtype=np.float64)
-            if covs.shape != (K, d, d):
-                raise ValueError(f"covariances_init must have shape ({K}, {d}, {d}), got {covs.shape}")
-            if not np.all(np.isfinite(covs)):
-                raise ValueError("covariances_init contains NaN or infinity")
-            for k in range(K):
-                C = covs[k]
-                if not np.allclose(C, C.T, rtol=1e-10, atol=1e-12 * max(np.abs(C).max(), 1e-300)):
-                    raise ValueError(f"covariances_init[{k}] is not symmetric")
-                if _cholesky_lower(C) is None:
-                    raise ValueError(f"covariances_init[{k}] is not positive definite")
-            covs = 0.5 * (covs + covs.transpose(0, 2, 1))
+            covs = _checks.symmetric_matrices("covariances_init", self.covariances_init, (K, d, d))
+            cholesky(covs, name="covariances_init")  # refuses a matrix that is not a covariance
         return weights, means, covs
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "precisions_cholesky_"):
             raise NotFittedError(
-                "This GaussianMixture instance is not fitted yet; call fit(X) before using it."
+                f"This {type(self).__name__} instance is not fitted yet; call fit(X) (or build it with "
+                "from_parameters) before using it."
             )
+
+    def _validate_X(self, X: ArrayLike, *, reset: bool) -> NDArray[np.float64]:
+        # scikit-learn's own validation: its messages, n_features_in_ and feature-name checks.
+        return validate_data(self, X, reset=reset, dtype=np.float64)
 
     # ------------------------------------------------------------------ fitting
     def _warn_if_rank_deficient(self, X: NDArray[np.float64]) -> None:
         n, d = X.shape
         if n <= d:
-            warnings.warn(
+            _checks.warn(
                 f"X has n = {n} samples in d = {d} dimensions (n <= d): every covariance is singular "
                 f"and only reg_covar = {self.reg_covar:g} keeps it positive definite",
                 DegenerateDataWarning,
-                stacklevel=3,
             )
             return
         centred = X - X.mean(axis=0)
@@ -525,11 +527,10 @@ class GaussianMixture:
             rank = int((np.linalg.eigvalsh(R) > _RANK_RTOL * varying.sum()).sum())
         if rank < d:
             what = "all samples are identical" if rank == 0 else "duplicate or collinear samples"
-            warnings.warn(
+            _checks.warn(
                 f"X spans only {rank} of its {d} dimensions ({what}): the covariances are singular "
                 f"and only reg_covar = {self.reg_covar:g} keeps them positive definite",
                 DegenerateDataWarning,
-                stacklevel=3,
             )
 
     def _initialise(self, X: NDArray[np.float64], rng_source) -> tuple[NDArray, NDArray, NDArray]:
@@ -538,7 +539,7 @@ class GaussianMixture:
         weights, means, covs = self._check_inits(d)
         if weights is not None and means is not None and covs is not None:
             return weights, means, covs
-        rng = _as_rng(rng_source)
+        rng = _checks.as_generator(rng_source)
         if self.init == "random":
             resp = rng.uniform(size=(n, K))
             resp /= resp.sum(axis=1, keepdims=True)
@@ -551,11 +552,10 @@ class GaussianMixture:
                 seeds, short = _kmeans_plusplus(X, K, rng)
                 centres = X[seeds]
                 if short:
-                    warnings.warn(
+                    _checks.warn(
                         f"X has fewer distinct samples than n_components = {K}: some initial "
                         "components duplicate others",
                         DegenerateDataWarning,
-                        stacklevel=3,
                     )
             resp = _hard_assignment(X, centres)
         # A component that received no sample in the assignment starts at its centre with the
@@ -569,17 +569,23 @@ class GaussianMixture:
             X, np.ascontiguousarray(X.T), resp, self.reg_covar, fallback_means, fallback_covs
         )
         if empty.any():
-            warnings.warn(
+            _checks.warn(
                 f"initial component(s) {np.flatnonzero(empty).tolist()} received no samples; they start "
                 "at their centre with the data's overall covariance and a tiny weight",
                 DegenerateDataWarning,
-                stacklevel=3,
             )
         return (
             w0 if weights is None else weights,
             m0 if means is None else means,
             c0 if covs is None else covs,
         )
+
+    def _set_parameters(self, weights, means, covs, prec_chol) -> None:
+        self.weights_ = weights
+        self.means_ = means
+        self.covariances_ = covs
+        self.precisions_cholesky_ = prec_chol
+        self.precisions_ = np.matmul(prec_chol, prec_chol.transpose(0, 2, 1))
 
     def fit(self, X: ArrayLike, y=None, *, record_history: bool = False) -> GaussianMixture:
         """Fit the mixture to the rows of ``X`` by EM (eqs. 2-4).
@@ -601,24 +607,28 @@ class GaussianMixture:
         Raises
         ------
         ValueError
-            X is not a finite 2-D array with n ≥ 1, n < n_components, a hyperparameter is out of
-            range, or an ``*_init`` has the wrong shape / is not SPD / does not sum to 1.
+            X is not a finite 2-D array with n ≥ 1, n < n_components, X's squared deviations
+            overflow float64, a hyperparameter is out of range, or an ``*_init`` has the wrong
+            shape / is not a covariance / does not sum to 1.
         """
         self._check_hyperparameters()
-        X = _check_X(X)
+        X = self._validate_X(X, reset=True)
         n, d = X.shape
         K = int(self.n_components)
         if n < K:
-            raise ValueError(f"n_components = {K} exceeds the number of samples n = {n}")
+            raise ValueError(
+                f"n_samples={n} is smaller than n_components={K}: every component needs a sample"
+            )
+        _check_scale(X)
         self._warn_if_rank_deficient(X)
 
         weights, means, covs = self._initialise(X, self.random_state)
-        covs = np.array(covs, dtype=np.float64)
-        prec_chol, bumped = _precision_cholesky(covs)
-        if bumped:
-            self._warn_bumped(bumped, stacklevel=2)
+        factor = cholesky(np.array(covs, dtype=np.float64), name="initial covariances")
+        covs, prec_chol = factor.cov, precision_cholesky(factor.lower)
+        if factor.ridge.any():
+            _warn_ridge("the initial covariance", factor.ridge, batched=True)
         self.init_params_ = (weights.copy(), means.copy(), covs.copy())
-        all_bumped: dict[int, float] = {}
+        all_bumped = np.zeros(K)
         ever_collapsed = np.zeros(K, dtype=bool)
 
         history = [self.init_params_] if record_history else None
@@ -627,20 +637,20 @@ class GaussianMixture:
         with np.errstate(divide="ignore"):  # a weights_init entry may be exactly 0
             log_w = np.log(weights)
         prev = -np.inf
-        XT = np.ascontiguousarray(X.T)  # samples along the last axis, see _log_gaussian
+        XT = np.ascontiguousarray(X.T)  # samples along the last axis, see gaussian._log_pdf_components
         for _ in range(self.max_iter):
             # E-step (eq. 3) in log space; the mean log-likelihood is that of the current
             # parameters, before the M-step (scikit-learn's lower_bound_ convention).
-            weighted = _log_gaussian(XT, means, prec_chol)
+            weighted = _log_pdf_components(XT, means, prec_chol)
             weighted += log_w[:, None]
-            log_norm, resp = _normalise_log(weighted)
+            log_norm, resp = _normalise_log(weighted, _far_terms(X, means, covs, log_w, prec_chol))
             ll = float(log_norm.mean())
             # M-step (eq. 4, with 1/n_k in the mean).
             weights, means, covs, collapsed = _m_step(X, XT, resp, self.reg_covar, means, covs)
             ever_collapsed |= collapsed
-            prec_chol, bumped = _precision_cholesky(covs)
-            for k, r in bumped:
-                all_bumped[k] = max(all_bumped.get(k, 0.0), r)
+            factor = cholesky(covs, name="the M-step's covariances")
+            covs, prec_chol = factor.cov, precision_cholesky(factor.lower)
+            np.maximum(all_bumped, factor.ridge, out=all_bumped)
             log_w = np.log(weights)
             lls.append(ll)
             if history is not None:
@@ -650,165 +660,190 @@ class GaussianMixture:
                 break
             prev = ll
 
-        self.weights_ = weights
-        self.means_ = means
-        self.covariances_ = covs
-        self.precisions_cholesky_ = prec_chol
+        self._set_parameters(weights, means, covs, prec_chol)
         self.converged_ = converged
         self.n_iter_ = len(lls)
         self.log_likelihood_ = np.array(lls)
-        self.n_features_in_ = d
+        self.lower_bound_ = lls[-1] if lls else -np.inf
         if history is not None:
             self.history_ = history
         elif hasattr(self, "history_"):
             del self.history_
 
         if ever_collapsed.any():
-            warnings.warn(
+            _checks.warn(
                 f"component(s) {np.flatnonzero(ever_collapsed).tolist()} received (almost) no "
                 f"responsibility (n_k < {_MIN_NK:g}) during EM; they kept their previous mean and "
                 "covariance and have a weight of ~1e-15. Consider fewer components or another init.",
                 DegenerateDataWarning,
-                stacklevel=2,
             )
-        if all_bumped:
-            self._warn_bumped(sorted(all_bumped.items()), stacklevel=2)
+        if all_bumped.any():
+            _warn_ridge("the covariance of a component", all_bumped, batched=True)
         if not converged and self.tol > 0 and self.max_iter > 0:
-            warnings.warn(
+            _checks.warn(
                 f"EM did not converge within max_iter = {self.max_iter} iterations (last gain in mean "
                 f"log-likelihood {lls[-1] - (lls[-2] if len(lls) > 1 else -np.inf):.3g} >= tol = "
                 f"{self.tol:g}); increase max_iter or tol",
                 ConvergenceWarning,
-                stacklevel=2,
             )
         return self
 
-    @staticmethod
-    def _warn_bumped(bumped, stacklevel: int) -> None:
-        detail = ", ".join(f"component {k}: +{r:.0e} x its diagonal" for k, r in bumped)
-        warnings.warn(
-            "covariance singular or not numerically positive definite despite reg_covar (a "
-            f"component resting on <= d points?); a ridge was added to its diagonal ({detail})",
-            DegenerateDataWarning,
-            stacklevel=stacklevel + 1,
-        )
+    def fit_predict(self, X: ArrayLike, y=None) -> NDArray[np.intp]:
+        """:meth:`fit` to ``X``, then :meth:`predict` its component labels, shape (n,)."""
+        return self.fit(X).predict(X)
 
     # ------------------------------------------------------------------ densities
-    def _weighted_log_prob(self, X: ArrayLike) -> NDArray[np.float64]:
-        """``log α_k + log N(x_i; μ_k, Σ_k)``, shape (K, n)."""
+    def _posterior(self, X: ArrayLike, with_best: bool = False):
+        """eq. 3 for the rows of X: (log p(x_i) (n,), r_ik (K, n)[, argmax_k (n,)])."""
         self._check_fitted()
-        X = _check_X(X, n_features=self.means_.shape[1])
-        out = _log_gaussian(np.ascontiguousarray(X.T), self.means_, self.precisions_cholesky_)
-        with np.errstate(divide="ignore"):
-            out += np.log(self.weights_)[:, None]
-        return out
+        X = self._validate_X(X, reset=False)
+        with np.errstate(divide="ignore"):  # a component of weight 0 has log-weight −inf
+            log_w = np.log(self.weights_)
+        weighted = _log_pdf_components(np.ascontiguousarray(X.T), self.means_, self.precisions_cholesky_)
+        weighted += log_w[:, None]
+        far = _far_terms(X, self.means_, self.covariances_, log_w, self.precisions_cholesky_)
+        return _normalise_log(weighted, far, with_best)
 
     def score_samples(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Log-density ``log p(x_i)`` of the mixture (eq. 2) at each row of ``X``, shape (n,)."""
-        log_norm, _ = _normalise_log(self._weighted_log_prob(X))
-        return log_norm
+        """Log-density ``log p(x_i)`` of the mixture (eq. 2) at each row of ``X``, shape (n,).
+
+        Finite wherever representable; −inf (the exactly rounded value) for rows so far from every
+        component (~1e155 σ) that the density is below the smallest float.
+        """
+        return self._posterior(X)[0]
 
     def predict_proba(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Responsibilities ``r_ik = p(k | x_i)`` (eq. 3), shape (n, K); rows sum to 1."""
-        _, resp = _normalise_log(self._weighted_log_prob(X))
-        return np.ascontiguousarray(resp.T)
+        """Responsibilities ``r_ik = p(k | x_i)`` (eq. 3), shape (n, K); rows sum to 1.
+
+        Computed in log space throughout: far from the data they tend to the exact limit, all
+        weight on the component whose quadratic form (x − μ_k)ᵀ Σ_k⁻¹ (x − μ_k) is smallest.
+        """
+        return np.ascontiguousarray(self._posterior(X)[1].T)
+
+    def predict(self, X: ArrayLike) -> NDArray[np.intp]:
+        """Component label ``argmax_k p(k | x_i)`` of each row of ``X``, shape (n,) (as scikit-learn).
+
+        For joint angles from pixels use :meth:`regress` (or :class:`GaussianMixtureRegressor`).
+        """
+        return self._posterior(X, with_best=True)[2]
 
     def score(self, X: ArrayLike, y=None) -> float:
         """Mean log-likelihood per sample, ``mean_i log p(x_i)`` (eq. 2)."""
         return float(self.score_samples(X).mean())
 
-    def _n_parameters(self) -> int:
-        """Free parameters: K − 1 weights, K·d means, K·d(d+1)/2 covariance entries."""
+    def n_parameters(self, *, per_component: bool = False) -> int:
+        """Number of free parameters, as BIC and AIC count them.
+
+        ``K − 1`` weights (they sum to 1), ``K·d`` mean entries and ``K·d(d+1)/2`` covariance
+        entries (symmetric). With ``per_component=True``: those of one component's mean and
+        covariance, ``d + d(d+1)/2`` (44 for the 8-D sample vector); its weight is one of the
+        K − 1.
+        """
+        self._check_fitted()
         K, d = self.means_.shape
-        return int(K - 1 + K * d + K * d * (d + 1) // 2)
+        one = d + d * (d + 1) // 2
+        return int(one) if per_component else int(K - 1 + K * one)
 
     def bic(self, X: ArrayLike) -> float:
         """Bayesian information criterion ``−2 log L + p log n`` (lower is better)."""
-        X = _check_X(X)
-        return -2.0 * self.score(X) * X.shape[0] + self._n_parameters() * math.log(X.shape[0])
+        X = self._validate_X(X, reset=False)
+        return -2.0 * self.score(X) * X.shape[0] + self.n_parameters() * math.log(X.shape[0])
 
     def aic(self, X: ArrayLike) -> float:
         """Akaike information criterion ``−2 log L + 2p`` (lower is better)."""
-        X = _check_X(X)
-        return -2.0 * self.score(X) * X.shape[0] + 2 * self._n_parameters()
+        X = self._validate_X(X, reset=False)
+        return -2.0 * self.score(X) * X.shape[0] + 2 * self.n_parameters()
 
-    # ------------------------------------------------------------------ prediction (GMR)
-    def _check_given(self, given: ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        d = self.means_.shape[1]
-        g = np.asarray(given)
-        if g.ndim == 0:
-            g = g.reshape(1)
-        if g.ndim != 1 or g.size == 0 or not (np.issubdtype(g.dtype, np.integer)):
-            raise ValueError(f"given must be a non-empty 1-D sequence of integer indices, got {given!r}")
-        g = g.astype(np.intp)
-        if g.min() < 0 or g.max() >= d or len(np.unique(g)) != g.size:
-            raise ValueError(f"given must be distinct indices in [0, {d}), got {g.tolist()}")
-        if g.size == d:
-            raise ValueError(f"given lists all {d} dimensions: nothing is left to predict")
-        return g, np.setdiff1d(np.arange(d), g)
+    def sample(self, n_samples: int = 1, random_state=None) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """Draw samples (n_samples, d) and their component labels (n_samples,) from eq. 2.
 
-    def _conditionals(self, given: ArrayLike, values: ArrayLike):
-        """Per-component conditional means (K, m, d−k), covariances (K, d−k, d−k) and the log
-        posterior ``log w_k N(o; μ_k,o, Σ_k,oo)`` up to a constant (m, K), with the leading shape.
+        Each sample first draws its component with probability α_k (the latent variable of
+        eq. 2), then a point ``μ_k + L_k z`` with z standard normal and ``Σ_k = L_k L_kᵀ``. Unlike
+        scikit-learn, the samples are in the order drawn, not sorted by component.
+
+        Parameters
+        ----------
+        n_samples : int >= 1
+        random_state : None, int or numpy.random.Generator
+            Source of randomness; ``None`` uses the estimator's ``random_state`` (so an int there
+            gives the same draws on every call, as in scikit-learn).
         """
         self._check_fitted()
-        g, free = self._check_given(given)
-        values = np.asarray(values, dtype=np.float64)
-        if values.ndim < 1 or values.shape[-1] != g.size:
-            raise ValueError(
-                f"values must have shape (..., {g.size}) for {g.size} given dimension(s), got {values.shape}"
-            )
-        if not np.all(np.isfinite(values)):
-            raise ValueError("values contains NaN or infinity")
+        n = _checks.integer_scalar("n_samples", n_samples, 1)
+        rng = _checks.as_generator(self.random_state if random_state is None else random_state)
+        K, d = self.means_.shape
+        labels = rng.choice(K, size=n, p=self.weights_)
+        L = np.linalg.cholesky(self.covariances_)  # (K, d, d)
+        z = rng.standard_normal((n, d))
+        X = self.means_[labels] + np.einsum("nij,nj->ni", L[labels], z)
+        return X, labels
+
+    # ------------------------------------------------------------------ conditioning (GMR)
+    def _conditionals(self, given: ArrayLike, values: ArrayLike):
+        """Per-component conditionals for queries o* (eqs. 17-18) and the posterior p(k | o*).
+
+        Returns means (K, m, a), covariances (K, a, a), posterior (K, m), its argmax (m,) and the
+        leading shape of ``values``.
+        """
+        self._check_fitted()
+        K, d = self.means_.shape
+        g, free = _checks.index_list("given", given, d)
+        values = _checks.query_values("values", values, g.size)
         lead = values.shape[:-1]
         V = values.reshape(-1, g.size)
-        K = self.means_.shape[0]
-        m = V.shape[0]
-        means = np.empty((K, m, free.size))
+        means = np.empty((K, V.shape[0], free.size))
         covs = np.empty((K, free.size, free.size))
-        log_post = np.empty((m, K))
+        log_post = np.empty((K, V.shape[0]))
+        const = np.empty(K)
+        chols, ridge = [], np.zeros(K)
         with np.errstate(divide="ignore"):
             log_w = np.log(self.weights_)
         for k in range(K):
-            mu, S = self.means_[k], self.covariances_[k]
-            means[k], covs[k] = condition(mu, S, g, V)  # eqs. 17-18
-            # Marginal of the observed block, N(o; μ_o, Σ_oo), via its Cholesky factor.
-            L = np.linalg.cholesky(S[np.ix_(g, g)])
-            z = solve_triangular(L, (V - mu[g]).T, lower=True, check_finite=False)
-            log_post[:, k] = (
-                log_w[k]
-                - 0.5 * np.einsum("ij,ij->j", z, z)
-                - np.log(np.diag(L)).sum()
-                - 0.5 * g.size * _LOG_2PI
-            )
-        return means, covs, log_post, lead
+            c = _conditional(self.means_[k], self.covariances_[k], g, free, V, warn=None)  # eqs. 17-18
+            means[k], covs[k] = c.mean, c.cov
+            # p(k | o) ∝ α_k N(o; μ_k,o, Σ_k,oo): the marginal of the observed block.
+            log_post[k] = log_w[k] + c.log_marginal
+            const[k] = log_w[k] + _log_normal(0.0, -np.log(np.diag(c.observed_chol)).sum(), g.size)
+            chols.append(c.observed_chol)
+            ridge[k] = c.ridge
+        if ridge.any():
+            _warn_ridge("the covariance of the observed dimensions of a component", ridge, batched=True)
 
-    def conditional_responsibilities(self, given: ArrayLike, values: ArrayLike) -> NDArray[np.float64]:
-        """Posterior ``p(k | o) ∝ w_k N(o; μ_k,o, Σ_k,oo)`` of each component given observed
-        values ``o`` of the dimensions ``given``.
+        def far(cols):
+            lhq = np.stack([_log_half_mahalanobis(V[cols] - self.means_[k, g], chols[k]) for k in range(K)])
+            return const, lhq
+
+        _, post, best = _normalise_log(log_post, far, with_best=True)
+        return means, covs, post, best, lead
+
+    def condition(self, given: ArrayLike, values: ArrayLike) -> ConditionalMixture:
+        """The mixture conditioned on ``values`` of the dimensions ``given``, for each query.
+
+        p(a | o*) = Σ_k p(k | o*) N(a; μ*_k(o*), Σ*_k) with p(k | o*) ∝ α_k N(o*; μ_k,o, Σ_k,oo)
+        and each component conditioned by eqs. 17-18 (:func:`gaussian.conditional`) — gmr's
+        ``GMM.condition``, vectorised over queries.
 
         Parameters
         ----------
         given : (k,) int
-            Indices of the observed dimensions (e.g. ``[6, 7]``: pixel x, pixel y).
+            Indices of the observed dimensions, e.g. ``[6, 7]`` for the pixels in eq. 15's order.
         values : (..., k)
-            Observed values (px for the pixels); any leading shape.
+            Observed values (px for the pixels), any leading shape; finite.
 
         Returns
         -------
-        (..., K), non-negative, summing to 1 over the last axis.
+        ConditionalMixture
+            weights (..., K), means (..., K, d − k), covariances (K, d − k, d − k).
         """
-        _, _, log_post, lead = self._conditionals(given, values)
-        _, post = _normalise_log(log_post, axis=1)
-        return post.reshape(*lead, -1)
+        means, covs, post, _, lead = self._conditionals(given, values)
+        K, _, a = means.shape
+        return ConditionalMixture(
+            weights=np.ascontiguousarray(post.T).reshape(*lead, K),
+            means=np.ascontiguousarray(means.transpose(1, 0, 2)).reshape(*lead, K, a),
+            covariances=covs,
+        )
 
-    def predict(
-        self,
-        given: ArrayLike,
-        values: ArrayLike,
-        mode: str = "max",
-        return_cov: bool = False,
-    ):
+    def regress(self, given: ArrayLike, values: ArrayLike, mode: str = "max", return_cov: bool = False):
         """Predict the unobserved dimensions from observed ones (GMR; eqs. 17-18 per component).
 
         Parameters
@@ -820,7 +855,7 @@ class GaussianMixture:
         mode : {"max", "mean"}, default "max"
             ``"max"``: the conditional mean of the component with the highest posterior
             ``p(k | o)`` — the paper's rule (end of section 2). ``"mean"``: the posterior-weighted
-            mean ``Σ_k p(k | o) μ*_k`` — standard Gaussian mixture regression.
+            mean ``Σ_k p(k | o) μ*_k`` — standard Gaussian mixture regression (gmr's ``predict``).
         return_cov : bool, default False
             Also return covariances. ``"max"``: the chosen component's conditional covariance
             (eq. 18). ``"mean"``: the covariance of the conditional mixture,
@@ -834,16 +869,15 @@ class GaussianMixture:
         cov : (..., d − k, d − k)
             Only with ``return_cov=True``.
         """
-        if mode not in ("max", "mean"):
+        if mode not in _MODES:
             raise ValueError(f"mode must be 'max' or 'mean', got {mode!r}")
-        means, covs, log_post, lead = self._conditionals(given, values)
+        means, covs, post, best, lead = self._conditionals(given, values)
         K, m, a = means.shape
         if mode == "max":
-            best = np.argmax(log_post, axis=1)
             mean = means[best, np.arange(m)]
             cov = covs[best] if return_cov else None
         else:
-            _, post = _normalise_log(log_post, axis=1)
+            post = post.T  # (m, K)
             mean = np.einsum("qk,kqa->qa", post, means)
             cov = None
             if return_cov:
@@ -856,6 +890,97 @@ class GaussianMixture:
         if return_cov:
             return mean, cov.reshape(*lead, a, a)
         return mean
+
+
+class GaussianMixtureRegressor(RegressorMixin, BaseEstimator):
+    """The paper's pixel → joint-angle map as a scikit-learn regressor.
+
+    ``fit(X, y)`` fits a :class:`GaussianMixture` to the joint samples ``[y, X]`` — targets first,
+    as eq. 15 orders ``x = [a, o]`` — and ``predict(X)`` conditions it on X
+    (:meth:`GaussianMixture.regress`). With ``n_components=1`` and either mode this is the
+    single-Gaussian model of eqs. 13-18 (the affine least-squares map); with more components and
+    ``mode="max"`` it is the paper's mixture rule. As a regressor it sits in any scikit-learn
+    pipeline, cross-validation or comparison with other regressors.
+
+    Parameters
+    ----------
+    n_components : int, default 1
+    mode : {"max", "mean"}, default "max"
+        See :meth:`GaussianMixture.regress`.
+    max_iter, tol, reg_covar, init, random_state
+        Passed to :class:`GaussianMixture`.
+
+    Attributes
+    ----------
+    mixture_ : GaussianMixture
+        Fitted to ``[y, X]`` (n, n_targets + n_features_in_).
+    n_targets_ : int
+        Number of target columns (6 for the joint angles).
+    n_iter_ : int
+        EM iterations of ``mixture_``.
+    n_features_in_ : int
+        Number of input columns (2 for the pixels).
+    """
+
+    def __init__(
+        self,
+        n_components: int = 1,
+        *,
+        mode: str = "max",
+        max_iter: int = 100,
+        tol: float = 1e-6,
+        reg_covar: float = 1e-6,
+        init: str = "k-means++",
+        random_state=None,
+    ) -> None:
+        self.n_components = n_components
+        self.mode = mode
+        self.max_iter = max_iter
+        self.tol = tol
+        self.reg_covar = reg_covar
+        self.init = init
+        self.random_state = random_state
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        return tags
+
+    def fit(self, X: ArrayLike, y: ArrayLike) -> GaussianMixtureRegressor:
+        """Fit the joint mixture of ``[y, X]``.
+
+        Parameters
+        ----------
+        X : (n, p)
+            Inputs, e.g. ``SampleSet.pixels`` (px).
+        y : (n,) or (n, q)
+            Targets, e.g. ``SampleSet.joints`` (rad).
+        """
+        if self.mode not in _MODES:
+            raise ValueError(f"mode must be 'max' or 'mean', got {self.mode!r}")
+        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        Y = y.reshape(len(y), -1)
+        self.mixture_ = GaussianMixture(
+            self.n_components,
+            max_iter=self.max_iter,
+            tol=self.tol,
+            reg_covar=self.reg_covar,
+            init=self.init,
+            random_state=self.random_state,
+        ).fit(np.hstack([Y, X]))
+        self.n_targets_ = Y.shape[1]
+        self.n_iter_ = self.mixture_.n_iter_
+        self._y_ndim = y.ndim
+        return self
+
+    def predict(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predicted targets for the rows of ``X``: (n,) or (n, q), as ``y`` was in :meth:`fit`."""
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        q = self.n_targets_
+        pred = self.mixture_.regress(np.arange(q, q + X.shape[1]), X, mode=self.mode)
+        return pred[:, 0] if self._y_ndim == 1 else pred
 
 
 def assignment_agreement(responsibilities: ArrayLike, labels: ArrayLike) -> float:

@@ -38,51 +38,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import cho_solve, solve_triangular
 from scipy.special import multigammaln
 from scipy.stats import invwishart
 
+from gmm_grasp.model import _checks
+from gmm_grasp.model.gaussian import _conditional
+
 __all__ = ["NormalInverseWishart"]
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
 
 
 def _logdet_spd(A: np.ndarray) -> float:
     """log|A| of a symmetric positive-definite matrix via its Cholesky factor."""
     L = np.linalg.cholesky(A)
     return float(2.0 * np.sum(np.log(np.diag(L))))
-
-
-def _check_positive_scalar(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not np.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    if value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value}")
-    return value
-
-
-def _check_spd(name: str, A: ArrayLike, d: int) -> np.ndarray:
-    A = np.array(A, dtype=float)
-    if A.shape != (d, d):
-        raise ValueError(f"{name} must have shape ({d}, {d}), got {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise ValueError(f"{name} contains NaN or infinity")
-    scale = max(float(np.max(np.abs(A))), np.finfo(float).tiny)
-    if not np.allclose(A, A.T, rtol=0.0, atol=1e-10 * scale):
-        raise ValueError(f"{name} must be symmetric")
-    A = (A + A.T) / 2
-    try:
-        np.linalg.cholesky(A)
-    except np.linalg.LinAlgError:
-        raise ValueError(f"{name} must be positive definite") from None
-    return A
 
 
 # eq=False: a generated __eq__ would compare tuples of arrays, which raises instead of answering.
@@ -117,25 +85,16 @@ class NormalInverseWishart:
     dof: float
 
     def __post_init__(self) -> None:
-        mean = np.array(self.mean, dtype=float)
-        if mean.ndim != 1 or mean.shape[0] < 1:
-            raise ValueError(f"mean must have shape (d,) with d >= 1, got {mean.shape}")
-        if not np.all(np.isfinite(mean)):
-            raise ValueError("mean contains NaN or infinity")
+        mean = _checks.vector("mean", self.mean)
         d = mean.shape[0]
-        kappa = _check_positive_scalar("kappa", self.kappa)
-        scale = _check_spd("scale", self.scale, d)
-        try:
-            dof = float(self.dof)
-        except (TypeError, ValueError):
-            raise ValueError(f"dof must be a real number, got {self.dof!r}") from None
-        if not np.isfinite(dof):
-            raise ValueError(f"dof must be finite, got {dof}")
+        kappa = _checks.positive_scalar("kappa", self.kappa)
+        scale = _checks.spd_matrix("scale", self.scale, d)
+        dof = _checks.real_scalar("dof", self.dof)
         if dof <= d - 1:
             raise ValueError(f"dof must be > d - 1 = {d - 1}, got {dof}")
-        object.__setattr__(self, "mean", _readonly(mean))
+        object.__setattr__(self, "mean", _checks.readonly_copy("mean", mean))
         object.__setattr__(self, "kappa", kappa)
-        object.__setattr__(self, "scale", _readonly(scale))
+        object.__setattr__(self, "scale", _checks.readonly_copy("scale", scale))
         object.__setattr__(self, "dof", dof)
 
     # ------------------------------------------------------------------ construction
@@ -162,11 +121,9 @@ class NormalInverseWishart:
         mean x̄ and scatter S with ν + n degrees of freedom, so its predictive (:meth:`predict`)
         is the Bayesian counterpart of fitting eqs. 13-14 and conditioning with eqs. 16-18.
         """
-        mean = np.asarray(mean, dtype=float)
-        if mean.ndim != 1 or mean.shape[0] < 1:
-            raise ValueError(f"mean must have shape (d,) with d >= 1, got {mean.shape}")
+        mean = _checks.vector("mean", mean)
         d = mean.shape[0]
-        strength = float(pseudo_samples)
+        strength = _checks.real_scalar("pseudo_samples", pseudo_samples)
         return cls(
             mean=mean,
             kappa=max(strength, cls.VAGUE_KAPPA),
@@ -191,28 +148,18 @@ class NormalInverseWishart:
             ν; ``dof − d − 1`` is the demonstrations' worth of belief in ``cov``
             (e.g. ``12 + d + 1`` for "as much as Table 1").
         """
-        mean = np.asarray(mean, dtype=float)
-        if mean.ndim != 1 or mean.shape[0] < 1:
-            raise ValueError(f"mean must have shape (d,) with d >= 1, got {mean.shape}")
+        mean = _checks.vector("mean", mean)
         d = mean.shape[0]
-        cov = _check_spd("cov", cov, d)
-        try:
-            dof_f = float(dof)
-        except (TypeError, ValueError):
-            raise ValueError(f"dof must be a real number, got {dof!r}") from None
-        if not np.isfinite(dof_f) or dof_f <= d + 1:
+        cov = _checks.spd_matrix("cov", cov, d)
+        dof_f = _checks.real_scalar("dof", dof)
+        if dof_f <= d + 1:
             raise ValueError(f"dof must be > d + 1 = {d + 1} for the expected covariance to exist, got {dof}")
         return cls(mean=mean, kappa=kappa, scale=cov * (dof_f - d - 1), dof=dof_f)
 
     # ------------------------------------------------------------------ eq. 20
 
     def _check_X(self, X: ArrayLike) -> np.ndarray:
-        X = np.asarray(X, dtype=float)
-        if X.ndim != 2 or X.shape[1] != self.dim:
-            raise ValueError(f"X must have shape (n, {self.dim}), got {X.shape}")
-        if not np.all(np.isfinite(X)):
-            raise ValueError("X contains NaN or infinity")
-        return X
+        return _checks.samples("X", X, min_samples=0, n_features=self.dim)
 
     def posterior(self, X: ArrayLike) -> NormalInverseWishart:
         """The posterior p(θ | X) of eq. 20 after observing the rows of ``X``.
@@ -360,47 +307,22 @@ class NormalInverseWishart:
 
         Raises ValueError if ν″ ≤ 2, where the covariance is infinite.
         """
-        d = self.dim
-        given = np.asarray(given, dtype=int).ravel()
-        if (
-            given.size == 0
-            or given.size >= d
-            or len(set(given.tolist())) != given.size
-            or given.min() < 0
-            or given.max() >= d
-        ):
-            raise ValueError(f"given must be 1 to {d - 1} distinct indices in [0, {d}), got {given.tolist()}")
-        k = given.size
-        values = np.asarray(values, dtype=float)
-        if values.shape[-1:] != (k,):
-            raise ValueError(f"values must have shape (..., {k}), got {values.shape}")
-        if not np.all(np.isfinite(values)):
-            raise ValueError("values contains NaN or infinity")
+        g, free = _checks.index_list("given", given, self.dim)
+        values = _checks.query_values("values", values, g.size)
         loc, S, dof_t = self.posterior_predictive()
-        dof_c = dof_t + k
+        dof_c = dof_t + g.size
         if dof_c <= 2:
             raise ValueError(
                 f"the conditional predictive t has dof = {dof_c} <= 2, so its covariance is "
                 "infinite; increase the prior's dof"
             )
-        free = np.setdiff1d(np.arange(d), given)
-        S_oo = S[np.ix_(given, given)]
-        S_ao = S[np.ix_(free, given)]
-        L = np.linalg.cholesky(S_oo)
-        factor = (L, True)
-        gain = cho_solve(factor, S_ao.T).T  # S_ao S_oo⁻¹, (d-k, k)
-        residual = values - loc[given]  # (..., k)
-        mean = loc[free] + residual @ gain.T
-        # δ² = |L⁻¹ r|² with a triangular solve on all queries at once.
-        flat = residual.reshape(-1, k)
-        white = solve_triangular(L, flat.T, lower=True)  # (k, m)
-        delta2 = np.sum(white**2, axis=0).reshape(values.shape[:-1])
-        schur = S[np.ix_(free, free)] - gain @ S_ao.T
-        schur = (schur + schur.T) / 2
-        factor_q = (dof_t + delta2) / (dof_t + k) * dof_c / (dof_c - 2)
-        cov = factor_q[..., None, None] * schur
+        # The t conditions like a Gaussian with the same loc and shape (gain, Schur complement);
+        # only its scale grows with δ², the query's Mahalanobis distance under the observed block.
+        c = _conditional(loc, S, g, free, values, warn="the predictive shape of the observed dimensions")
+        factor_q = (dof_t + c.mahalanobis_sq) / (dof_t + g.size) * dof_c / (dof_c - 2)
+        cov = factor_q[..., None, None] * c.cov
         dof = np.full(values.shape[:-1], dof_c)
-        return mean, cov, dof
+        return c.mean, cov, dof
 
     # ------------------------------------------------------------------ sampling
 
@@ -417,8 +339,7 @@ class NormalInverseWishart:
         means : (n, d)
         covs : (n, d, d)
         """
-        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-            raise ValueError(f"n must be a positive integer, got {n!r}")
+        n = _checks.integer_scalar("n", n, 1)
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         d = self.dim

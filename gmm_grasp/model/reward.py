@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gmm_grasp.model import _checks
+
 __all__ = [
     "RewardParameters",
     "cumulative_reward",
@@ -38,42 +40,25 @@ __all__ = [
 ]
 
 
-def _finite_scalar(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return value
-
-
 def _check_reward_parameters(s_r: float, lam: float, s_r_prime: float) -> tuple[float, float, float]:
-    s_r = _finite_scalar("s_r", s_r)
-    lam = _finite_scalar("lam", lam)
-    s_r_prime = _finite_scalar("s_r_prime", s_r_prime)
-    if s_r <= 0:
-        raise ValueError(f"s_r must be > 0 (the reward must fall as the error grows), got {s_r}")
-    if lam <= 0:
-        raise ValueError(f"lam must be > 0 so that exp(-lam * delta_d) vanishes for large delta_d, got {lam}")
+    s_r = _checks.positive_scalar("s_r", s_r, " (the reward must fall as the error grows)")
+    lam = _checks.positive_scalar("lam", lam, " so that exp(-lam * delta_d) vanishes for large delta_d")
+    s_r_prime = _checks.real_scalar("s_r_prime", s_r_prime)
     return s_r, lam, s_r_prime
 
 
-def _check_delta_d(delta_d: ArrayLike) -> np.ndarray:
-    delta_d = np.asarray(delta_d, dtype=float)
-    if np.any(np.isnan(delta_d)):
-        raise ValueError("delta_d contains NaN")
+def _check_delta_d(name: str, delta_d: ArrayLike) -> np.ndarray:
+    # +inf is a valid (if useless) distance: its reward is exactly S_r′.
+    delta_d = _checks.float_array(name, delta_d, allow_inf=True)
     if np.any(delta_d < 0):
-        raise ValueError("delta_d must be >= 0 (it is a distance)")
+        raise ValueError(f"{name} must be >= 0 (it is a distance)")
     return delta_d
 
 
 def _check_rewards(rewards: ArrayLike) -> np.ndarray:
-    rewards = np.asarray(rewards, dtype=float)
+    rewards = _checks.float_array("rewards", rewards)
     if rewards.ndim != 1:
         raise ValueError(f"rewards must be a 1-d sequence, got shape {rewards.shape}")
-    if not np.all(np.isfinite(rewards)):
-        raise ValueError("rewards contains NaN or infinity")
     return rewards
 
 
@@ -97,7 +82,7 @@ def reward(delta_d: ArrayLike, *, s_r: float, lam: float, s_r_prime: float) -> f
     float for scalar input, otherwise an array of the shape of ``delta_d``.
     """
     s_r, lam, s_r_prime = _check_reward_parameters(s_r, lam, s_r_prime)
-    delta_d = _check_delta_d(delta_d)
+    delta_d = _check_delta_d("delta_d", delta_d)
     r = s_r * np.exp(-lam * delta_d) + s_r_prime
     return float(r) if r.ndim == 0 else r
 
@@ -115,13 +100,11 @@ def position_deviation(actual_xy: ArrayLike, desired_xy: ArrayLike) -> float | N
     -------
     float, or array (...) of the broadcast leading shape.
     """
-    a = np.asarray(actual_xy, dtype=float)
-    b = np.asarray(desired_xy, dtype=float)
+    a = _checks.float_array("actual_xy", actual_xy)
+    b = _checks.float_array("desired_xy", desired_xy)
     for name, arr in (("actual_xy", a), ("desired_xy", b)):
         if arr.shape[-1:] != (2,):
             raise ValueError(f"{name} must have shape (..., 2), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or infinity")
     diff = a - b
     dd = np.hypot(diff[..., 0], diff[..., 1])
     return float(dd) if dd.ndim == 0 else dd
@@ -137,7 +120,7 @@ def is_terminated(rewards: ArrayLike, kappa: float) -> bool:
 
     Strictly greater, as printed: reaching κ exactly does not terminate.
     """
-    kappa = _finite_scalar("kappa", kappa)
+    kappa = _checks.real_scalar("kappa", kappa)
     return cumulative_reward(rewards) > kappa
 
 
@@ -159,8 +142,8 @@ def samples_to_termination(
     The smallest m (1-based count) with ``Σ_{i≤m} rᵢ > κ``, or None if the whole sequence does
     not get there.
     """
-    kappa = _finite_scalar("kappa", kappa)
-    delta_ds = _check_delta_d(delta_ds)
+    kappa = _checks.real_scalar("kappa", kappa)
+    delta_ds = _check_delta_d("delta_ds", delta_ds)
     if delta_ds.ndim != 1:
         raise ValueError(f"delta_ds must be a 1-d sequence, got shape {delta_ds.shape}")
     r = np.atleast_1d(reward(delta_ds, s_r=s_r, lam=lam, s_r_prime=s_r_prime))
@@ -186,7 +169,7 @@ class RewardParameters:
         object.__setattr__(self, "s_r", s_r)
         object.__setattr__(self, "lam", lam)
         object.__setattr__(self, "s_r_prime", s_r_prime)
-        object.__setattr__(self, "kappa", _finite_scalar("kappa", self.kappa))
+        object.__setattr__(self, "kappa", _checks.real_scalar("kappa", self.kappa))
 
     @classmethod
     def paper_reading(cls) -> RewardParameters:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gmm_grasp.model.mixture import GaussianMixture
+
 
 def teaching_mixture() -> tuple[NDArray, NDArray, NDArray]:
     """Weights (3,), means (3, 2), covariances (3, 2, 2) of a three-area 2-D example.
@@ -31,20 +33,20 @@ def teaching_mixture() -> tuple[NDArray, NDArray, NDArray]:
 def sample_mixture(
     weights: ArrayLike, means: ArrayLike, covariances: ArrayLike, n: int, rng: np.random.Generator
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Draw ``n`` samples (n, d) and their component labels (n,) from a Gaussian mixture.
+    """Draw ``n`` samples (n, d) and their component labels (n,) from a Gaussian mixture (eq. 2).
 
     Each sample first draws its component with probability ``weights`` (the latent variable of
-    eq. 2), then a point from that component's normal distribution.
+    eq. 2), then a point from that component's normal distribution. This is
+    :meth:`GaussianMixture.sample` of the mixture with these parameters
+    (:meth:`GaussianMixture.from_parameters`): there is one sampler.
+
+    Parameters
+    ----------
+    weights : (K,), non-negative, summing to 1
+    means : (K, d)
+    covariances : (K, d, d), symmetric positive definite
+    n : int >= 1
+    rng : numpy.random.Generator (or an int seed)
     """
-    w = np.asarray(weights, float)
-    mu = np.asarray(means, float)
-    cov = np.asarray(covariances, float)
-    if w.ndim != 1 or not np.isclose(w.sum(), 1.0) or np.any(w < 0):
-        raise ValueError("weights must be a non-negative vector summing to 1")
-    if mu.shape[0] != w.size or cov.shape != (w.size, mu.shape[1], mu.shape[1]):
-        raise ValueError(f"shapes disagree: weights {w.shape}, means {mu.shape}, covariances {cov.shape}")
-    labels = rng.choice(w.size, size=n, p=w)
-    L = np.linalg.cholesky(cov)  # (K, d, d)
-    z = rng.standard_normal((n, mu.shape[1]))
-    X = mu[labels] + np.einsum("nij,nj->ni", L[labels], z)
-    return X, labels
+    model = GaussianMixture.from_parameters(weights, means, covariances)
+    return model.sample(n, random_state=rng)

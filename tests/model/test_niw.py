@@ -10,7 +10,7 @@ from scipy import integrate
 from scipy.stats import invgamma, invwishart, multivariate_normal, multivariate_t, norm
 
 from gmm_grasp.data import load_table1, load_table2
-from gmm_grasp.model.gaussian import condition, fit_mle
+from gmm_grasp.model.gaussian import DegenerateDataWarning, condition, conditional, fit_mle
 from gmm_grasp.model.niw import NormalInverseWishart
 
 
@@ -329,6 +329,41 @@ def test_predict_covariance_grows_with_distance_from_the_data():
     assert eq18.shape == (2, 2)
 
 
+def test_predict_is_gaussian_conditioning_of_the_predictive_t_plus_its_scale():
+    """One conditioning core: the t's mean and Schur complement are those of gaussian.conditional
+    applied to (loc, shape); only the scale factor (ν′ + δ²)/(ν′ + k) · ν″/(ν″ − 2) is the t's."""
+    rng = np.random.default_rng(15)
+    niw = _random_niw(rng, 6, dof_extra=4).posterior(rng.normal(size=(5, 6)))
+    loc, shape, dof_t = niw.posterior_predictive()
+    values = rng.normal(size=(7, 2)) * 3
+    mean, cov, dof = niw.predict([4, 1], values)
+    c = conditional(loc, shape, [4, 1], values)
+    np.testing.assert_array_equal(mean, c.mean)
+    dof_c = dof_t + 2
+    factor = (dof_t + c.mahalanobis_sq) / (dof_t + 2) * dof_c / (dof_c - 2)
+    np.testing.assert_array_equal(cov, factor[:, None, None] * c.cov)
+    np.testing.assert_array_equal(dof, dof_c)
+
+
+def test_predict_with_collinear_pixels_warns_instead_of_extrapolating_silently():
+    """A vague prior updated with pixels on a line: the predictive shape of the pixels is
+    singular to rounding, and the prediction is made with the stated ridge and a warning."""
+    rng = np.random.default_rng(16)
+    px = rng.uniform(100, 600, size=12)
+    X = np.c_[rng.normal(size=(12, 2)), px, 0.5 * px + 100.0]
+    post = NormalInverseWishart.vague(X.mean(axis=0)).posterior(X)
+    with pytest.warns(DegenerateDataWarning, match="a ridge was added"):
+        mean, cov, _ = post.predict([2, 3], [[300.0, 400.0]])
+    assert np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))
+
+
+def test_predict_far_from_the_data_keeps_a_finite_mean():
+    niw = NormalInverseWishart.from_gaussian(np.zeros(3), np.eye(3), kappa=5.0, dof=10.0)
+    mean, cov, _ = niw.predict([2], [[1e100]])
+    assert np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))
+    assert np.all(np.diag(cov[0]) > 1e190)  # the t admits it knows (almost) nothing there
+
+
 def test_predict_is_vectorised_over_leading_dims():
     rng = np.random.default_rng(14)
     niw = _random_niw(rng, 5, dof_extra=6)
@@ -374,6 +409,8 @@ def test_constructor_validation():
         (dict(scale=np.array([[1.0, np.nan], [np.nan, 1.0]])), "scale"),
         (dict(mean=np.array([0.0, np.nan])), "mean"),
         (dict(mean=np.zeros((2, 1))), "mean"),
+        (dict(kappa=True), "kappa"),
+        (dict(dof="4"), "dof"),
     ]
     for change, word in cases:
         with pytest.raises(ValueError, match=word):
@@ -409,7 +446,7 @@ def test_method_validation():
     thin = NormalInverseWishart(mean=np.zeros(3), kappa=1.0, scale=np.eye(3), dof=2.2)
     with pytest.raises(ValueError, match="dof"):
         thin.predict([0], np.zeros(1))
-    with pytest.raises(ValueError, match="n"):
+    with pytest.raises(ValueError, match="n must be an integer >= 1"):
         niw.sample(0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="rng"):
         niw.sample(2, 0)
