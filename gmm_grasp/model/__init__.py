@@ -3,6 +3,8 @@ fitted by EM (eqs. 2-4) with its conditional prediction, the normal-inverse-Wish
 improved model (eqs. 20-21), and the reward and termination rule of the self-taught expansion
 (eqs. 22-23).
 
+``gaussian`` is the core the others build on (one factorisation with a bounded ridge, one
+conditioning primitive, one log-density), and ``_checks`` the one input validation they share.
 Nothing here knows about robots, cameras, simulations or the book: every function takes and
 returns arrays, with the sample vector x = [a, o] (joint angles, then pixels; eq. 15).
 """

@@ -8,6 +8,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+from browser import run_chromium
 
 from gmm_grasp.book.parameters import notebook_parameters
 from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, build_book, execute_book
@@ -121,46 +122,14 @@ def test_exercises_have_solutions(built_book, chapter):
     assert "solution" in text
 
 
-def _chromium() -> str | None:
-    import os
-
-    found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found is None and os.environ.get("CI"):
-        pytest.fail("chromium is not installed: .ci/run must install Debian's chromium package")
-    return found
-
-
 @pytest.mark.parametrize("chapter", ["01_data", "03_conditioning"])
 def test_math_typesets_in_a_browser_without_network(built_book, tmp_path, chapter):
     """Load a chapter from disk in headless Chromium (no network) and count typeset formulas."""
-    import subprocess
-
-    browser = _chromium()
-    if browser is None:
-        pytest.skip("chromium not installed (CI installs it)")
     html, _, _ = built_book
     page = html / "chapters" / f"{chapter}.html"
     n_math = page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"')
     assert n_math > 5
-    proc = subprocess.run(
-        [
-            browser,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={tmp_path / 'profile'}",
-            "--virtual-time-budget=15000",
-            "--dump-dom",
-            page.as_uri(),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = run_chromium(tmp_path / "profile", "--dump-dom", page.as_uri(), virtual_time_ms=15000)
     assert proc.returncode == 0, proc.stderr[-2000:]
     # every formula the page contains has been turned into MathJax output by the local MathJax
     assert proc.stdout.count("<mjx-container") >= n_math

@@ -23,6 +23,7 @@ import numpy as np
 import pybullet as p
 import pytest
 import umsgpack
+from browser import run_chromium
 from ur3_reference import UR3_MESH_LINKS
 
 from gmm_grasp.book import viz3d
@@ -38,7 +39,6 @@ CUBE_EDGE = 0.03
 CUBE_POS = (0.3, 0.1, 0.015)
 CUBE_RGBA = (0.85, 0.12, 0.10, 1.0)
 MAIN_JS = Path(viz3d.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -438,30 +438,7 @@ _PROBE = """<script>(function () {
 
 
 def _chromium(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
-    if not Path(CHROMIUM).exists():
-        pytest.skip("headless chromium not installed")
-    profile = tmp_path / "profile"
-    profile.mkdir(exist_ok=True)
-    return subprocess.run(
-        [
-            CHROMIUM,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={profile}",
-            "--host-resolver-rules=MAP * ~NOTFOUND",
-            "--window-size=900,700",
-            "--virtual-time-budget=8000",
-            *args,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    return run_chromium(tmp_path / "profile", "--window-size=900,700", *args)
 
 
 def _probe(html: str, expected_meshes: int, tmp_path: Path) -> dict:
