@@ -69,7 +69,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports pyzmq's deprecated zmq.
     import meshcat.geometry as mg
     from meshcat.animation import Animation
 
-from gmm_grasp.robot.assets import body_pose, pose_matrix
+from gmm_grasp.robot.assets import body_pose, pose_matrix, pybullet_module
 
 __all__ = [
     "new_visualizer",
@@ -88,12 +88,6 @@ __all__ = [
     "write_html",
     "ros_collision_stl",
 ]
-
-
-def _pybullet() -> Any:
-    import pybullet
-
-    return pybullet
 
 
 # --------------------------------------------------------------------------- server lifetime
@@ -149,7 +143,7 @@ def link_names(client: int, body: int) -> dict[int, str]:
 
     ('/' in a name becomes '_'; a repeated name gets ``_<index>`` appended. pybullet names the
     root of a ``createMultiBody`` body ``link0``.)"""
-    p = _pybullet()
+    p = pybullet_module()
     names = {-1: _clean(p.getBodyInfo(body, physicsClientId=client)[0].decode())}
     for j in range(p.getNumJoints(body, physicsClientId=client)):
         name = _clean(p.getJointInfo(body, j, physicsClientId=client)[12].decode())
@@ -164,7 +158,7 @@ def link_poses(client: int, body: int) -> dict[int, NDArray[np.float64]]:
     is link j, from ``getLinkStates(..., computeForwardKinematics=True)`` entries 4 and 5
     (the link frame, not the centre of mass).
     """
-    p = _pybullet()
+    p = pybullet_module()
     out = {-1: body_pose(body, client)}
     n = p.getNumJoints(body, physicsClientId=client)
     if n:
@@ -221,7 +215,7 @@ def _set_visual(node: meshcat.Visualizer, shape: tuple, substitute) -> bool:
     Sets ``node``'s transform to the local visual frame (times mesh scale, or the cylinder
     axis rotation). Returns False (with a warning) for shapes that cannot be shown.
     """
-    p = _pybullet()
+    p = pybullet_module()
     geom_type, dims, fname, pos, orn, rgba = shape[2], shape[3], shape[4], shape[5], shape[6], shape[7]
     color, alpha = _color(rgba)
     material = mg.MeshPhongMaterial(color=color, opacity=alpha)
@@ -300,7 +294,7 @@ def scene_from_pybullet(
         for name, body in bodies.items():
             names = link_names(client, body)
             count: dict[int, int] = {}
-            for shape in _pybullet().getVisualShapeData(body, physicsClientId=client):
+            for shape in pybullet_module().getVisualShapeData(body, physicsClientId=client):
                 link = shape[1]
                 i = count.get(link, 0)
                 count[link] = i + 1

@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "RobotAssetsError",
+    "pybullet_module",
     "DATA_SUBDIR",
     "UR3_URDF_RELPATH",
     "ARM_JOINT_NAMES",
@@ -124,9 +125,12 @@ class RobotAssetsError(FileNotFoundError):
     """The robot's data files are missing or were not loaded correctly."""
 
 
-def _pybullet() -> Any:
-    # Imported lazily: finding the files (for meshcat, for the book) should not need a
-    # physics engine, and importing pybullet prints a banner.
+def pybullet_module() -> Any:
+    """The ``pybullet`` module, imported on first use.
+
+    Imported lazily, here for the whole package: finding the files (for meshcat, for the book)
+    should not need a physics engine, and importing pybullet prints a banner.
+    """
     import pybullet
 
     return pybullet
@@ -252,7 +256,7 @@ def load_ur3(
         If a data file is missing or a link that should carry a mesh has none after loading
         (the body is removed again in that case).
     """
-    p = _pybullet()
+    p = pybullet_module()
     if flags is None:
         flags = p.URDF_USE_INERTIA_FROM_FILE
     if flags & p.URDF_MERGE_FIXED_LINKS:
@@ -293,7 +297,7 @@ def check_meshes_loaded(body: int, client_id: int, links: Iterable[str] = _MESH_
     documented, and a link whose mesh ends up without geometry still simulates - just
     without the contacts a grasp depends on. This check makes that impossible to miss.
     """
-    p = _pybullet()
+    p = pybullet_module()
     visual_by_link: dict[int, list[tuple]] = {}
     for shape in p.getVisualShapeData(body, physicsClientId=client_id):
         visual_by_link.setdefault(shape[1], []).append(shape)
@@ -328,7 +332,7 @@ def link_index(body: int, name: str, client_id: int) -> int:
     KeyError
         Naming the links that do exist.
     """
-    p = _pybullet()
+    p = pybullet_module()
     root = p.getBodyInfo(body, physicsClientId=client_id)[0].decode()
     if name == root:
         return -1
@@ -344,7 +348,7 @@ def link_index(body: int, name: str, client_id: int) -> int:
 def arm_joint_indices(body: int, client_id: int) -> tuple[int, ...]:
     """pybullet joint indices of the six arm joints, in controller order (see
     :data:`ARM_JOINT_NAMES`). Raises ValueError if one is missing or not revolute."""
-    p = _pybullet()
+    p = pybullet_module()
     by_name: dict[str, tuple] = {}
     for j in range(p.getNumJoints(body, physicsClientId=client_id)):
         info = p.getJointInfo(body, j, physicsClientId=client_id)
@@ -363,7 +367,7 @@ def arm_joint_indices(body: int, client_id: int) -> tuple[int, ...]:
 def set_arm_joints(body: int, q: ArrayLike, client_id: int) -> None:
     """Teleport the six arm joints to ``q`` (shape (6,), rad, controller order), zero
     velocity. This is ``resetJointState``: for setting up a scene, not for control."""
-    p = _pybullet()
+    p = pybullet_module()
     q = np.asarray(q, dtype=float)
     if q.shape != (6,) or not np.all(np.isfinite(q)):
         raise ValueError(f"q must be 6 finite joint angles in rad, got {q!r}")
@@ -373,7 +377,7 @@ def set_arm_joints(body: int, q: ArrayLike, client_id: int) -> None:
 
 def get_arm_joints(body: int, client_id: int) -> NDArray[np.float64]:
     """Current arm joint angles, shape (6,), rad, controller order."""
-    p = _pybullet()
+    p = pybullet_module()
     joints = list(arm_joint_indices(body, client_id))
     states = p.getJointStates(body, joints, physicsClientId=client_id)
     return np.array([s[0] for s in states])
@@ -418,7 +422,7 @@ def matrix_to_pose(T: ArrayLike) -> tuple[tuple[float, ...], tuple[float, ...]]:
 
 def body_pose(body: int, client_id: int) -> NDArray[np.float64]:
     """World pose (4, 4) of the body frame (= URDF root link frame, not its centre of mass)."""
-    p = _pybullet()
+    p = pybullet_module()
     com_pos, com_orn = p.getBasePositionAndOrientation(body, physicsClientId=client_id)
     dyn = p.getDynamicsInfo(body, -1, physicsClientId=client_id)
     # getBasePositionAndOrientation reports the root's inertial frame; undo its local offset.
@@ -439,7 +443,7 @@ def link_pose_in_ur_base(body: int, link: int | str, client_id: int) -> NDArray[
     """Pose (4, 4) of a link's URDF frame (not its centre of mass) in the UR base frame,
     from pybullet's forward kinematics at the current joint state. ``link`` is an index or a
     URDF link name, e.g. ``"tool0"`` - then this is pybullet's answer to ``ur3_fk``."""
-    p = _pybullet()
+    p = pybullet_module()
     idx = link_index(body, link, client_id) if isinstance(link, str) else int(link)
     if idx == -1:
         world_link = body_pose(body, client_id)

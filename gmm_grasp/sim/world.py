@@ -252,12 +252,6 @@ class WorldClosedError(RuntimeError):
     """The GraspWorld was closed (its pybullet connection is gone)."""
 
 
-def _pybullet():
-    import pybullet
-
-    return pybullet
-
-
 # --------------------------------------------------------------------------- trajectories
 
 
@@ -341,7 +335,7 @@ class GraspWorld:
         time_step: float = 1.0 / 240.0,
         record: bool = False,
     ):
-        p = _pybullet()
+        p = ra.pybullet_module()
         self._p = p
         self.seed = seed
         self.rng = np.random.default_rng(seed)
