@@ -1,6 +1,6 @@
 """Tests for gmm_grasp.book.viz3d: meshcat scenes of pybullet bodies, exported as static HTML.
 
-The scene here is built from plain pybullet calls (UR3 via robot_assets, a box table, a cube),
+The scene here is built from plain pybullet calls (UR3 via gmm_grasp.robot.assets, a box table, a cube),
 not from gmm_grasp.sim. What the HTML contains is checked by decoding the scene commands it
 embeds (meshcat's static_html inlines each command as a base64 msgpack ``data:`` URL), so the
 checks cover the whole path pybullet -> meshcat server -> HTML. A headless-chromium test
@@ -221,7 +221,7 @@ def test_link_transforms_equal_pybullet_link_poses(scene, world):
             np.testing.assert_allclose(matrix(tfs[path]), T, atol=1e-12)
             n_links += 1
     assert n_links == 11 + 1 + 1  # UR3: root 'world' + 10 links; table; cube
-    # independent of viz3d.link_poses: robot_assets' frames (link frame, not centre of mass --
+    # independent of viz3d.link_poses: robot.assets' frames (link frame, not centre of mass --
     # upper_arm_link and forearm_link have their inertial origin 0.12 / 0.11 m off the frame)
     W = ra.world_from_ur_base(world["robot"], world["client"])
     for idx, name in scene["names"]["ur3"].items():
