@@ -23,6 +23,7 @@ __all__ = [
     "ACCEPTANCE_MM",
     "JOINT_DIMS",
     "PIXEL_DIMS",
+    "NEW_AREA_PX",
     "REFERENCE_DEMONSTRATION",
     "SENSOR_SIZE_PX",
     "BlockSpec",
@@ -42,6 +43,15 @@ ACCEPTANCE_MM: float = 10.0
 JOINT_DIMS: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
 #: Indices of the observable pixel coordinates o = (pixel x, pixel y) in the sample vector.
 PIXEL_DIMS: tuple[int, int] = (6, 7)
+#: The untrained ("new") area of the self-taught expansion, (x_min, x_max, y_min, y_max) in px.
+#: The paper gives no bounds. Table 1's pixels form a lattice with 54 px between columns
+#: (239, 293, 347, 401, 455) and ~52 px between rows (88 ... 297); Table 2's six points sit on the
+#: same rows and on that lattice's columns continued to the right (560, 614, 668, 722 ≈ 455 + 54 k
+#: for k = 2 ... 5, minus 3 px). The new area is the rectangle of that continuation: from the
+#: trained area's right edge (455) to the fifth column beyond it (455 + 5 x 54 = 725), over the
+#: trained area's rows (87-297) — adjacent to the trained area and the smallest lattice-aligned
+#: rectangle containing all of Table 2.
+NEW_AREA_PX: tuple[float, float, float, float] = (455.0, 725.0, 87.0, 297.0)
 #: Table 1 sample number whose pose is used for single-trial figures and physical measurements:
 #: demonstration 10 sits at the centre of the demonstrated area.
 REFERENCE_DEMONSTRATION: int = 10
@@ -93,6 +103,8 @@ class CellSetup:
         Height of the table top in the UR base frame, m (0: the robot stands on the table).
     reference_demonstration : int
         Table 1 sample number used for single-trial figures and measurements.
+    new_area_px : (x_min, x_max, y_min, y_max)
+        The untrained area of the self-taught expansion on the pixel plane, px (:data:`NEW_AREA_PX`).
 
     ``joint_dims`` and ``pixel_dims`` give the layout of the sample vector x = [a, o] (eq. 15).
     """
@@ -104,6 +116,7 @@ class CellSetup:
     block: BlockSpec = field(default_factory=BlockSpec)
     table_top_z: float = 0.0
     reference_demonstration: int = REFERENCE_DEMONSTRATION
+    new_area_px: tuple[float, float, float, float] = NEW_AREA_PX
 
     joint_dims = JOINT_DIMS
     pixel_dims = PIXEL_DIMS
@@ -122,6 +135,23 @@ class CellSetup:
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if not _is_real(self.table_top_z):
             raise ValueError(f"table_top_z must be a finite number (m), got {self.table_top_z!r}")
+        area = self.new_area_px
+        try:
+            area = tuple(float(v) for v in area)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"new_area_px must be four numbers (x_min, x_max, y_min, y_max), got {area!r}"
+            ) from None
+        if (
+            len(area) != 4
+            or not all(_is_real(v) for v in area)
+            or not (area[1] > area[0] and area[3] > area[2])
+        ):
+            raise ValueError(
+                f"new_area_px must be (x_min, x_max, y_min, y_max) with x_max > x_min and y_max > y_min, "
+                f"got {self.new_area_px!r}"
+            )
+        object.__setattr__(self, "new_area_px", area)
         ref = self.reference_demonstration
         if isinstance(ref, bool) or not isinstance(ref, int) or ref < 1:
             raise ValueError(f"reference_demonstration must be a Table 1 sample number (>= 1), got {ref!r}")
@@ -152,7 +182,8 @@ class CellSetup:
 
         Recognised names (:meth:`parameter_names`): ``focal_length_mm``, ``pixel_pitch_um``,
         ``acceptance_mm``, ``block_edge_mm``, ``block_mass_g``, ``block_friction``,
-        ``table_top_mm`` and ``reference_demonstration``; everything not given keeps its default.
+        ``table_top_mm``, ``reference_demonstration`` and ``new_area_px``; everything not given
+        keeps its default.
         An unknown name raises ``TypeError`` naming it, so that a misspelt parameter cannot
         silently fall back to a default.
         """
@@ -176,7 +207,9 @@ class CellSetup:
         values = {}
         for name, (target, attr, per_unit) in _PARAMETERS.items():
             value = getattr(self.block if target == "block" else self, attr)
-            values[name] = value if per_unit is None else value * per_unit
+            values[name] = (
+                list(value) if isinstance(value, tuple) else value if per_unit is None else value * per_unit
+            )
         return values
 
 
@@ -191,4 +224,5 @@ _PARAMETERS: dict[str, tuple[str, str, float | None]] = {
     "block_friction": ("block", "friction", 1.0),
     "table_top_mm": ("cell", "table_top_z", 1000.0),
     "reference_demonstration": ("cell", "reference_demonstration", None),
+    "new_area_px": ("cell", "new_area_px", None),
 }

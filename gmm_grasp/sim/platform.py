@@ -1,0 +1,188 @@
+"""A grasping platform as the robot experiences it: place a block, see it, grasp, see where the tool went.
+
+The paper's experiments (section 4.2) all run the same sequence: a block is put down at a target
+position; the camera gives its pixel coordinates; the model predicts joint angles from them; the
+robot executes them; the camera gives the pixel coordinates of where the tool ended up, and Δd
+(eq. 22) compares the two. A *platform* is that sequence, for either executor:
+
+* :class:`FastPlatform` decides the grasp with the fast executor (forward kinematics and the
+  measured capture rule) and observes pixels by projecting through the true camera, with Gaussian
+  detection noise — vectorised, for Monte Carlo;
+* the physical platform (:mod:`gmm_grasp.sim.physical_platform`) runs pybullet trials and
+  observes the block through the vision pipeline on rendered images.
+
+Both can be *perturbed* (:mod:`gmm_grasp.sim.perturbation`): the arm reaches the commanded joints
+plus an offset and noise, the camera has moved since it was calibrated, images are noisy, blocks
+land off target. Both report the same :class:`Outcomes`, in which everything the robot learns from
+is what it *observed* (pixels, the joints its controller reports), not what the simulator knows.
+
+Frames and units: block positions in the UR base frame (m); pixels in the 1600 x 1200 image; joints
+in rad; Δd in mm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.perception.camera import Camera
+from gmm_grasp.sim.executor import KinematicExecutor
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.perturbation import CellErrors, Perturbation
+
+__all__ = ["FastPlatform", "Outcomes", "Platform", "observed_delta_d_mm"]
+
+
+@dataclass(frozen=True, eq=False)
+class Outcomes:
+    """What n grasp attempts gave, each array with n rows.
+
+    Attributes
+    ----------
+    success : (n,) bool
+        The block was lifted and held (the paper's grasping outcome).
+    reason : (n,) object
+        None on success, else why it failed (``"missed"``, ``"slipped"``, ``"collision"``, ...).
+    block_xy : (n, 2) m
+        Where the blocks really were.
+    block_pixel : (n, 2) px
+        Where the robot saw the blocks (the targets it predicted from).
+    reached_joints : (n, 6) rad
+        The joint angles the controller reports at the grasp pose (commanded + offset + noise).
+    tool_pixel : (n, 2) px
+        Where the robot saw its tool point: the block-top-plane point below the reached TCP.
+    delta_d_mm : (n,) mm
+        Eq. 22 from what was observed: the block and tool pixels back-projected onto the block-top
+        plane through the *calibrated* camera, and their distance.
+    true_delta_d_mm : (n,) mm
+        The horizontal distance between the reached TCP and the block's centre (simulator truth).
+    """
+
+    success: NDArray[np.bool_]
+    reason: NDArray[np.object_]
+    block_xy: NDArray[np.float64]
+    block_pixel: NDArray[np.float64]
+    reached_joints: NDArray[np.float64]
+    tool_pixel: NDArray[np.float64]
+    delta_d_mm: NDArray[np.float64]
+    true_delta_d_mm: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+
+class Platform(Protocol):
+    """The interface the experiments use; see the module docstring."""
+
+    layout: Layout
+    perturbation: Perturbation
+
+    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """Block positions (n, 2) m for target pixels (n, 2): where the true camera sees those pixels
+        on the block-top plane, plus the placement error."""
+        ...
+
+    def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The pixels (n, 2) at which the robot sees blocks resting at ``block_xy`` (n, 2) m."""
+        ...
+
+    def execute(
+        self, joints: ArrayLike, block_xy: ArrayLike, block_pixel: ArrayLike, rng: np.random.Generator
+    ) -> Outcomes:
+        """Grasp the blocks at ``block_xy`` with the commanded ``joints`` (n, 6); ``block_pixel``
+        (n, 2) is where the robot saw them (for Δd)."""
+        ...
+
+
+def observed_delta_d_mm(
+    camera: Camera, block_pixel: ArrayLike, tool_pixel: ArrayLike, plane_z: float
+) -> NDArray[np.float64]:
+    """Eq. 22 in mm from two observed pixels: both back-projected onto the plane z = ``plane_z`` (m)
+    through ``camera`` (the calibrated one: the robot's own idea of the geometry), then their
+    horizontal distance. Shapes (..., 2) -> (...)."""
+    a = camera.backproject(block_pixel, plane_z)
+    b = camera.backproject(tool_pixel, plane_z)
+    return np.linalg.norm(b[..., :2] - a[..., :2], axis=-1) * 1000.0
+
+
+class FastPlatform:
+    """The fast executor as a platform (module docstring), plain or perturbed.
+
+    Parameters
+    ----------
+    layout : Layout
+        The cell as calibrated from the demonstrations (its camera is the *calibrated* camera).
+    perturbation : Perturbation
+        Error magnitudes; ``Perturbation.none()`` (default) is the plain simulation.
+    errors : CellErrors, optional
+        The cell's constant errors; default: drawn from ``perturbation`` with ``seed``.
+    seed : int
+        Seeds the draw of ``errors`` only; per-trial noise comes from the ``rng`` of each call.
+    executor : KinematicExecutor, optional
+        Default: one for ``layout``.
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        perturbation: Perturbation | None = None,
+        *,
+        errors: CellErrors | None = None,
+        seed: int = 0,
+        executor: KinematicExecutor | None = None,
+    ) -> None:
+        self.layout = layout
+        self.perturbation = Perturbation.none() if perturbation is None else perturbation
+        self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
+        self.true_camera = self.errors.true_camera(layout.camera)
+        self.executor = KinematicExecutor(layout) if executor is None else executor
+
+    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        px = np.asarray(pixels, dtype=float).reshape(-1, 2)
+        xy = self.true_camera.backproject(px, self.layout.block_top_z)[:, :2]
+        sigma = self.perturbation.placement_noise_mm * 1e-3
+        return xy + rng.normal(0.0, sigma, xy.shape) if sigma > 0 else xy
+
+    def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        xy = np.asarray(block_xy, dtype=float).reshape(-1, 2)
+        tops = np.c_[xy, np.full(len(xy), self.layout.block_top_z)]
+        return self._observe(self.true_camera.project(tops), rng)
+
+    def _observe(self, pixels: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
+        sigma = self.perturbation.detection_noise_px
+        return pixels + rng.normal(0.0, sigma, pixels.shape) if sigma > 0 else pixels
+
+    def execute(
+        self, joints: ArrayLike, block_xy: ArrayLike, block_pixel: ArrayLike, rng: np.random.Generator
+    ) -> Outcomes:
+        q = np.atleast_2d(np.asarray(joints, dtype=float))
+        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
+        px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
+        sigma_q = self.perturbation.joint_noise_mrad * 1e-3
+        reached = q + self.errors.joint_offset
+        if sigma_q > 0:
+            reached = reached + rng.normal(0.0, sigma_q, q.shape)
+        trials = self.executor.run(reached, xy)
+        finite = np.all(np.isfinite(trials.tcp), axis=1)
+        tops = np.c_[
+            np.where(finite[:, None], trials.tcp[:, :2], 0.0), np.full(len(q), self.layout.block_top_z)
+        ]
+        tool_px = self._observe(self.true_camera.project(tops), rng)
+        tool_px[~finite] = np.nan
+        dd = np.full(len(q), np.nan)
+        dd[finite] = observed_delta_d_mm(
+            self.layout.camera, px[finite], tool_px[finite], self.layout.block_top_z
+        )
+        return Outcomes(
+            success=trials.success,
+            reason=trials.reason,
+            block_xy=xy,
+            block_pixel=px,
+            reached_joints=reached,
+            tool_pixel=tool_px,
+            delta_d_mm=dd,
+            true_delta_d_mm=trials.delta_d_mm,
+        )
