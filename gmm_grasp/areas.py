@@ -5,6 +5,10 @@ improved model expands into the *new* (untrained) area, but never gives their bo
 an area is a convex polygon in pixel coordinates: the trained area is the convex hull of the
 demonstrations' pixels, and test areas are rectangles given by their corners. Distances are in
 pixels.
+
+Two areas *overlap* when their intersection has a positive area (:meth:`ConvexArea.overlap_area`);
+sharing an edge or a vertex is touching, not overlapping — the new area of the self-taught
+expansion (``CellSetup.new_area_px``) starts exactly at the trained area's right edge.
 """
 
 from __future__ import annotations
@@ -47,10 +51,77 @@ class ConvexArea:
             raise ValueError(f"empty rectangle x [{x_min}, {x_max}], y [{y_min}, {y_max}]")
         return cls(np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]], float))
 
+    @classmethod
+    def from_bounds(cls, bounds) -> ConvexArea:
+        """The rectangle ``(x_min, x_max, y_min, y_max)`` (the layout of ``CellSetup.new_area_px``)."""
+        try:
+            values = [float(v) for v in bounds]
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"bounds must be four numbers (x_min, x_max, y_min, y_max), got {bounds!r}"
+            ) from None
+        if len(values) != 4 or not np.all(np.isfinite(values)):
+            raise ValueError(
+                f"bounds must be four finite numbers (x_min, x_max, y_min, y_max), got {bounds!r}"
+            )
+        return cls.rectangle(*values)
+
     @property
     def area(self) -> float:
         """Area in px²."""
         return abs(_signed_area(self.vertices))
+
+    @property
+    def centroid(self) -> NDArray[np.float64]:
+        """(2,) the polygon's centre of area, px."""
+        v = self.vertices
+        w = np.roll(v, -1, axis=0)
+        cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+        return ((v + w) * cross[:, None]).sum(axis=0) / (3.0 * cross.sum())
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(x_min, x_max, y_min, y_max)`` of the vertices, px."""
+        lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
+        return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+    def intersection(self, other: ConvexArea) -> NDArray[np.float64]:
+        """Vertices (k, 2) of the intersection polygon with ``other`` (Sutherland-Hodgman clipping
+        of this polygon by each edge of ``other``); k < 3 when they only touch or are disjoint."""
+        poly = self.vertices
+        clip = other.vertices
+        for a, b in zip(clip, np.roll(clip, -1, axis=0)):
+            if len(poly) == 0:
+                break
+            edge = b - a
+            side = edge[0] * (poly[:, 1] - a[1]) - edge[1] * (poly[:, 0] - a[0])  # >= 0: inside
+            nxt = np.roll(poly, -1, axis=0)
+            side_n = np.roll(side, -1)
+            out = []
+            for p, q, sp, sq in zip(poly, nxt, side, side_n):
+                if sp >= 0:
+                    out.append(p)
+                if (sp >= 0) != (sq >= 0):
+                    out.append(p + (q - p) * (sp / (sp - sq)))
+            poly = np.array(out, dtype=float).reshape(-1, 2)
+        return poly
+
+    def overlap_area(self, other: ConvexArea) -> float:
+        """Area (px²) of the intersection with ``other``: 0 if they are disjoint or only touch."""
+        poly = self.intersection(other)
+        return abs(_signed_area(poly)) if len(poly) >= 3 else 0.0
+
+    def overlaps(self, other: ConvexArea, *, tol: float = 1e-9) -> bool:
+        """True if the intersection with ``other`` has an area above ``tol`` times the smaller of
+        the two areas (touching along an edge or at a vertex is not overlapping)."""
+        return self.overlap_area(other) > tol * min(self.area, other.area)
+
+    def within_image(self, size: tuple[int, int]) -> bool:
+        """True if every vertex lies in the image ``size`` = (width, height) px, i.e. in
+        [0, width − 1] x [0, height − 1]."""
+        w, h = size
+        v = self.vertices
+        return bool(np.all((v >= 0) & (v <= np.array([w - 1, h - 1], dtype=float))))
 
     def _edge_terms(self, points: ArrayLike):
         p = np.asarray(points, dtype=float)

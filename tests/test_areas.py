@@ -56,3 +56,69 @@ def test_bad_areas_are_refused():
 def test_pixel_grid_includes_ends():
     xx, yy = pixel_grid(0, 100, 0, 50, 25)
     assert xx.shape == (3, 5) and xx.max() == 100 and yy.max() == 50
+
+
+# ----------------------------------------------------------------- overlap, centroid, bounds
+
+
+def test_overlap_area_of_rectangles_against_closed_forms():
+    a = ConvexArea.rectangle(0, 10, 0, 5)
+    assert a.overlap_area(ConvexArea.rectangle(5, 15, 2, 4)) == pytest.approx(10.0)
+    assert a.overlap_area(ConvexArea.rectangle(2, 3, 1, 2)) == pytest.approx(1.0)  # contained
+    assert a.overlap_area(ConvexArea.rectangle(-5, 20, -5, 20)) == pytest.approx(50.0)  # containing
+    assert a.overlap_area(ConvexArea.rectangle(10, 12, 0, 5)) == 0.0  # sharing an edge
+    assert a.overlap_area(ConvexArea.rectangle(10, 12, 5, 7)) == 0.0  # sharing a vertex
+    assert a.overlap_area(ConvexArea.rectangle(20, 30, 0, 5)) == 0.0  # disjoint
+    assert a.overlaps(ConvexArea.rectangle(5, 15, 2, 4))
+    assert not a.overlaps(ConvexArea.rectangle(10, 12, 0, 5))
+    tri = ConvexArea(np.array([[0, 0], [10, 0], [0, 10]], float))
+    assert tri.overlap_area(ConvexArea.rectangle(0, 5, 0, 5)) == pytest.approx(25.0)
+    assert tri.overlap_area(ConvexArea.rectangle(5, 10, 5, 10)) == 0.0  # touches at (5, 5)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.floats(-20, 20),
+    st.floats(-20, 20),
+    st.floats(1, 30),
+    st.floats(1, 30),
+)
+def test_overlap_area_is_symmetric_and_bounded(x, y, w, h):
+    a = ConvexArea.hull(np.c_[np.cos(np.linspace(0, 6, 9)), np.sin(np.linspace(0, 6, 9))] * 10)
+    b = ConvexArea.rectangle(x, x + w, y, y + h)
+    ab, ba = a.overlap_area(b), b.overlap_area(a)
+    assert ab == pytest.approx(ba, abs=1e-9)
+    assert 0.0 <= ab <= min(a.area, b.area) + 1e-9
+    # Monte Carlo check of the area
+    pts = b.sample(4000, np.random.default_rng(0))
+    assert ab == pytest.approx(b.area * a.contains(pts).mean(), abs=0.05 * b.area + 1e-6)
+
+
+def test_default_new_area_touches_but_does_not_overlap_the_trained_area():
+    from gmm_grasp.cell import NEW_AREA_PX
+
+    trained = ConvexArea.hull(load_table1().pixels)
+    new = ConvexArea.from_bounds(NEW_AREA_PX)
+    assert new.overlap_area(trained) == 0.0 and not new.overlaps(trained)
+    assert new.distance(trained.vertices).min() == 0.0  # adjacent
+    shifted = ConvexArea.from_bounds((400.0, 725.0, 87.0, 297.0))
+    assert shifted.overlaps(trained)
+
+
+def test_centroid_bounds_and_image():
+    tri = ConvexArea(np.array([[0, 0], [6, 0], [0, 3]], float))
+    np.testing.assert_allclose(tri.centroid, [2.0, 1.0])
+    np.testing.assert_allclose(ConvexArea.rectangle(1, 3, 2, 6).centroid, [2.0, 4.0])
+    assert ConvexArea.rectangle(1, 3, 2, 6).bounds == (1.0, 3.0, 2.0, 6.0)
+    assert ConvexArea.rectangle(0, 1599, 0, 1199).within_image((1600, 1200))
+    assert not ConvexArea.rectangle(0, 1600, 0, 10).within_image((1600, 1200))
+    assert not ConvexArea.rectangle(-1, 10, 0, 10).within_image((1600, 1200))
+
+
+def test_from_bounds_refuses_bad_bounds():
+    assert ConvexArea.from_bounds([0, 2, 0, 1]).area == 2.0
+    for bad in ((0, 1, 0), (0, 1, 0, "a"), (0, float("nan"), 0, 1), None):
+        with pytest.raises(ValueError, match="bounds"):
+            ConvexArea.from_bounds(bad)
+    with pytest.raises(ValueError, match="empty rectangle"):
+        ConvexArea.from_bounds((5, 5, 0, 1))

@@ -12,8 +12,10 @@ and updating stops once the scores add up past a threshold::
 The paper defines the symbols only in words (S_r "the evaluated value when Δd is 0", λ "for
 ensuring convergence of e^(−λΔd) to 0 when Δd is high enough", S_r′ "the value evaluated after
 another new sample is used") and gives no numbers. The functions here therefore take every
-parameter as a required keyword; :meth:`RewardParameters.paper_reading` is one documented,
-argued choice, which the book must accompany with a sensitivity analysis.
+parameter as a required keyword. :meth:`RewardParameters.default` is the project's default, argued
+from the set-up before looking at any outcome; :meth:`RewardParameters.paper_reading` is the
+*paper-matching reading*, whose κ was chosen to make Table 2 stop at six samples (kept for
+comparison, not as a default). The book accompanies both with a sensitivity analysis.
 
 Units: Δd in millimetres (as in Table 2 and the paper's 10 mm acceptance rule), so λ is in mm⁻¹.
 Note that this κ (the termination threshold) is unrelated to the ``kappa`` of
@@ -155,8 +157,8 @@ def samples_to_termination(
 class RewardParameters:
     """The four numbers eq. 22-23 leave open: S_r, λ (mm⁻¹), S_r′ and the threshold κ.
 
-    Validated on construction (s_r > 0, lam > 0, all finite). See :meth:`paper_reading` for the
-    values this project uses by default and why.
+    Validated on construction (s_r > 0, lam > 0, all finite). :meth:`default` gives the values
+    this project uses by default and why; :meth:`paper_reading` the paper-matching reading.
     """
 
     s_r: float
@@ -172,8 +174,36 @@ class RewardParameters:
         object.__setattr__(self, "kappa", _checks.real_scalar("kappa", self.kappa))
 
     @classmethod
+    def default(cls) -> RewardParameters:
+        """The default: ``RewardParameters(s_r=1, lam=ln 2 / 5 mm⁻¹, s_r_prime=0, kappa=3)``.
+
+        Each number is argued from the set-up, before looking at any outcome of the self-taught
+        expansion:
+
+        * **S_r = 1**: rewards are measured in "perfect grasps" (Δd = 0); only ratios to κ matter.
+        * **λ = ln 2 / 5 mm⁻¹**: the reward halves every half acceptance radius (the paper's
+          acceptance radius is 10 mm), so a sample at the 10 mm limit is worth 1/4 of a perfect
+          one and a sample at twice the limit 1/16.
+        * **S_r′ = 0**: no credit for merely adding a sample; termination is driven by grasp
+          accuracy alone (see :meth:`paper_reading` for the other readings of S_r′).
+        * **κ = 3**: three perfect grasps' worth of evidence. Eq. 17 is an affine map from the two
+          pixel coordinates to each joint angle (an offset and two slopes), and three samples
+          are the fewest that determine it; κ asks for that much evidence, discounted by each
+          sample's accuracy. At a typical Δd of 5 mm (r = 1/2) that is six samples' worth —
+          because eq. 23's inequality is strict, six samples at exactly 5 mm reach R = κ and the
+          seventh terminates; six at a mean Δd below 5 mm terminate at the sixth.
+
+        Consequences: every accepted sample (Δd < 10 mm) earns 1/4 < r ≤ 1, so the update stops
+        after at least 4 (R > 3 needs more than three perfect grasps) and at most 12 accepted
+        samples. Table 2's six samples (R₆ ≈ 2.798) do *not* terminate under this default; that
+        is an outcome to report, not a reason to change κ.
+        """
+        return cls(s_r=1.0, lam=math.log(2.0) / 5.0, s_r_prime=0.0, kappa=3.0)
+
+    @classmethod
     def paper_reading(cls) -> RewardParameters:
-        """``RewardParameters(s_r=1, lam=ln 2 / 5 mm⁻¹, s_r_prime=0, kappa=2.5)``.
+        """The *paper-matching reading* (not the default):
+        ``RewardParameters(s_r=1, lam=ln 2 / 5 mm⁻¹, s_r_prime=0, kappa=2.5)``.
 
         * **S_r = 1**: rewards are measured in "perfect grasps"; only ratios to κ matter.
         * **λ = ln 2 / 5 mm⁻¹**: the reward halves every 5 mm of positional error, half the
@@ -197,6 +227,19 @@ class RewardParameters:
         not a result; the book must show it with a sensitivity analysis over κ (and λ).
         """
         return cls(s_r=1.0, lam=math.log(2.0) / 5.0, s_r_prime=0.0, kappa=2.5)
+
+    @property
+    def max_reward(self) -> float:
+        """The largest reward any sample can earn, S_r + S_r′ (at Δd = 0)."""
+        return self.s_r + self.s_r_prime
+
+    def can_terminate(self, n_samples: int) -> bool:
+        """Whether ``n_samples`` samples could satisfy eq. 23 at all: ``R = 0 > κ`` for none, else
+        whether ``n_samples · max(S_r + S_r′, 0) > κ`` (the best case, every Δd = 0)."""
+        n = _checks.integer_scalar("n_samples", n_samples, 0)
+        if n == 0 or self.max_reward <= 0:
+            return self.kappa < 0
+        return n * self.max_reward > self.kappa
 
     def reward(self, delta_d: ArrayLike) -> float | NDArray[np.float64]:
         """:func:`reward` with these parameters."""

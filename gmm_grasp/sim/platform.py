@@ -75,7 +75,13 @@ class Outcomes:
 
 
 class Platform(Protocol):
-    """The interface the experiments use; see the module docstring."""
+    """The interface the experiments use; see the module docstring.
+
+    Every method draws its randomness from the ``rng`` it is given, so a seeded generator makes a
+    sequence of calls reproducible. A platform may also have a boolean ``is_deterministic``
+    attribute: True promises that its methods draw nothing from ``rng`` (their results do not
+    depend on it), which lets the experiments merge the calls of many Monte Carlo seeds into one.
+    """
 
     layout: Layout
     perturbation: Perturbation
@@ -102,7 +108,13 @@ def observed_delta_d_mm(
 ) -> NDArray[np.float64]:
     """Eq. 22 in mm from two observed pixels: both back-projected onto the plane z = ``plane_z`` (m)
     through ``camera`` (the calibrated one: the robot's own idea of the geometry), then their
-    horizontal distance. Shapes (..., 2) -> (...)."""
+    horizontal distance. Shapes (..., 2) -> (...).
+
+    Δd is a *relative* measurement: a camera that moved parallel to the table since calibration
+    shifts both back-projected points alike and leaves Δd unchanged; one that moved up by dz
+    scales it by H / (H + dz) (H its calibrated height above the plane); a tilt acts to first
+    order like a shift. So camera errors reach the trials through where the robot thinks the
+    block is (the model's input), hardly through Δd itself."""
     a = camera.backproject(block_pixel, plane_z)
     b = camera.backproject(tool_pixel, plane_z)
     return np.linalg.norm(b[..., :2] - a[..., :2], axis=-1) * 1000.0
@@ -123,6 +135,16 @@ class FastPlatform:
         Seeds the draw of ``errors`` only; per-trial noise comes from the ``rng`` of each call.
     executor : KinematicExecutor, optional
         Default: one for ``layout``.
+
+    What each error does here (magnitudes from ``perturbation``, see
+    :mod:`gmm_grasp.sim.perturbation`): ``place_blocks`` puts the block where the *true* camera
+    (the calibrated one moved by ``errors``) sees the target pixel on the block-top plane, plus
+    ``placement_noise_mm`` per axis; ``observe_blocks`` and the tool pixel of ``execute`` project
+    through the true camera and add ``detection_noise_px`` per axis; ``execute`` reaches the
+    commanded joints plus ``errors.joint_offset`` plus ``joint_noise_mrad`` per joint, decides
+    the grasp with the fast executor at the reached joints, and computes Δd (eq. 22) from the
+    observed pixels through the *calibrated* camera — the robot's own view of the geometry.
+    ``sensor_noise`` (grey levels) has no counterpart here: nothing is rendered.
     """
 
     def __init__(
@@ -139,6 +161,13 @@ class FastPlatform:
         self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
         self.true_camera = self.errors.true_camera(layout.camera)
         self.executor = KinematicExecutor(layout) if executor is None else executor
+
+    @property
+    def is_deterministic(self) -> bool:
+        """True if no per-trial noise is drawn (placement, detection and joint noise all 0): the
+        methods then never touch their ``rng`` (see :class:`Platform`)."""
+        p = self.perturbation
+        return p.placement_noise_mm == 0 and p.detection_noise_px == 0 and p.joint_noise_mrad == 0
 
     def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         px = np.asarray(pixels, dtype=float).reshape(-1, 2)
@@ -161,6 +190,12 @@ class FastPlatform:
         q = np.atleast_2d(np.asarray(joints, dtype=float))
         xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
         px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
+        n = len(q)
+        if q.shape != (n, 6) or xy.shape != (n, 2) or px.shape != (n, 2):
+            raise ValueError(
+                f"joints (n, 6), block_xy (n, 2) and block_pixel (n, 2) must have one row per trial, "
+                f"got {q.shape}, {xy.shape}, {px.shape}"
+            )
         sigma_q = self.perturbation.joint_noise_mrad * 1e-3
         reached = q + self.errors.joint_offset
         if sigma_q > 0:

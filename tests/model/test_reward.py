@@ -157,3 +157,50 @@ def test_validation_errors():
         RewardParameters(s_r=1.0, lam=1.0, s_r_prime=0.0, kappa=float("inf"))
     with pytest.raises(AttributeError):
         RewardParameters.paper_reading().kappa = 3.0  # frozen
+
+
+# ----------------------------------------------------------------- the default (argued) reading
+
+
+def test_default_values_and_their_stated_meaning():
+    p = RewardParameters.default()
+    assert p.s_r == 1.0 and p.s_r_prime == 0.0 and p.kappa == 3.0
+    assert math.log(2) / p.lam == pytest.approx(5.0)  # halves every half acceptance radius
+    assert p.reward(0.0) == pytest.approx(1.0)
+    assert p.reward(5.0) == pytest.approx(0.5)  # "a typical Δd of 5 mm (r = 1/2)"
+    assert p.reward(10.0) == pytest.approx(0.25)  # at the 10 mm acceptance limit
+    assert p.reward(20.0) == pytest.approx(1 / 16)
+    assert p.max_reward == 1.0
+
+
+def test_default_is_not_the_paper_matching_reading():
+    d, r = RewardParameters.default(), RewardParameters.paper_reading()
+    assert d != r and (d.s_r, d.lam, d.s_r_prime) == (r.s_r, r.lam, r.s_r_prime)
+    assert (d.kappa, r.kappa) == (3.0, 2.5)
+
+
+def test_default_six_samples_at_5mm_reach_kappa_and_the_seventh_terminates():
+    p = RewardParameters.default()
+    assert p.samples_to_termination(np.full(12, 5.0)) == 7  # R₆ = 3 is not > 3 (strict eq. 23)
+    assert p.samples_to_termination(np.full(12, 4.9)) == 6
+    assert p.samples_to_termination(np.zeros(12)) == 4  # three perfect grasps are not > 3
+    # Table 2's six samples (R₆ ≈ 2.798) do not terminate under the default
+    assert p.samples_to_termination(load_table2().delta_d_mm) is None
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(0, 9.999), min_size=12, max_size=12))
+def test_default_accepted_samples_terminate_within_4_to_12(dds):
+    """Documented guarantee: every accepted sample (Δd < 10 mm) earns 1/4 < r ≤ 1, κ = 3."""
+    n = RewardParameters.default().samples_to_termination(dds)
+    assert n is not None and 4 <= n <= 12
+
+
+def test_can_terminate():
+    p = RewardParameters.default()
+    assert not p.can_terminate(0) and not p.can_terminate(3) and p.can_terminate(4)
+    assert RewardParameters(s_r=1.0, lam=0.1, s_r_prime=0.0, kappa=-1.0).can_terminate(0)
+    never = RewardParameters(s_r=1.0, lam=0.1, s_r_prime=-1.0, kappa=0.0)  # every r <= 0
+    assert never.max_reward == 0.0 and not never.can_terminate(10**6)
+    with pytest.raises(ValueError, match="n_samples"):
+        p.can_terminate(-1)

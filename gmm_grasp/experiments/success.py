@@ -1,0 +1,686 @@
+"""Grasp success rates in the new area, and the whole experiment of section 4.2 for one seed.
+
+The paper tests its models on 60 random points of the new area (Figs. 10-12): the original model
+on the real robot (18.3 %), the improved model in V-REP (81.7 %) and the improved model on the
+real robot (75 %). Here the plain simulation stands in for V-REP and the perturbed simulation
+(:mod:`gmm_grasp.sim.perturbation`) for the real robot, and all four combinations of model and
+platform are measured on the same test points — with two outcomes side by side: the grasp
+success rate (the block lifted and held) and the fraction of tries whose observed Δd (eq. 22) is
+below the acceptance radius (the paper's criterion for a good sample), each with Wilson and
+Clopper-Pearson 95 % intervals (:mod:`gmm_grasp.experiments.stats`).
+
+:func:`run_experiment` runs everything for one seed: a fresh self-taught run (on the plain
+platform by default: the paper collected its new samples "in simulation models", section 3.1),
+then the same ``n_test`` test points for the original and the improved model on the plain and the
+perturbed platform. Randomness: the seed's :class:`numpy.random.SeedSequence` is split into
+independent streams for the perturbed cell's constant errors, the self-taught run, the test
+points and each platform's test trials, so that the test points of a seed do not depend on how
+long its self-taught run took, and both models face the same blocks, seen the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.areas import ConvexArea
+from gmm_grasp.data import JOINT_NAMES, SampleSet, load_table1
+from gmm_grasp.experiments.self_taught import (
+    DEFAULT_MAX_TRIES,
+    RELABELS,
+    SelfTaughtRun,
+    _check_common,
+    _Lanes,
+    check_new_area,
+    lane_call,
+    lane_run,
+    run_lanes,
+)
+from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
+from gmm_grasp.model import _checks
+from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
+from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.sim.executor import KinematicExecutor
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.perturbation import Perturbation
+from gmm_grasp.sim.platform import FastPlatform, Outcomes, Platform
+
+__all__ = [
+    "COMBINATIONS",
+    "MODELS",
+    "PAPER_FIGURES",
+    "PLATFORMS",
+    "ExperimentConfig",
+    "ExperimentResult",
+    "GraspEvaluation",
+    "evaluate_grasps",
+    "failure_table",
+    "run_experiment",
+]
+
+MODELS: tuple[str, str] = ("original", "improved")
+PLATFORMS: tuple[str, str] = ("plain", "perturbed")
+#: Every (model, platform) pair, in the order of the result tables.
+COMBINATIONS: tuple[tuple[str, str], ...] = tuple((m, p) for m in MODELS for p in PLATFORMS)
+#: The paper's figure for each combination: the real robot -> the perturbed simulation, V-REP ->
+#: the plain one. The original model in simulation has no figure in the paper.
+PAPER_FIGURES: dict[tuple[str, str], str] = {
+    ("original", "plain"): "",
+    ("original", "perturbed"): "Fig. 10",
+    ("improved", "plain"): "Fig. 11",
+    ("improved", "perturbed"): "Fig. 12",
+}
+TRAIN_ON: tuple[str, str] = ("plain", "perturbed")
+
+
+# --------------------------------------------------------------------------- one model, one platform
+@dataclass(frozen=True, eq=False)
+class GraspEvaluation:
+    """n test grasps of one model on one platform.
+
+    Attributes
+    ----------
+    model, platform : str
+        Names (e.g. "improved", "perturbed").
+    target_pixel : (n, 2) px
+        The test points (where the blocks were meant to go).
+    predicted_joints : (n, 6) rad
+        The model's predictions from the observed block pixels (``outcomes.block_pixel``).
+    outcomes : Outcomes
+        What the platform reported (success, reason, Δd observed and true, pixels, joints).
+    acceptance_mm : float
+        The acceptance radius the ``within`` fraction is measured against.
+    """
+
+    model: str
+    platform: str
+    target_pixel: NDArray[np.float64]
+    predicted_joints: NDArray[np.float64]
+    outcomes: Outcomes
+    acceptance_mm: float
+
+    @property
+    def n(self) -> int:
+        return len(self.outcomes)
+
+    @property
+    def successes(self) -> int:
+        return int(np.sum(self.outcomes.success))
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.n
+
+    @property
+    def within(self) -> NDArray[np.bool_]:
+        """(n,) observed Δd below the acceptance radius (NaN counts as not)."""
+        with np.errstate(invalid="ignore"):
+            return np.isfinite(self.outcomes.delta_d_mm) & (self.outcomes.delta_d_mm < self.acceptance_mm)
+
+    @property
+    def within_rate(self) -> float:
+        return float(self.within.mean())
+
+    def summary(self, confidence: float = 0.95) -> dict[str, Any]:
+        """Counts, rates and both intervals for success and for Δd < acceptance radius."""
+        n, k, w = self.n, self.successes, int(self.within.sum())
+        s_w = wilson_interval(k, n, confidence)
+        s_cp = clopper_pearson_interval(k, n, confidence)
+        w_w = wilson_interval(w, n, confidence)
+        w_cp = clopper_pearson_interval(w, n, confidence)
+        dd = self.outcomes.delta_d_mm
+        return {
+            "model": self.model,
+            "platform": self.platform,
+            "paper_figure": PAPER_FIGURES.get((self.model, self.platform), ""),
+            "n": n,
+            "successes": k,
+            "success_rate": k / n,
+            "success_wilson_low": s_w[0],
+            "success_wilson_high": s_w[1],
+            "success_cp_low": s_cp[0],
+            "success_cp_high": s_cp[1],
+            "n_within": w,
+            "within_rate": w / n,
+            "within_wilson_low": w_w[0],
+            "within_wilson_high": w_w[1],
+            "within_cp_low": w_cp[0],
+            "within_cp_high": w_cp[1],
+            "mean_delta_d_mm": float(np.nanmean(dd)) if np.isfinite(dd).any() else math.nan,
+            "median_delta_d_mm": float(np.nanmedian(dd)) if np.isfinite(dd).any() else math.nan,
+        }
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per test point (see :func:`_points_frame` for the columns)."""
+        return _points_frame(
+            self.model,
+            self.platform,
+            self.target_pixel[None],
+            _outcome_arrays(self.outcomes, self.predicted_joints, 1, self.n),
+            self.acceptance_mm,
+            seeds=np.array([0]),
+        ).drop(columns="seed")
+
+
+def evaluate_grasps(
+    models: Mapping[str, Any],
+    platform: Platform,
+    pixels: ArrayLike,
+    rng=None,
+    *,
+    acceptance_mm: float | None = None,
+    platform_name: str = "platform",
+) -> dict[str, GraspEvaluation]:
+    """Test models at the same points: place the blocks, observe them, then for each model
+    predict joints from the observed pixels and execute them.
+
+    Parameters
+    ----------
+    models : mapping name -> regressor
+        Anything with ``predict(pixels (n, 2)) -> joints (n, 6)`` (the paper's models, baselines).
+    platform : Platform
+    pixels : (n, 2) px
+        Test points (e.g. ``ConvexArea.sample(60, rng)`` of the new area).
+    rng : None, int or Generator
+        The platform's noise: placement, observation, then each model's execution, in order.
+    acceptance_mm : float, optional
+        Default ``platform.layout.setup.acceptance_mm``.
+
+    Returns
+    -------
+    dict name -> GraspEvaluation, in the order of ``models``.
+    """
+    gen = _checks.as_generator(rng)
+    pix = _checks.float_array("pixels", pixels)
+    if pix.ndim != 2 or pix.shape[1] != 2 or len(pix) == 0:
+        raise ValueError(f"pixels must have shape (n >= 1, 2), got {pix.shape}")
+    acc = platform.layout.setup.acceptance_mm if acceptance_mm is None else acceptance_mm
+    acc = _checks.positive_scalar("acceptance_mm", acc)
+    xy = platform.place_blocks(pix, gen)
+    seen = platform.observe_blocks(xy, gen)
+    out = {}
+    for name, model in models.items():
+        q = np.asarray(model.predict(seen), dtype=float)
+        out[name] = GraspEvaluation(name, platform_name, pix, q, platform.execute(q, xy, seen, gen), acc)
+    return out
+
+
+# --------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything the whole experiment depends on besides the seed, the cell and the demonstrations.
+
+    Attributes
+    ----------
+    n_test : int >= 1
+        Test points in the new area (the paper's 60).
+    max_tries : int >= 0
+        The self-taught run's try budget.
+    relabel : {"observed", "target"}
+        What an accepted sample pairs (:mod:`gmm_grasp.experiments.self_taught`).
+    reward : RewardParameters
+        Eqs. 22-23 (default :meth:`RewardParameters.default`).
+    prior_mean_strength, prior_cov_strength, mode
+        The :class:`ImprovedModel`'s parameters.
+    perturbation : Perturbation
+        The perturbed platform's error magnitudes (each seed draws its own cell from them).
+    train_on : {"plain", "perturbed"}
+        Platform of the self-taught run (default plain: the paper's new samples came from its
+        simulation model, section 3.1).
+    new_area_px : (x_min, x_max, y_min, y_max) or None
+        Default: the layout's ``CellSetup.new_area_px``.
+    acceptance_mm : float or None
+        Default: the layout's ``CellSetup.acceptance_mm``.
+    allow_overlap : bool
+        Allow a new area that overlaps the trained one.
+    """
+
+    n_test: int = 60
+    max_tries: int = DEFAULT_MAX_TRIES
+    relabel: str = "observed"
+    reward: RewardParameters = field(default_factory=RewardParameters.default)
+    prior_mean_strength: float = 1.0
+    prior_cov_strength: float = 12.0
+    mode: str = "max"
+    perturbation: Perturbation = field(default_factory=Perturbation)
+    train_on: str = "plain"
+    new_area_px: tuple[float, float, float, float] | None = None
+    acceptance_mm: float | None = None
+    allow_overlap: bool = False
+
+    def __post_init__(self) -> None:
+        _checks.integer_scalar("n_test", self.n_test, 1)
+        _checks.integer_scalar("max_tries", self.max_tries, 0)
+        if self.relabel not in RELABELS:
+            raise ValueError(f"relabel must be one of {RELABELS}, got {self.relabel!r}")
+        if not isinstance(self.reward, RewardParameters):
+            raise TypeError(f"reward must be a RewardParameters, got {type(self.reward).__name__}")
+        if not isinstance(self.perturbation, Perturbation):
+            raise TypeError(f"perturbation must be a Perturbation, got {type(self.perturbation).__name__}")
+        if self.train_on not in TRAIN_ON:
+            raise ValueError(f"train_on must be one of {TRAIN_ON}, got {self.train_on!r}")
+        ImprovedModel(self.prior_mean_strength, self.prior_cov_strength, self.mode)._check_hyperparameters()
+        if self.new_area_px is not None:
+            object.__setattr__(self, "new_area_px", tuple(float(v) for v in self.new_area_px))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values (for a results JSON)."""
+        return asdict(self)
+
+
+def _config(config: ExperimentConfig | None, overrides: dict[str, Any]) -> ExperimentConfig:
+    config = ExperimentConfig() if config is None else config
+    if not isinstance(config, ExperimentConfig):
+        raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
+    return replace(config, **overrides) if overrides else config
+
+
+# --------------------------------------------------------------------------- the engine
+def _outcome_arrays(out: Outcomes, predicted: NDArray, S: int, n: int) -> dict[str, NDArray]:
+    shape = (S, n)
+    return {
+        "block_xy": out.block_xy.reshape(*shape, 2),
+        "block_pixel": out.block_pixel.reshape(*shape, 2),
+        "predicted": np.asarray(predicted).reshape(*shape, 6),
+        "reached": out.reached_joints.reshape(*shape, 6),
+        "tool_pixel": out.tool_pixel.reshape(*shape, 2),
+        "delta_d": out.delta_d_mm.reshape(shape),
+        "true_delta_d": out.true_delta_d_mm.reshape(shape),
+        "success": out.success.reshape(shape),
+        "reason": out.reason.reshape(shape),
+    }
+
+
+@dataclass(eq=False)
+class _ExperimentLanes:
+    """The whole experiment for S seeds, as arrays with a leading seed axis."""
+
+    seeds: NDArray[np.int64]
+    config: ExperimentConfig
+    layout: Layout
+    area: ConvexArea
+    trained_area: ConvexArea
+    acceptance_mm: float
+    stack: ImprovedModelStack
+    lanes: _Lanes
+    test_pixels: NDArray[np.float64]  # (S, n, 2)
+    tests: dict[tuple[str, str], dict[str, NDArray]]  # (model, platform) -> arrays (S, n, ...)
+    platforms: dict[str, list[Platform]]
+
+    def run(self, i: int) -> SelfTaughtRun:
+        c = self.config
+        return lane_run(
+            self.lanes,
+            self.stack,
+            i,
+            reward=c.reward,
+            acceptance_mm=self.acceptance_mm,
+            max_tries=c.max_tries,
+            relabel=c.relabel,
+            area=self.area,
+        )
+
+
+def _check_seeds(seeds) -> NDArray[np.int64]:
+    arr = np.asarray(list(seeds) if not isinstance(seeds, np.ndarray) else seeds)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError("seeds must be a non-empty sequence of integers >= 0")
+    for s in arr.tolist():
+        _checks.integer_scalar("seed", s, 0)
+    return arr.astype(np.int64)
+
+
+def experiment_lanes(
+    seeds: Sequence[int],
+    config: ExperimentConfig,
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+) -> _ExperimentLanes:
+    """The whole experiment for every seed, side by side (batched across seeds and test points).
+
+    Used by :func:`run_experiment` (one seed) and :func:`gmm_grasp.experiments.monte_carlo`
+    (many), so that a seed gives the same numbers either way.
+    """
+    seeds = _check_seeds(seeds)
+    S = len(seeds)
+    demos = load_table1() if demos is None else demos
+    layout = Layout.from_demonstrations(demos) if layout is None else layout
+    setup = layout.setup
+    c = config
+    acc = setup.acceptance_mm if c.acceptance_mm is None else c.acceptance_mm
+    reward, acc, max_tries, relabel = _check_common(c.reward, acc, c.max_tries, c.relabel)
+    trained_area = ConvexArea.hull(demos.pixels)
+    area = check_new_area(
+        setup.new_area_px if c.new_area_px is None else c.new_area_px,
+        trained_area,
+        setup.sensor_size_px,
+        allow_overlap=c.allow_overlap,
+    )
+    template = ImprovedModel(c.prior_mean_strength, c.prior_cov_strength, c.mode).fit(
+        demos.pixels, demos.joints
+    )
+
+    # independent streams per seed: cell, self-taught run, test points, plain trials, perturbed trials
+    streams = [np.random.SeedSequence(int(s)).spawn(5) for s in seeds]
+    rng = [[np.random.default_rng(ss) for ss in row] for row in streams]
+    executor = KinematicExecutor(layout)
+    plain = FastPlatform(layout, Perturbation.none(), executor=executor)
+    perturbed = [
+        FastPlatform(layout, c.perturbation, errors=c.perturbation.realize(r[0]), executor=executor)
+        for r in rng
+    ]
+    platforms = {"plain": [plain] * S, "perturbed": perturbed}
+
+    stack = ImprovedModelStack(template, S)
+    lanes = run_lanes(
+        stack, platforms[c.train_on], [r[1] for r in rng], area, reward, acc, max_tries, relabel
+    )
+
+    n = c.n_test
+    test_pixels = np.stack([area.sample(n, r[2]) for r in rng])
+    flat = test_pixels.reshape(-1, 2)
+    counts = np.full(S, n)
+    every = np.arange(S)
+    tests: dict[tuple[str, str], dict[str, NDArray]] = {}
+    for k, pname in enumerate(PLATFORMS):
+        plats, gens = platforms[pname], [r[3 + k] for r in rng]
+        xy = lane_call(plats, gens, every, "place_blocks", flat, counts=counts)
+        seen = lane_call(plats, gens, every, "observe_blocks", xy, counts=counts)
+        predicted = {
+            "original": template.predict(seen),
+            "improved": stack.predict(seen.reshape(S, n, 2)).reshape(-1, 6),
+        }
+        for mname in MODELS:
+            out = lane_call(plats, gens, every, "execute", predicted[mname], xy, seen, counts=counts)
+            tests[(mname, pname)] = _outcome_arrays(out, predicted[mname], S, n)
+    return _ExperimentLanes(
+        seeds=seeds,
+        config=c,
+        layout=layout,
+        area=area,
+        trained_area=trained_area,
+        acceptance_mm=acc,
+        stack=stack,
+        lanes=lanes,
+        test_pixels=test_pixels,
+        tests=tests,
+        platforms=platforms,
+    )
+
+
+# --------------------------------------------------------------------------- tables
+def _within(delta_d: NDArray, acceptance_mm: float) -> NDArray[np.bool_]:
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(delta_d) & (delta_d < acceptance_mm)
+
+
+def seed_table(ex: _ExperimentLanes) -> pd.DataFrame:
+    """One row per seed: the self-taught run's outcome and every (model, platform) rate."""
+    lanes = ex.lanes
+    data: dict[str, Any] = {
+        "seed": ex.seeds,
+        "n_tries": lanes.n_tries.copy(),
+        "n_new_samples": lanes.accepted.sum(axis=1),
+        "total_reward": lanes.total.copy(),
+        "terminated": lanes.stop_reason == "terminated",
+        "budget_exhausted": lanes.stop_reason == "budget_exhausted",
+        "stop_reason": lanes.stop_reason.astype(str),
+    }
+    for m, p in COMBINATIONS:
+        t = ex.tests[(m, p)]
+        data[f"success_{m}_{p}"] = t["success"].mean(axis=1)
+        data[f"within_{m}_{p}"] = _within(t["delta_d"], ex.acceptance_mm).mean(axis=1)
+    for m, p in COMBINATIONS:
+        dd = ex.tests[(m, p)]["delta_d"]
+        with np.errstate(invalid="ignore"):
+            data[f"mean_delta_d_mm_{m}_{p}"] = np.where(
+                np.isfinite(dd).any(axis=1), np.nanmean(np.where(np.isfinite(dd), dd, np.nan), axis=1), np.nan
+            )
+    return pd.DataFrame(data)
+
+
+def _points_frame(
+    model: str,
+    platform: str,
+    test_pixels: NDArray,
+    t: dict[str, NDArray],
+    acceptance_mm: float,
+    *,
+    seeds: NDArray,
+    trained_area: ConvexArea | None = None,
+) -> pd.DataFrame:
+    """Long per-point records of one (model, platform) over S seeds.
+
+    Columns: seed, point (0-based), pixel_x, pixel_y (the test point), distance_px and
+    direction_deg (from the trained area's centroid, image axes: 0° = +x, 90° = +y, i.e. down;
+    only with ``trained_area``), model, platform, paper_figure, success, reason, delta_d_mm
+    (observed), true_delta_d_mm, within (Δd < acceptance), block_x_m, block_y_m, seen_x, seen_y
+    (the observed block pixel), pred_<joint> (commanded) and reached_<joint>, rad.
+    """
+    S, n = test_pixels.shape[:2]
+    pix = test_pixels.reshape(-1, 2)
+    data: dict[str, Any] = {
+        "seed": np.repeat(seeds, n),
+        "point": np.tile(np.arange(n), S),
+        "pixel_x": pix[:, 0],
+        "pixel_y": pix[:, 1],
+    }
+    if trained_area is not None:
+        data["distance_px"] = trained_area.distance(pix)
+        rel = pix - trained_area.centroid
+        data["direction_deg"] = np.degrees(np.arctan2(rel[:, 1], rel[:, 0]))
+    data.update(
+        model=model,
+        platform=platform,
+        paper_figure=PAPER_FIGURES.get((model, platform), ""),
+        success=t["success"].reshape(-1),
+        reason=t["reason"].reshape(-1),
+        delta_d_mm=t["delta_d"].reshape(-1),
+        true_delta_d_mm=t["true_delta_d"].reshape(-1),
+        within=_within(t["delta_d"], acceptance_mm).reshape(-1),
+        block_x_m=t["block_xy"].reshape(-1, 2)[:, 0],
+        block_y_m=t["block_xy"].reshape(-1, 2)[:, 1],
+        seen_x=t["block_pixel"].reshape(-1, 2)[:, 0],
+        seen_y=t["block_pixel"].reshape(-1, 2)[:, 1],
+    )
+    pred = t["predicted"].reshape(-1, 6)
+    reached = t["reached"].reshape(-1, 6)
+    for j, name in enumerate(JOINT_NAMES):
+        data[f"pred_{name}"] = pred[:, j]
+    for j, name in enumerate(JOINT_NAMES):
+        data[f"reached_{name}"] = reached[:, j]
+    return pd.DataFrame(data)
+
+
+def points_table(ex: _ExperimentLanes, index: NDArray[np.intp] | None = None) -> pd.DataFrame:
+    """Per-point records of every (model, platform) for the seeds ``index`` (default all)."""
+    idx = np.arange(len(ex.seeds)) if index is None else np.asarray(index, dtype=np.intp)
+    frames = [
+        _points_frame(
+            m,
+            p,
+            ex.test_pixels[idx],
+            {k: v[idx] for k, v in ex.tests[(m, p)].items()},
+            ex.acceptance_mm,
+            seeds=ex.seeds[idx],
+            trained_area=ex.trained_area,
+        )
+        for m, p in COMBINATIONS
+    ]
+    return pd.concat(frames, ignore_index=True)
+
+
+# --------------------------------------------------------------------------- one seed
+@dataclass(frozen=True, eq=False)
+class ExperimentResult:
+    """The whole experiment for one seed.
+
+    Attributes
+    ----------
+    seed : int
+    config : ExperimentConfig
+    run : SelfTaughtRun
+        The self-taught run (its ``model`` is the improved model tested here).
+    test_pixels : (n_test, 2) px
+        The test points, the same for every model and platform.
+    evaluations : dict (model, platform) -> GraspEvaluation
+        For the four combinations of :data:`COMBINATIONS`.
+    original_model, improved_model : ImprovedModel
+        The model before and after the self-taught run.
+    trained_area, new_area : ConvexArea
+    platforms : dict "plain" / "perturbed" -> FastPlatform
+        The two platforms (the perturbed one with this seed's cell errors).
+    """
+
+    seed: int
+    config: ExperimentConfig
+    run: SelfTaughtRun
+    test_pixels: NDArray[np.float64]
+    evaluations: dict[tuple[str, str], GraspEvaluation]
+    original_model: ImprovedModel
+    improved_model: ImprovedModel
+    trained_area: ConvexArea
+    new_area: ConvexArea
+    platforms: dict[str, Platform]
+    _row: dict[str, Any] = field(repr=False, default_factory=dict)
+    _points: pd.DataFrame | None = field(repr=False, default=None)
+
+    def summary(self, confidence: float = 0.95) -> pd.DataFrame:
+        """One row per (model, platform): counts, success rate, Δd-within rate, both intervals,
+        mean and median Δd (:meth:`GraspEvaluation.summary`)."""
+        return pd.DataFrame([self.evaluations[c].summary(confidence) for c in COMBINATIONS])
+
+    def points(self) -> pd.DataFrame:
+        """Per-point records, long format: one row per (test point, model, platform); columns as
+        :func:`_points_frame` (test pixel, distance and direction from the trained area, success,
+        reason, Δd observed and true, predicted and reached joints)."""
+        return self._points.copy()
+
+    def row(self) -> dict[str, Any]:
+        """This seed's row of the Monte Carlo table (:func:`seed_table`)."""
+        return dict(self._row)
+
+
+def run_experiment(
+    seed: int,
+    config: ExperimentConfig | None = None,
+    *,
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+    **overrides: Any,
+) -> ExperimentResult:
+    """The whole experiment for one seed (module docstring).
+
+    Parameters
+    ----------
+    seed : int >= 0
+    config : ExperimentConfig, optional
+        Default ``ExperimentConfig()``; keyword ``overrides`` replace its fields
+        (e.g. ``run_experiment(3, relabel="target", n_test=100)``).
+    layout : Layout, optional
+        The cell; default ``Layout.from_demonstrations(demos)``.
+    demos : SampleSet, optional
+        The demonstrations; default Table 1.
+
+    Returns
+    -------
+    ExperimentResult
+    """
+    config = _config(config, overrides)
+    ex = experiment_lanes([seed], config, layout, demos)
+    run = ex.run(0)
+    evaluations = {
+        (m, p): GraspEvaluation(
+            m,
+            p,
+            ex.test_pixels[0],
+            ex.tests[(m, p)]["predicted"][0],
+            _lane_outcomes(ex.tests[(m, p)], 0),
+            ex.acceptance_mm,
+        )
+        for m, p in COMBINATIONS
+    }
+    return ExperimentResult(
+        seed=int(seed),
+        config=config,
+        run=run,
+        test_pixels=ex.test_pixels[0].copy(),
+        evaluations=evaluations,
+        original_model=ex.stack.template,
+        improved_model=run.model,
+        trained_area=ex.trained_area,
+        new_area=ex.area,
+        platforms={p: ex.platforms[p][0] for p in PLATFORMS},
+        _row={k: v.item() if isinstance(v, np.generic) else v for k, v in seed_table(ex).iloc[0].items()},
+        _points=points_table(ex),
+    )
+
+
+def _lane_outcomes(t: dict[str, NDArray], i: int) -> Outcomes:
+    return Outcomes(
+        success=t["success"][i],
+        reason=t["reason"][i],
+        block_xy=t["block_xy"][i],
+        block_pixel=t["block_pixel"][i],
+        reached_joints=t["reached"][i],
+        tool_pixel=t["tool_pixel"][i],
+        delta_d_mm=t["delta_d"][i],
+        true_delta_d_mm=t["true_delta_d"][i],
+    )
+
+
+# --------------------------------------------------------------------------- failures (Fig. 13)
+def failure_table(points: pd.DataFrame, layout: Layout | None = None) -> pd.DataFrame:
+    """The test points where grasping failed for at least one (model, platform), one row each.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Per-point records (:meth:`ExperimentResult.points` or ``MonteCarloResult.points``).
+    layout : Layout, optional
+        If given, each failed try also gets the joint that deviates most from the *oracle*: the
+        joint vector that would have put the TCP over the block's centre, found from the reached
+        joints by :func:`gmm_grasp.robot.kinematics.tcp_shifted` (same tool orientation and
+        height) — ``worst_joint_<model>_<platform>`` and ``worst_joint_dev_mrad_<model>_<platform>``
+        (signed, reached − oracle).
+
+    Returns
+    -------
+    DataFrame with seed, point, pixel_x, pixel_y, distance_px, direction_deg (when present), and
+    per combination ``success_<m>_<p>``, ``delta_d_mm_<m>_<p>`` (the paper's Fig. 13 plots these
+    Δd), ``n_failed`` (how many combinations failed there).
+    """
+    keys = ["seed", "point"]
+    geo = [c for c in ("pixel_x", "pixel_y", "distance_px", "direction_deg") if c in points.columns]
+    base = points.drop_duplicates(keys)[keys + geo].set_index(keys)
+    pts = points.copy()
+    pts["combo"] = pts["model"] + "_" + pts["platform"]
+    wide = pts.pivot_table(index=keys, columns="combo", values=["success", "delta_d_mm"], aggfunc="first")
+    out = base.copy()
+    combos = [f"{m}_{p}" for m, p in COMBINATIONS if f"{m}_{p}" in set(pts["combo"])]
+    for c in combos:
+        out[f"success_{c}"] = wide[("success", c)].astype(bool)
+        out[f"delta_d_mm_{c}"] = wide[("delta_d_mm", c)].astype(float)
+    out["n_failed"] = sum((~out[f"success_{c}"]).astype(int) for c in combos)
+    out = out[out["n_failed"] > 0]
+    if layout is not None and len(out):
+        from gmm_grasp.robot.kinematics import tcp_shifted
+
+        for c in combos:
+            rows = pts[pts["combo"] == c].set_index(keys).loc[out.index]
+            reached = rows[[f"reached_{j}" for j in JOINT_NAMES]].to_numpy(float)
+            block = rows[["block_x_m", "block_y_m"]].to_numpy(float)
+            tcp = layout.tcp_position(reached)
+            shift = np.c_[block - tcp[:, :2], np.zeros(len(block))]
+            oracle = tcp_shifted(reached, shift, layout.tcp_offset)
+            dev = reached - oracle
+            worst = np.argmax(np.abs(dev), axis=1)
+            out[f"worst_joint_{c}"] = np.array(JOINT_NAMES, dtype=object)[worst]
+            out[f"worst_joint_dev_mrad_{c}"] = dev[np.arange(len(dev)), worst] * 1000.0
+    return out.reset_index()

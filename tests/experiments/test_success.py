@@ -1,0 +1,225 @@
+"""Tests for gmm_grasp.experiments.success: success rates in the new area and the whole experiment
+for one seed (fast platform)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gmm_grasp.data import JOINT_NAMES, load_table1
+from gmm_grasp.experiments.success import (
+    COMBINATIONS,
+    PAPER_FIGURES,
+    ExperimentConfig,
+    ExperimentResult,
+    GraspEvaluation,
+    evaluate_grasps,
+    failure_table,
+    run_experiment,
+)
+from gmm_grasp.model.improved import ImprovedModel
+from gmm_grasp.model.mixture import GaussianMixtureRegressor
+from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.platform import FastPlatform
+
+DEMOS = load_table1()
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return Layout.from_demonstrations()
+
+
+@pytest.fixture(scope="module")
+def result(layout):
+    return run_experiment(0, layout=layout)
+
+
+def test_the_experiment_record(result):
+    assert isinstance(result, ExperimentResult) and result.seed == 0
+    assert result.config == ExperimentConfig()
+    assert result.test_pixels.shape == (60, 2) and result.new_area.contains(result.test_pixels).all()
+    assert set(result.evaluations) == set(COMBINATIONS)
+    for (m, p), ev in result.evaluations.items():
+        assert isinstance(ev, GraspEvaluation) and (ev.model, ev.platform) == (m, p) and ev.n == 60
+        np.testing.assert_array_equal(ev.target_pixel, result.test_pixels)
+    assert result.improved_model is result.run.model
+    assert result.improved_model.n_new_samples_ == result.run.n_new_samples
+    assert result.original_model.n_new_samples_ == 0
+
+
+def test_both_models_face_the_same_blocks_seen_the_same_way(result):
+    for p in ("plain", "perturbed"):
+        a, b = result.evaluations[("original", p)].outcomes, result.evaluations[("improved", p)].outcomes
+        np.testing.assert_array_equal(a.block_xy, b.block_xy)
+        np.testing.assert_array_equal(a.block_pixel, b.block_pixel)
+    plain = result.evaluations[("original", "plain")].outcomes
+    pert = result.evaluations[("original", "perturbed")].outcomes
+    assert not np.array_equal(plain.block_xy, pert.block_xy)  # the perturbed cell places differently
+
+
+def test_summary_table(result):
+    s = result.summary()
+    assert list(zip(s.model, s.platform)) == list(COMBINATIONS)
+    assert list(s.paper_figure) == [PAPER_FIGURES[c] for c in COMBINATIONS]
+    assert (s.n == 60).all()
+    np.testing.assert_allclose(s.success_rate, s.successes / 60)
+    np.testing.assert_allclose(s.within_rate, s.n_within / 60)
+    for what in ("success", "within"):
+        rate = s[f"{what}_rate"]
+        for kind in ("wilson", "cp"):
+            assert (s[f"{what}_{kind}_low"] <= rate).all() and (rate <= s[f"{what}_{kind}_high"]).all()
+    row = result.row()
+    for m, p in COMBINATIONS:
+        ev = result.evaluations[(m, p)]
+        assert row[f"success_{m}_{p}"] == pytest.approx(ev.success_rate)
+        assert row[f"within_{m}_{p}"] == pytest.approx(ev.within_rate)
+    assert row["n_new_samples"] == result.run.n_new_samples and row["n_tries"] == result.run.n_tries
+    assert row["terminated"] == result.run.terminated
+
+
+def test_points_table(result):
+    pts = result.points()
+    assert len(pts) == 4 * 60
+    for col in [
+        "seed",
+        "point",
+        "pixel_x",
+        "pixel_y",
+        "distance_px",
+        "direction_deg",
+        "model",
+        "platform",
+        "success",
+        "reason",
+        "delta_d_mm",
+        "true_delta_d_mm",
+        "within",
+        "block_x_m",
+        "seen_x",
+    ]:
+        assert col in pts.columns
+    assert all(f"pred_{j}" in pts.columns and f"reached_{j}" in pts.columns for j in JOINT_NAMES)
+    assert (pts.distance_px >= 0).all() and (pts.seed == 0).all()
+    one = pts[(pts.model == "improved") & (pts.platform == "perturbed")]
+    ev = result.evaluations[("improved", "perturbed")]
+    np.testing.assert_array_equal(one.success.to_numpy(), ev.outcomes.success)
+    np.testing.assert_allclose(one[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(), ev.predicted_joints)
+    np.testing.assert_allclose(one.delta_d_mm.to_numpy(), ev.outcomes.delta_d_mm)
+    frame = ev.to_frame()
+    assert len(frame) == 60 and "seed" not in frame.columns
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_improved_model_beats_the_original_in_the_new_area(layout, seed):
+    r = run_experiment(seed, layout=layout)
+    row = r.row()
+    for p in ("plain", "perturbed"):
+        assert row[f"success_improved_{p}"] > row[f"success_original_{p}"]
+        assert row[f"within_improved_{p}"] > row[f"within_original_{p}"]
+
+
+def test_the_experiment_is_determined_by_its_seed(layout, result):
+    again = run_experiment(0, layout=layout)
+    assert again.row() == result.row()
+    pd.testing.assert_frame_equal(again.points(), result.points())
+    other = run_experiment(1, layout=layout)
+    assert not np.array_equal(other.test_pixels, result.test_pixels)
+
+
+def test_test_points_do_not_depend_on_the_self_taught_run(layout, result):
+    longer = RewardParameters(s_r=1.0, lam=np.log(2) / 5, s_r_prime=0.0, kappa=5.0)
+    r = run_experiment(0, layout=layout, reward=longer)
+    assert r.run.n_tries > result.run.n_tries
+    np.testing.assert_array_equal(r.test_pixels, result.test_pixels)
+    for m, p in COMBINATIONS:
+        a, b = r.evaluations[(m, p)].outcomes, result.evaluations[(m, p)].outcomes
+        np.testing.assert_array_equal(a.block_pixel, b.block_pixel)
+    orig = ("original", "perturbed")
+    np.testing.assert_array_equal(
+        r.evaluations[orig].outcomes.success, result.evaluations[orig].outcomes.success
+    )
+
+
+def test_relabel_target_leaves_the_original_model(layout):
+    r = run_experiment(0, layout=layout, relabel="target")
+    assert r.run.n_new_samples >= 4
+    for p in ("plain", "perturbed"):
+        a, b = r.evaluations[("original", p)], r.evaluations[("improved", p)]
+        np.testing.assert_allclose(a.predicted_joints, b.predicted_joints, atol=1e-10, rtol=0)
+    row = r.row()
+    assert row["success_improved_plain"] == row["success_original_plain"]
+
+
+def test_training_on_the_perturbed_platform(layout):
+    r = run_experiment(0, layout=layout, train_on="perturbed")
+    joint_offset = r.platforms["perturbed"].errors.joint_offset
+    dev = r.run.reached_joints - r.run.predicted_joints - joint_offset
+    assert np.abs(dev).max() < 5 * 0.025e-3
+
+
+def test_evaluate_grasps_takes_any_regressor(layout):
+    platform = FastPlatform(layout)
+    models = {
+        "gmr": GaussianMixtureRegressor().fit(DEMOS.pixels, DEMOS.joints),
+        "improved": ImprovedModel().fit(DEMOS.pixels, DEMOS.joints),
+    }
+    px = np.random.default_rng(0).uniform([455, 87], [725, 297], (30, 2))
+    out = evaluate_grasps(models, platform, px, rng=0, platform_name="plain")
+    assert list(out) == ["gmr", "improved"]
+    np.testing.assert_allclose(out["gmr"].predicted_joints, out["improved"].predicted_joints, atol=1e-12)
+    np.testing.assert_array_equal(out["gmr"].outcomes.success, out["improved"].outcomes.success)
+    summary = out["gmr"].summary()
+    assert summary["n"] == 30 and summary["platform"] == "plain"
+    with pytest.raises(ValueError, match="pixels"):
+        evaluate_grasps(models, platform, np.ones((0, 2)))
+
+
+def test_failure_table(layout, result):
+    table = failure_table(result.points())
+    assert len(table) > 0 and (table.n_failed > 0).all()
+    for m, p in COMBINATIONS:
+        assert f"success_{m}_{p}" in table and f"delta_d_mm_{m}_{p}" in table
+    failed_somewhere = (~result.points().success).groupby(result.points().point).any()
+    assert set(table.point) == set(failed_somewhere[failed_somewhere].index)
+    with_joints = failure_table(result.points(), layout)
+    for m, p in COMBINATIONS:
+        assert set(with_joints[f"worst_joint_{m}_{p}"]) <= set(JOINT_NAMES)
+    # where the original model failed on the plain platform, a joint is off by a visible amount
+    failed = ~with_joints.success_original_plain
+    assert (with_joints.loc[failed, "worst_joint_dev_mrad_original_plain"].abs() > 1.0).all()
+
+
+def test_config_is_validated():
+    for bad, match in (
+        (dict(n_test=0), "n_test"),
+        (dict(max_tries=-1), "max_tries"),
+        (dict(relabel="x"), "relabel"),
+        (dict(train_on="real"), "train_on"),
+        (dict(mode="median"), "mode"),
+        (dict(prior_cov_strength=0.0), "prior_cov_strength"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ExperimentConfig(**bad)
+    with pytest.raises(TypeError, match="RewardParameters"):
+        ExperimentConfig(reward=3.0)
+    with pytest.raises(TypeError):
+        run_experiment(0, no_such_field=1)
+    assert ExperimentConfig().to_dict()["reward"]["kappa"] == 3.0
+
+
+def test_bad_seeds_and_areas(layout):
+    with pytest.raises(ValueError, match="seed"):
+        run_experiment(-1, layout=layout)
+    with pytest.raises(ValueError, match="overlaps"):
+        run_experiment(0, layout=layout, new_area_px=(300.0, 600.0, 87.0, 297.0))
+    with pytest.raises(ValueError, match="empty rectangle"):
+        run_experiment(0, layout=layout, new_area_px=(600.0, 600.0, 87.0, 297.0))
+    r = run_experiment(0, layout=layout, max_tries=0, n_test=5)
+    assert r.run.n_tries == 0 and r.row()["budget_exhausted"]
+    np.testing.assert_array_equal(
+        r.evaluations[("improved", "plain")].predicted_joints,
+        r.evaluations[("original", "plain")].predicted_joints,
+    )
