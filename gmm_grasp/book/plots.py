@@ -548,3 +548,8 @@ def capture_curve(
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     return fig
+
+
+# Chapters 4, 6 and 7 (merged here when they land).
+from gmm_grasp.book._plots_expansion import *  # noqa: E402, F403
+from gmm_grasp.book._plots_outcomes import *  # noqa: E402, F403

@@ -543,3 +543,8 @@ def executor_comparison_summary(comparison: Mapping[str, Any]) -> dict[str, floa
         "compare_agreement_pct": float(100 * comparison["agreement"]),
         "compare_physical_success_pct": float(100 * physical.mean()),
     }
+
+
+# Chapters 4, 6 and 7 (merged here when they land).
+from gmm_grasp.book._reports_expansion import *  # noqa: E402, F403
+from gmm_grasp.book._reports_outcomes import *  # noqa: E402, F403
