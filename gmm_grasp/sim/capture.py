@@ -191,8 +191,10 @@ def _reference_pose(world) -> tuple[np.ndarray, int]:
     """The reference demonstration's joints and number, in a world the records may call default."""
     from gmm_grasp.cell import CellSetup
 
-    if world.layout.setup != CellSetup() or world.time_step != 1.0 / 240.0:
-        raise ValueError("a stored measurement is made in a default GraspWorld() (CellSetup(), 1/240 s)")
+    if world.layout.setup != CellSetup() or world.time_step != 1.0 / 240.0 or world.stepping != "phased":
+        raise ValueError(
+            "a stored measurement is made in a default GraspWorld() (CellSetup(), 1/240 s, phased stepping)"
+        )
     return world.layout.joints_or_reference(None), world.layout.setup.reference_demonstration
 
 

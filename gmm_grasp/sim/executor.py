@@ -1,7 +1,7 @@
 """The fast executor: grasp trials decided from forward kinematics and the camera alone (no
 physics), vectorised.
 
-The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.1 s of CPU per trial;
+The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.075 s of CPU for a centred grasp (~0.012 s for a trial stopped on the descent);
 large experiments (Monte Carlo over thousands of predictions) use this module instead. It
 applies the *same* outcome rule that the physical gripper exhibits, with the rule's parameters
 measured on the physical gripper (:mod:`gmm_grasp.sim.capture`).
@@ -357,4 +357,7 @@ class KinematicExecutor:
             block_pose_final=(pos, quat),
             reason=r.reason[0],
             lift_mm=self.lift_height * 1000.0 if ok else 0.0,
+            # no dynamics: the arm reaches exactly what it was given
+            reached_joints=np.asarray(joints, float).copy(),
+            reached_tcp=r.tcp[0].copy(),
         )

@@ -9,7 +9,9 @@ magnitude that is a parameter and a physical justification (the defaults of :cla
   pipeline, with Gaussian noise on every grey level (an 8-bit industrial CMOS sensor such as the
   MV-EM200C has a temporal noise of ~1-3 grey levels; default 2);
 * **detection noise** — the fast executor renders nothing; it adds Gaussian noise of this many
-  pixels to the projected block centre and to the tool's observed pixel instead (default 0.3 px:
+  pixels to the projected block centre and to the tool's observed pixel instead (the physical
+  platform adds it to the tool's pixel too: there is no gripper detector; its block pixels come
+  from rendered images with ``sensor_noise``) (default 0.3 px:
   the detection error of the vision pipeline measured in chapter 5 is ≤ 0.46 px, mean ~0.2 px);
 * **joint noise** — per trial, per joint (UR3 pose repeatability ±0.03 mm, read as 3σ = 0.03 mm at
   a lever arm of ~0.4 m: σ = 0.025 mrad);
@@ -51,7 +53,8 @@ class Perturbation:
     sensor_noise : float
         Gaussian noise added to every rendered grey level (0-255) before detection.
     detection_noise_px : float
-        Fast executor only: Gaussian noise (px, per axis) on the observed block and tool pixels.
+        Gaussian noise (px, per axis) on the observed tool pixel, and (fast platform only, which
+        renders nothing) on the observed block pixel.
     joint_noise_mrad : float
         Per-trial, per-joint execution noise, mrad.
     joint_offset_mrad : float

@@ -51,7 +51,9 @@ class Outcomes:
     block_pixel : (n, 2) px
         Where the robot saw the blocks (the targets it predicted from).
     reached_joints : (n, 6) rad
-        The joint angles the controller reports at the grasp pose (commanded + offset + noise).
+        The joint angles the controller reports at the grasp pose (commanded + offset + noise;
+        physical platform: where the arm stopped, NaN where no motion was attempted, as are
+        ``tool_pixel`` and ``delta_d_mm`` then).
     tool_pixel : (n, 2) px
         Where the robot saw its tool point: the block-top-plane point below the reached TCP.
     delta_d_mm : (n,) mm

@@ -2,7 +2,8 @@
 
 The paper's outcome of a trial is whether the block was grasped; its acceptance rule for
 self-taught samples is the positional deviation Δd of eq. 22. Both are here, with where the
-camera saw the tool point and, for a recorded physical trial, the whole trajectory.
+camera saw the tool point, the pose the arm actually reached (physical trials) and, for a
+recorded physical trial, the whole trajectory.
 """
 
 from __future__ import annotations
@@ -42,11 +43,15 @@ class TrialResult:
         Physical: the block rose with the gripper by at least the success fraction of the lift and
         was still held at the end of the hold. Kinematic: the rule in the module docstring.
     delta_d_mm : float
-        The paper's Δd: horizontal distance (mm) between the TCP at the grasp pose (``ur3_fk`` +
-        ``tcp_offset``) and the block's centre as placed. NaN for a non-finite joint vector.
+        The paper's Δd: horizontal distance (mm) between the TCP and the block's centre as placed.
+        Physical: the TCP the arm *reached* (``reached_tcp``); kinematic: the TCP of the joint
+        vector (``ur3_fk`` + ``tcp_offset``). NaN when no grasp pose was reached (a non-finite or
+        out-of-limits joint vector: no motion is attempted).
     observed_pixel : ndarray (2,)
-        Where the camera sees the block-top plane point directly below the TCP at the grasp pose:
-        ``layout.camera.project([tcp_x, tcp_y, layout.block_top_z])`` (the tables' convention).
+        Where the camera sees the block-top plane point directly below that TCP:
+        ``camera.project([tcp_x, tcp_y, layout.block_top_z])`` (the tables' convention), through
+        the camera the world renders with (physical: ``GraspWorld.camera``, by default the
+        calibrated ``layout.camera``; kinematic: ``layout.camera``). NaN as ``delta_d_mm``.
     block_pose_final : (ndarray (3,), ndarray (4,))
         Block position (m) and quaternion (x, y, z, w) at the end of the trial (kinematic: the
         placed pose, lifted by the lift height on success).
@@ -59,6 +64,15 @@ class TrialResult:
         Simulated duration of the trial (s); 0 for kinematic trials.
     lift_mm : float
         How far the block's centre rose (mm) at the end of the trial.
+    reached_joints : ndarray (6,) or None
+        Physical: the arm's joint angles (rad) as its controller reports them when the descent to
+        the grasp pose has settled, just before the gripper closes (for a trial stopped earlier -
+        a protective stop - where the arm stopped); commanded + any execution error
+        (``GraspWorld.grasp(..., joint_error=...)``) + the controller's residual tracking error.
+        NaN when no motion was attempted. None if the executor does not report it.
+    reached_tcp : ndarray (3,) or None
+        Physical: the TCP position (m, UR base frame) at the same moment, from pybullet's link
+        state (not from our kinematics). NaN / None as ``reached_joints``.
     """
 
     success: bool
@@ -69,6 +83,8 @@ class TrialResult:
     trajectory: Trajectory | None = None
     sim_time_s: float = 0.0
     lift_mm: float = 0.0
+    reached_joints: NDArray[np.float64] | None = None
+    reached_tcp: NDArray[np.float64] | None = None
 
 
 REASONS = ("missed", "slipped", "collision", "physics error", "joint limit")

@@ -2,10 +2,10 @@
 
 * :func:`demonstration_trials` — the block placed under each demonstration's tool point, the
   demonstration's joint angles executed physically: does it grasp, and where does the camera
-  see the tool point?
-* :func:`detection_errors` — blocks placed across the work area, rendered by the calibrated
-  camera and located by :func:`gmm_grasp.perception.vision.detect_block_center`: how far is the detected
-  centre from the projection of the block's top centre?
+  see the tool point the arm reached?
+* :func:`detection_errors` — blocks placed across the work area, rendered by the world's camera
+  and located by :func:`gmm_grasp.perception.vision.detect_block_center`: how far is the detected
+  centre from that camera's projection of the block's top centre?
 * :func:`compare_executors` — the same trials decided physically and by the fast executor: how
   often do they agree?
 """
@@ -28,8 +28,9 @@ def demonstration_trials(
     """Grasp each demonstration's block with its own joints (block shifted by ``offset_mm``).
 
     Returns arrays over the demonstrations: ``success`` (n,), ``reason`` (n,) object,
-    ``observed_pixel`` (n, 2), ``pixel_error`` (n,) px (observed − the table's pixel, norm),
-    ``delta_d_mm`` (n,), ``sim_time_s`` (n,).
+    ``observed_pixel`` (n, 2) (the block-top point below the *reached* TCP, seen by the world's
+    camera), ``pixel_error`` (n,) px (observed − the table's pixel, norm), ``delta_d_mm`` (n,)
+    (reached TCP to the block), ``sim_time_s`` (n,).
     """
     offset = np.asarray(offset_mm, float) / 1000.0
     tcp = world.layout.tcp_position(demos.joints)
@@ -54,23 +55,23 @@ def detection_errors(
 ) -> dict[str, np.ndarray]:
     """Render a block at each position and compare the detected centre with the projected top centre.
 
-    ``noise_sigma`` adds Gaussian noise (grey levels, 0-255) to every pixel before detection, a
-    stand-in for sensor noise. Returns ``detected`` (n, 2), ``expected`` (n, 2), ``error_px``
-    (n,) and ``error_mm`` (n,) (the detected pixel back-projected onto the block-top plane).
+    ``noise_sigma`` adds Gaussian sensor noise (grey levels, 0-255) to every pixel before
+    detection (:func:`gmm_grasp.sim.physical_platform.add_sensor_noise`, the physical platform's
+    model). The camera is the world's (:attr:`GraspWorld.camera`, by default the calibrated one).
+    Returns ``detected`` (n, 2), ``expected`` (n, 2), ``error_px`` (n,) and ``error_mm`` (n,)
+    (the detected pixel back-projected onto the block-top plane).
     """
     from gmm_grasp.perception.vision import detect_block_center
+    from gmm_grasp.sim.physical_platform import add_sensor_noise
 
     xy = np.atleast_2d(np.asarray(block_xy, float))
     yaws = np.broadcast_to(np.asarray(yaw, float), (len(xy),))
     rng = np.random.default_rng(0) if rng is None else rng
-    cam, top_z = world.layout.camera, world.layout.block_top_z
+    cam, top_z = world.camera, world.layout.block_top_z
     detected = np.empty((len(xy), 2))
     for i, (p, a) in enumerate(zip(xy, yaws)):
         world.place_cube(p, a)
-        img = world.render()
-        if noise_sigma > 0:
-            img = np.clip(img + rng.normal(0.0, noise_sigma, img.shape), 0, 255).astype(np.uint8)
-        detected[i] = detect_block_center(img)
+        detected[i] = detect_block_center(add_sensor_noise(world.render(), noise_sigma, rng))
     tops = np.c_[xy, np.full(len(xy), top_z)]
     expected = cam.project(tops)
     on_plane = cam.backproject(detected, top_z)

@@ -34,15 +34,31 @@ Scene
   loads the others, and the motor's 45 N is shared by the fingers in contact (measured on
   demonstration 10's grasp: the square block ends up held by two of the three fingers, with
   26 N and 21 N of normal force, against its 0.29 N weight).
-* **Camera**: ``layout.camera`` (1600 × 1200) through ``Camera.pybullet_matrices()`` and
-  ``ER_TINY_RENDERER`` (:meth:`GraspWorld.render`).
-* **Physics**: fixed time step (default 1/240 s), 200 solver iterations (needed to keep the
-  geared fingers together under load, :data:`SOLVER_ITERATIONS`), deterministic overlapping
-  pairs, sleeping disabled; gravity -9.81 m/s². The table and the robot's base link (both fixed)
-  do not collide. pybullet is deterministic in DIRECT mode and nothing in a trial is random:
-  ``seed`` only seeds :attr:`GraspWorld.rng`, kept for perturbation hooks (joint offsets,
-  camera noise) used by later chapters. The same trial gives bit-identical results in a fresh
-  world and after any other trials (``place_cube`` clears the contact caches, see there).
+* **Camera**: :attr:`GraspWorld.camera` (1600 × 1200; by default the calibrated
+  ``layout.camera``, a perturbed cell passes its true camera) through
+  ``Camera.pybullet_matrices()`` and ``ER_TINY_RENDERER`` (:meth:`GraspWorld.render`).
+* **Physics**: fixed time step (default 1/240 s), 200 solver iterations wherever something can
+  be in contact (needed to keep the geared fingers together under load,
+  :data:`SOLVER_ITERATIONS`), deterministic overlapping pairs, sleeping disabled; gravity
+  -9.81 m/s². The table and the robot's base link (both fixed) do not collide. pybullet is
+  deterministic in DIRECT mode and nothing in a trial is random: ``seed`` only seeds
+  :attr:`GraspWorld.rng` (execution errors come in through ``grasp(..., joint_error=...)``).
+  The same trial gives bit-identical results in a fresh world and after any other trials
+  (``place_cube`` clears the contact caches, see there).
+* **Stepping** (``stepping="phased"``, the default): before the gripper closes, a step whose arm
+  references keep the fingertips :data:`FREE_CLEARANCE` (30 mm) above the block's top cannot
+  touch anything; it runs with :data:`FREE_SOLVER_ITERATIONS` (20; the unloaded arm converges in
+  fewer) and without contact queries, and the approach - free throughout - is integrated with
+  :data:`FREE_STEP_FACTOR` (4) times the time step. Everything from the first step that could
+  touch the block or the table on (the rest of the descent, close, lift, hold) is stepped as
+  before. Against ``stepping="uniform"`` (the former settings: 200 iterations and every check on
+  every step, one time step) the arm reaches the same grasp pose (to 1e-13 rad on the
+  demonstrations) and every trial of ``benchmarks/bench_sim.py`` ends the same (final block
+  positions within 5 µm); the capture table measured both ways differs in one of 72 directions,
+  where the boundary is not a single radius (``measured/capture_radius.json``). The saving is the
+  free-space part of a trial: the close, lift and hold - three quarters of a centred trial's CPU
+  time, each step ~5x the bare arm's cost - need the 200 iterations and are stepped as before
+  (the benchmark prints both modes and the bare arm's rate).
 
 The trial (:meth:`GraspWorld.grasp`)
 ------------------------------------
@@ -57,7 +73,9 @@ From :data:`HOME_Q` (gripper open):
    default movej is 1.05 rad/s, 1.4 rad/s²). From :data:`HOME_Q` this takes 0.3-0.45 s;
 2. **descend** - straight vertical TCP line ("movel") to the given grasp joint vector (the
    paper's joint vector *is* the grasp pose): joint references from ``tcp_shifted`` at every
-   step, TCP speed ≤ 0.3 m/s, acceleration ≤ 3 m/s² (0.3 s for the 60 mm);
+   step, TCP speed ≤ 0.3 m/s, acceleration ≤ 3 m/s² (0.3 s for the 60 mm). When it has
+   settled, the arm's joint state and pybullet's TCP pose are read: the *reached* pose of the
+   result;
 3. **close** - the gripper motor is driven to fully closed (0.1 m/s per finger); the phase ends
    when the fingers have stopped for 6 steps (on the block, or at the closed limit), after at
    least 0.05 s and at most 0.5 s;
@@ -69,10 +87,21 @@ less).
 
 The arm's motors are POSITION_CONTROL with the reference position and velocity streamed every
 step, torques capped at the UR3's joint torques (56, 56, 28, 12, 12, 12 N·m). A move ends when
-its reference has arrived and the arm has settled (|error| < 2 mrad), or 0.25 s later.
+its reference has arrived and the arm has settled (|error| < 2 mrad), or 0.25 s later. The
+controller plans all of it from the commanded joint vector; an execution error
+(``grasp(joints, joint_error=e)``: a perturbed cell's joint offset plus the trial's joint noise)
+is added to every reference the motors receive, so the arm reaches ``joints + e`` and reports it.
 
 Outcome
 -------
+Every result reports what the arm reached: ``reached_joints`` (the joint state when the descent
+has settled, just before the gripper closes; where the arm stopped if the trial ended earlier)
+and ``reached_tcp`` (pybullet's TCP link position at that moment). ``delta_d_mm`` (eq. 22:
+reached TCP to the block's centre as placed, horizontally) and ``observed_pixel`` (the
+block-top-plane point below the reached TCP, projected through :attr:`GraspWorld.camera`) are
+computed from it, not from the commanded joints. (Unperturbed, the reached TCP lies within
+~3 µm of the commanded one on the demonstrations.)
+
 * **success**: at the end of the hold the block's centre is ≥ ``SUCCESS_LIFT`` = 50 mm above
   where it was placed and it touches at least one finger.
 * **collision**: during approach or descend, before the gripper closes, the arm or gripper
@@ -84,15 +113,18 @@ Outcome
 * **slipped**: the block touched the fingers but did not stay lifted by ≥ 50 mm.
 * **physics error**: NaN in the arm or block state, the block leaving the table area or sinking
   > 10 mm into the table, a penetration deeper than 10 mm between any two bodies. Also returned
-  (without simulating) for a non-finite joint vector: it would blow the simulation up.
+  (without simulating; the reached pose, Δd and pixel are then NaN) for a non-finite joint
+  vector: it would blow the simulation up.
 * **joint limit**: the grasp joint vector, or the pre-grasp/lift poses derived from it, lies
-  outside the URDF joint limits (no motion is attempted), or a joint leaves its limits.
+  outside the URDF joint limits, with or without the execution error (no motion is attempted;
+  reached pose, Δd and pixel NaN), or a joint leaves its limits.
 
 None of these raise: an experiment of thousands of trials must not end on one bad prediction.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -108,9 +140,16 @@ from gmm_grasp.robot.gripper import (
     FINGER_STROKE,
     GRIPPER_FORCE,
     GRIPPER_SPEED,
+    PAD_HEIGHT,
     compose_robot_urdf,
 )
-from gmm_grasp.robot.kinematics import UR3_JOINT_LOWER, UR3_JOINT_UPPER, tcp_shifted, within_joint_limits
+from gmm_grasp.robot.kinematics import (
+    UR3_JOINT_LOWER,
+    UR3_JOINT_UPPER,
+    tcp_shifted,
+    ur3_fk,
+    within_joint_limits,
+)
 from gmm_grasp.sim import measured
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.trial import Trajectory, TrialResult
@@ -234,13 +273,33 @@ TABLE_THICKNESS = 0.05
 TABLE_FRICTION = 0.5
 TABLE_RGB = (0.55, 0.55, 0.55)
 
-#: Constraint solver iterations per step. The two gear constraints compete with the stiff pad
-#: contacts in the iterative solver: at 60 iterations the coupled fingers drift apart by ~7 mm
-#: while squeezing the block, at 200 by < 0.4 mm (measured; tests check < 0.5 mm).
+#: Constraint solver iterations per step wherever something can be in contact (every step with
+#: ``stepping="uniform"``). The two gear constraints compete with the stiff pad contacts in the
+#: iterative solver: at 60 iterations the coupled fingers drift apart by ~7 mm while squeezing the
+#: block, at 100 by 1.7 mm (and the success rate of the benchmark's 300 boundary trials falls
+#: from 0.45 to 0.43), at 200 by < 0.4 mm (measured; tests check < 0.5 mm). A coarser time step
+#: does not help either: at 1/120 s the fingers drift by 3 mm.
 SOLVER_ITERATIONS = 200
 GEAR_ERP = 0.8
 GEAR_MAX_FORCE = 200.0
 
+#: Solver iterations while nothing can touch the robot (``stepping="phased"``): the arm's motors
+#: and the unloaded gear constraints converge in a few iterations.
+FREE_SOLVER_ITERATIONS = 20
+#: Clearance (m) above the block's top that the fingertips of every arm reference of a step must
+#: keep for the step to count as free of contacts (``stepping="phased"``): far more than the arm's
+#: tracking lag and pybullet's contact margins.
+FREE_CLEARANCE = 0.030
+#: A joint move all of whose references are free of contacts (``stepping="phased"``: the approach
+#: from home to the pre-grasp pose) is integrated with this many times the time step (1/60 s
+#: for the default 1/240 s): the arm's position motors and the trapezoidal profile need no finer
+#: step in free space, and the move ends settled at the pre-grasp pose like any other.
+FREE_STEP_FACTOR = 4
+STEPPING_MODES = ("phased", "uniform")
+
+_ARM_FORCES = ARM_MAX_TORQUE.tolist()
+_ARM_KP = [0.3] * 6
+_ARM_KD = [1.0] * 6
 _SETTLE_TOL = 2e-3
 _SETTLE_MAX = 0.25
 _CLOSE_MAX = 0.5
@@ -315,15 +374,25 @@ class GraspWorld:
     Parameters
     ----------
     seed : int
-        Seeds :attr:`rng` (no randomness is used by default).
+        Seeds :attr:`rng` (nothing in the world draws from it; kept for callers' hooks).
     layout : Layout, optional
         Default :meth:`Layout.from_demonstrations`.
+    camera : Camera, optional
+        The camera the world renders through and projects the reached tool point with
+        (:attr:`camera`). Default: the layout's calibrated camera. A perturbed cell passes its
+        *true* camera (:meth:`gmm_grasp.sim.perturbation.CellErrors.true_camera`); the calibrated
+        one stays ``layout.camera``, the robot's belief.
     gui : bool
         Open pybullet's GUI instead of DIRECT.
     time_step : float
         Physics time step, s.
     record : bool
         Attach a :class:`Trajectory` to every :class:`TrialResult`.
+    stepping : ``"phased"`` or ``"uniform"``
+        How the trial is stepped (module docstring, *Physics*): ``"phased"`` (default) spends the
+        solver iterations and the contact checks only where something can be in contact;
+        ``"uniform"`` restores the former settings (:data:`SOLVER_ITERATIONS` and every check on
+        every step), for comparison (``benchmarks/bench_sim.py`` measures both).
     """
 
     def __init__(
@@ -331,10 +400,14 @@ class GraspWorld:
         seed: int = 0,
         *,
         layout: Layout | None = None,
+        camera: Camera | None = None,
         gui: bool = False,
         time_step: float = 1.0 / 240.0,
         record: bool = False,
+        stepping: str = "phased",
     ):
+        if stepping not in STEPPING_MODES:
+            raise ValueError(f"stepping must be one of {STEPPING_MODES}, got {stepping!r}")
         p = ra.pybullet_module()
         self._p = p
         self.seed = seed
@@ -342,8 +415,10 @@ class GraspWorld:
         self.layout = Layout.from_demonstrations() if layout is None else layout
         if self.layout.camera is None:
             raise ValueError("layout has no camera; build it with Layout.from_demonstrations()")
+        self._camera = self.layout.camera if camera is None else camera
         self.time_step = float(time_step)
         self.record = bool(record)
+        self.stepping = stepping
         self._client: int | None = p.connect(p.GUI if gui else p.DIRECT)
         try:
             self._build()
@@ -477,8 +552,22 @@ class GraspWorld:
             p.changeDynamics(body, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
         self._park_block()
         self._reset_robot()
-        self._view, self._proj = L.camera.pybullet_matrices()
+        self._view, self._proj = self._camera.pybullet_matrices()
         self._background: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = None
+        self._iterations = SOLVER_ITERATIONS
+
+    @property
+    def camera(self) -> Camera:
+        """The camera this world renders through (:meth:`render`) and projects the reached tool
+        point with (``TrialResult.observed_pixel``); default the layout's calibrated camera.
+        Assigning another camera (e.g. a perturbed cell's true camera) takes effect at once."""
+        return self._camera
+
+    @camera.setter
+    def camera(self, camera: Camera) -> None:
+        self._camera = camera
+        self._view, self._proj = camera.pybullet_matrices()
+        self._background = None
 
     def _park_block(self) -> None:
         # out of the way: 1 m above the table's far corner, touching nothing (until a cube is
@@ -503,15 +592,18 @@ class GraspWorld:
 
     # ------------------------------------------------------------------ low-level control
     def _command_arm(self, q: NDArray, qd: NDArray) -> None:
+        self._command_arm_lists(q.tolist(), qd.tolist())
+
+    def _command_arm_lists(self, q: list[float], qd: list[float]) -> None:
         self._p.setJointMotorControlArray(
             self.robot,
             self.arm_joints,
             self._p.POSITION_CONTROL,
-            targetPositions=q.tolist(),
-            targetVelocities=qd.tolist(),
-            forces=ARM_MAX_TORQUE.tolist(),
-            positionGains=[0.3] * 6,
-            velocityGains=[1.0] * 6,
+            targetPositions=q,
+            targetVelocities=qd,
+            forces=_ARM_FORCES,
+            positionGains=_ARM_KP,
+            velocityGains=_ARM_KD,
             physicsClientId=self._client,
         )
 
@@ -590,7 +682,7 @@ class GraspWorld:
         self._ready = True
 
     def render(self, *, composite: bool = True) -> NDArray[np.uint8]:
-        """RGB image (H, W, 3) uint8 from the calibrated camera (TinyRenderer, no shadows).
+        """RGB image (H, W, 3) uint8 from :attr:`camera` (TinyRenderer, no shadows).
 
         TinyRenderer spends ~0.3 s of a 1600 x 1200 frame filling the table, which fills the
         whole image and never changes. With ``composite=True`` (default) the table is rendered
@@ -636,7 +728,7 @@ class GraspWorld:
 
     def _render_raw(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         p = self._p
-        w, h = self.layout.camera.image_size
+        w, h = self._camera.image_size
         _, _, rgba, depth, _ = p.getCameraImage(
             w,
             h,
@@ -691,9 +783,18 @@ class GraspWorld:
         self._ready = False
 
     # ------------------------------------------------------------------ the trial
-    def grasp(self, joints: ArrayLike) -> TrialResult:
+    def grasp(self, joints: ArrayLike, *, joint_error: ArrayLike | None = None) -> TrialResult:
         """Run one physical trial to the grasp joint vector ``joints`` (6,) rad from the home
-        pose; see the module docstring. Requires :meth:`place_cube` before every trial."""
+        pose; see the module docstring. Requires :meth:`place_cube` before every trial.
+
+        ``joint_error`` (6,) rad, optional: an execution error - the controller plans the whole
+        motion (pre-grasp pose, descent, lift) from the commanded ``joints``, and the arm's motors
+        are driven to every planned joint reference plus ``joint_error`` (a perturbed cell's
+        constant joint offset plus the trial's joint noise). The arm thus reaches
+        ``joints + joint_error``, which the result reports (``reached_joints``, with the TCP
+        pybullet puts there, ``reached_tcp``); ``delta_d_mm`` and ``observed_pixel`` are computed
+        from that reached TCP, the pixel through :attr:`camera`.
+        """
         if self.closed:
             raise WorldClosedError("this GraspWorld is closed")
         if not self._ready or self._placed is None:
@@ -701,58 +802,75 @@ class GraspWorld:
         self._ready = False
         L = self.layout
         q_goal = np.asarray(joints, dtype=float).reshape(6)
+        error = np.zeros(6) if joint_error is None else np.asarray(joint_error, dtype=float).reshape(6)
         block_xy, _ = self._placed
         placed_pos, _ = self.block_pose()
-        finite = bool(np.all(np.isfinite(q_goal)))
-        if finite:
-            tcp = L.tcp_position(q_goal)
-            delta_d = float(np.hypot(*(tcp[:2] - block_xy)) * 1000.0)
-            pixel = L.camera.project(np.array([tcp[0], tcp[1], L.block_top_z]))
-        else:
-            delta_d, pixel = float("nan"), np.full(2, np.nan)
+        nowhere = (np.full(6, np.nan), np.full(3, np.nan))  # no motion attempted
 
-        def result(success: bool, reason: str | None, rec=None, t=0.0) -> TrialResult:
+        def result(success: bool, reason: str | None, run: _TrialRun | None = None) -> TrialResult:
             pos, orn = self.block_pose()
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(orn))):
                 pos, orn = np.full(3, np.nan), np.full(4, np.nan)
+            q_r, tcp = nowhere if run is None or run.reached is None else run.reached
+            if np.all(np.isfinite(tcp)):
+                delta_d = float(np.hypot(*(tcp[:2] - block_xy)) * 1000.0)
+                pixel = self._camera.project(np.array([tcp[0], tcp[1], L.block_top_z]))
+            else:
+                delta_d, pixel = float("nan"), np.full(2, np.nan)
             return TrialResult(
                 success=success,
                 delta_d_mm=delta_d,
                 observed_pixel=pixel,
                 block_pose_final=(pos, orn),
                 reason=reason,
-                trajectory=rec,
-                sim_time_s=t,
+                trajectory=None if run is None else run.trajectory(),
+                sim_time_s=0.0 if run is None else run.t,
                 lift_mm=float((pos[2] - placed_pos[2]) * 1000.0),
+                reached_joints=q_r,
+                reached_tcp=tcp,
             )
 
-        if not finite:
+        if not (np.all(np.isfinite(q_goal)) and np.all(np.isfinite(error))):
             return result(False, "physics error")
-        if not within_joint_limits(q_goal):
+        if not (within_joint_limits(q_goal) and within_joint_limits(q_goal + error)):
             return result(False, "joint limit")
-        q_pre = tcp_shifted(q_goal, [0, 0, PREGRASP_HEIGHT], L.tcp_offset)
-        q_lift = tcp_shifted(q_goal, [0, 0, LIFT_HEIGHT], L.tcp_offset)
-        if not (within_joint_limits(q_pre) and within_joint_limits(q_lift)):
+        plan = _plan(q_goal, L.tcp_offset, self.time_step)
+        if not (within_joint_limits(plan.pre) and within_joint_limits(plan.lifted)):
+            return result(False, "joint limit")
+        if not (within_joint_limits(plan.pre + error) and within_joint_limits(plan.lifted + error)):
             return result(False, "joint limit")
 
-        run = _TrialRun(self, placed_pos)
+        run = _TrialRun(self, placed_pos, error)
         try:
-            run.move("approach", q_pre, guard=True)
-            run.move_vertical("descend", q_goal, PREGRASP_HEIGHT, 0.0, guard=True)
+            run.move("approach", plan.pre, guard=True)
+            run.follow("descend", plan.descend, plan.descend_qd, guard=True)
+            run.reached = run.state()
             touched = run.close()
-            run.move_vertical("lift", q_goal, 0.0, LIFT_HEIGHT, guard=False)
+            run.follow("lift", plan.lift, plan.lift_qd, guard=False)
             run.hold(HOLD_TIME)
             pos, _ = self.block_pose()
             rise = pos[2] - placed_pos[2]
             held = run.block_touches_fingers()
             if rise >= SUCCESS_LIFT and held:
-                return result(True, None, run.trajectory(), run.t)
+                return result(True, None, run)
             touched = touched or run.ever_touched
-            return result(False, "slipped" if touched else "missed", run.trajectory(), run.t)
+            return result(False, "slipped" if touched else "missed", run)
         except _TrialAbort as abort:
-            return result(False, abort.reason, run.trajectory(), run.t)
+            if run.reached is None:  # stopped before the grasp pose: where the arm stopped
+                run.reached = run.state()
+            return result(False, abort.reason, run)
+        finally:
+            self._set_iterations(SOLVER_ITERATIONS)
 
     # ------------------------------------------------------------------ checks used by trials
+    def _set_iterations(self, n: int) -> None:
+        if n != self._iterations:
+            self._p.setPhysicsEngineParameter(numSolverIterations=n, physicsClientId=self._client)
+            self._iterations = n
+
+    def _set_time_step(self, dt: float) -> None:
+        self._p.setPhysicsEngineParameter(fixedTimeStep=dt, physicsClientId=self._client)
+
     def _contact_force(self, other: int) -> tuple[float, float]:
         """(total normal force, deepest penetration) between the robot and body ``other``."""
         pts = self._p.getContactPoints(self.robot, other, physicsClientId=self._client)
@@ -767,25 +885,79 @@ class GraspWorld:
         return min((pt[8] for pt in pts), default=0.0)
 
 
+# --------------------------------------------------------------------------- the trial's plan
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """The controller's plan of one trial, from the commanded grasp joints: the pre-grasp pose, the
+    descent's and the lift's joint references and velocities, one row per physics step."""
+
+    pre: NDArray
+    lifted: NDArray
+    descend: NDArray
+    descend_qd: NDArray
+    lift: NDArray
+    lift_qd: NDArray
+
+
+def _vertical_profile(dz: float, dt: float) -> NDArray:
+    """Heights (n + 1,) of a straight vertical TCP move of ``dz`` m sampled every ``dt`` s, from 0."""
+    T, ta = _timing(dz, TCP_MAX_SPEED, TCP_MAX_ACCEL)
+    n = max(1, int(np.ceil(T / dt)))
+    s, _ = _profile(np.arange(0, n + 1) * dt, T, ta)
+    return s * dz
+
+
+def _plan(q_goal: NDArray, tcp_offset: float, dt: float) -> _Plan:
+    """Plan descent and lift ("movel": straight vertical TCP lines, tool orientation fixed) in one
+    batch of :func:`tcp_shifted` (joint references at every step; velocities by finite
+    differences)."""
+    z_down = PREGRASP_HEIGHT - _vertical_profile(PREGRASP_HEIGHT, dt)  # PREGRASP_HEIGHT -> 0
+    z_up = _vertical_profile(LIFT_HEIGHT, dt)  # 0 -> LIFT_HEIGHT
+    shifts = np.zeros((len(z_down) + len(z_up), 3))
+    shifts[:, 2] = np.r_[z_down, z_up]
+    qs = tcp_shifted(np.broadcast_to(q_goal, (len(shifts), 6)), shifts, tcp_offset)
+    down, up = qs[: len(z_down)], qs[len(z_down) :]
+    down_qd, up_qd = np.gradient(down, dt, axis=0), np.gradient(up, dt, axis=0)
+    return _Plan(
+        pre=down[0], lifted=up[-1], descend=down[1:], descend_qd=down_qd[1:], lift=up[1:], lift_qd=up_qd[1:]
+    )
+
+
+_Q_LO = tuple(float(v) - _LIMIT_SLACK for v in UR3_JOINT_LOWER)
+_Q_HI = tuple(float(v) + _LIMIT_SLACK for v in UR3_JOINT_UPPER)
+
+
 class _TrialRun:
     """State of one running trial: stepping, guards, recording."""
 
-    def __init__(self, world: GraspWorld, placed_pos: NDArray):
+    def __init__(self, world: GraspWorld, placed_pos: NDArray, error: NDArray):
         self.w = world
         self.p = world._p
         self.c = world._client
         self.dt = world.time_step
         self.t = 0.0
         self.placed_pos = placed_pos
+        self.error = error
         self.ever_touched = False
         self.phases: list[_Phase] = []
         self.rec = world.record
+        self.uniform = world.stepping == "uniform"
         self._t: list[float] = []
         self._q: list[NDArray] = []
         self._g: list[NDArray] = []
         self._b: list[NDArray] = []
         self.q_cmd = HOME_Q.copy()
         self.n_steps = 0
+        self.reached: tuple[NDArray, NDArray] | None = None
+        L = world.layout
+        x0, x1, y0, y1 = TABLE_EXTENT
+        self._extent = (x0, x1, y0, y1, L.block_centre_z - _PENETRATION_MAX)
+        # the gripper's lowest point (fingertips, PAD_HEIGHT/2 below the TCP for a tool pointing
+        # down) must stay this high for no contact to be possible: above the block's top
+        self._free_tcp_z = L.block_top_z + PAD_HEIGHT / 2 + FREE_CLEARANCE
+        self._offset = L.tcp_offset
 
     # -- recording
     def trajectory(self) -> Trajectory | None:
@@ -807,31 +979,41 @@ class _TrialRun:
             self.phases[-1].t1 = self.t
         self.phases.append(_Phase(name, self.t))
 
+    def state(self) -> tuple[NDArray, NDArray]:
+        """(joint angles (6,) as the controller reports them, TCP position (3,) from pybullet)."""
+        w = self.w
+        q = w.arm_q()
+        tcp = w.tcp_pose()[:3, 3]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tcp))):
+            return np.full(6, np.nan), np.full(3, np.nan)
+        return q, tcp
+
     # -- one physics step + state checks
-    def step(self, guard: bool) -> NDArray:
+    def step(self, guard: bool, contact: bool = True) -> list[float]:
+        """One physics step, then the checks of the outcome rules (module docstring). ``contact``:
+        whether anything can touch the robot during this step; if not (``"phased"`` stepping),
+        the contact queries are skipped."""
         p, c, w = self.p, self.c, self.w
         p.stepSimulation(physicsClientId=c)
         self.t += self.dt
         self.n_steps += 1
-        q = w.arm_q()
+        q = [s[0] for s in p.getJointStates(w.robot, w.arm_joints, physicsClientId=c)]
         pos, orn = p.getBasePositionAndOrientation(w.block, physicsClientId=c)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(pos)) and np.all(np.isfinite(orn))):
+        if not math.isfinite(sum(q) + sum(pos) + sum(orn)):
             w._needs_rebuild = True  # NaN may hide in solver caches: rebuild before the next trial
             raise _TrialAbort("physics error")
-        if np.any(q < UR3_JOINT_LOWER - _LIMIT_SLACK) or np.any(q > UR3_JOINT_UPPER + _LIMIT_SLACK):
-            raise _TrialAbort("joint limit")
-        x0, x1, y0, y1 = TABLE_EXTENT
-        if (
-            not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1)
-            or pos[2] < w.layout.block_centre_z - _PENETRATION_MAX
-        ):
+        for v, lo, hi in zip(q, _Q_LO, _Q_HI):
+            if not lo <= v <= hi:
+                raise _TrialAbort("joint limit")
+        x0, x1, y0, y1, z_min = self._extent
+        if not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1) or pos[2] < z_min:
             raise _TrialAbort("physics error")
         if self.rec:
             self._t.append(self.t)
-            self._q.append(q)
+            self._q.append(np.array(q))
             self._g.append(w.gripper_q())
             self._b.append(np.r_[pos, orn])
-        if guard or self.n_steps % 8 == 0:
+        if (contact or self.uniform) and (guard or self.n_steps % 8 == 0):
             f_table, d_table = w._contact_force(w.table)
             f_block, d_block = w._contact_force(w.block)
             if min(d_table, d_block, w._block_table_depth()) < -_PENETRATION_MAX:
@@ -841,50 +1023,78 @@ class _TrialRun:
                     self.ever_touched = True
                 if f_table > PROTECTIVE_STOP_FORCE or f_block > PROTECTIVE_STOP_FORCE:
                     # protective stop: hold the arm where it is and end the trial
-                    w._command_arm(q, np.zeros(6))
+                    w._command_arm(np.array(q), np.zeros(6))
                     raise _TrialAbort("collision")
         return q
 
+    def _free(self, qs: NDArray) -> NDArray[np.bool_]:
+        """Per reference row (the motors' targets): can nothing touch the robot? True where the
+        TCP of this reference and of the one before stay :data:`FREE_CLEARANCE` above the height
+        at which the fingertips would reach the block's top. Always False for ``"uniform"``."""
+        if self.uniform:
+            return np.zeros(len(qs), dtype=bool)
+        T = ur3_fk(qs)
+        z = T[:, 2, 3] + self._offset * T[:, 2, 2]
+        high = z > self._free_tcp_z
+        return high & np.r_[True, high[:-1]]
+
     # -- phases
     def move(self, name: str, q_goal: NDArray, guard: bool) -> None:
-        """Synchronised joint move ("movej") from the last commanded pose to ``q_goal``."""
+        """Synchronised joint move ("movej") from the last commanded pose to ``q_goal``; with
+        ``"phased"`` stepping, a guarded move all of whose references are free of contacts
+        (:meth:`_free`) is integrated with :data:`FREE_STEP_FACTOR` times the time step."""
         q0 = self.q_cmd
-        T, ta = _timing(q_goal - q0, ARM_MAX_SPEED, ARM_MAX_ACCEL)
-        n = max(1, int(np.ceil(T / self.dt)))
-        s, ds = _profile(np.arange(1, n + 1) * self.dt, T, ta)
         dq = q_goal - q0
-        self._follow(name, q0 + s[:, None] * dq, ds[:, None] * dq, guard)
+        T, ta = _timing(dq, ARM_MAX_SPEED, ARM_MAX_ACCEL)
+        for factor in (FREE_STEP_FACTOR, 1) if guard and not self.uniform else (1,):
+            dt = self.dt * factor
+            n = max(1, int(np.ceil(T / dt)))
+            s, ds = _profile(np.arange(1, n + 1) * dt, T, ta)
+            qs, qds = q0 + s[:, None] * dq, ds[:, None] * dq
+            if factor == 1 or self._free(qs + self.error).all():
+                break
+        if factor == 1:
+            self.follow(name, qs, qds, guard)
+            return
+        dt0 = self.dt
+        self.w._set_time_step(dt)
+        self.dt = dt
+        try:
+            self.follow(name, qs, qds, guard)
+        finally:
+            self.w._set_time_step(dt0)
+            self.dt = dt0
 
-    def move_vertical(self, name: str, q_ref: NDArray, z_from: float, z_to: float, guard: bool) -> None:
-        """Straight vertical TCP move ("movel"): the TCP of ``q_ref`` raised by z_from -> z_to,
-        tool orientation fixed; joint references from :func:`tcp_shifted` at every step."""
-        T, ta = _timing(z_to - z_from, TCP_MAX_SPEED, TCP_MAX_ACCEL)
-        n = max(1, int(np.ceil(T / self.dt)))
-        s, ds = _profile(np.arange(0, n + 1) * self.dt, T, ta)
-        z = z_from + s * (z_to - z_from)
-        shifts = np.zeros((n + 1, 3))
-        shifts[:, 2] = z
-        qs = tcp_shifted(np.broadcast_to(q_ref, (n + 1, 6)), shifts, self.w.layout.tcp_offset)
-        qd = np.gradient(qs, self.dt, axis=0)
-        self._follow(name, qs[1:], qd[1:], guard)
+    def follow(self, name: str, qs: NDArray, qds: NDArray, guard: bool) -> None:
+        """Stream the joint references ``qs`` (n, 6) with velocities ``qds`` to the motors, one
+        row per step (each plus the trial's execution error), then hold the last one until the arm
+        has settled (< ``_SETTLE_TOL`` on every joint) or ``_SETTLE_MAX`` has passed.
 
-    def _follow(self, name: str, qs: NDArray, qds: NDArray, guard: bool) -> None:
+        Guarded moves are the ones before the gripper closes (approach, descend): only there can
+        a step be free of contacts (:meth:`_free`); the lift carries the block."""
         self._begin(name)
-        for q, qd in zip(qs, qds):
-            self.w._command_arm(q, qd)
-            self.step(guard)
-        q_goal = qs[-1]
-        self.w._command_arm(q_goal, np.zeros(6))
-        self.q_cmd = q_goal.copy()
+        w = self.w
+        targets = qs + self.error
+        free = self._free(targets) if guard else np.zeros(len(targets), dtype=bool)
+        for q, qd, f in zip(targets.tolist(), qds.tolist(), free.tolist()):
+            w._command_arm_lists(q, qd)
+            w._set_iterations(FREE_SOLVER_ITERATIONS if f else SOLVER_ITERATIONS)
+            self.step(guard, not f)
+        goal = targets[-1].tolist()
+        w._command_arm_lists(goal, [0.0] * 6)
+        self.q_cmd = qs[-1].copy()
+        f = bool(free[-1])
+        w._set_iterations(FREE_SOLVER_ITERATIONS if f else SOLVER_ITERATIONS)
         for _ in range(int(np.ceil(_SETTLE_MAX / self.dt))):
-            q = self.step(guard)
-            if np.max(np.abs(q - q_goal)) < _SETTLE_TOL:
+            q = self.step(guard, not f)
+            if max(abs(a - b) for a, b in zip(q, goal)) < _SETTLE_TOL:
                 break
 
     def close(self) -> bool:
         """Close the gripper until the fingers stop. Returns whether a finger touches the block."""
         self._begin("close")
         w = self.w
+        w._set_iterations(SOLVER_ITERATIONS)
         w._command_gripper(FINGER_STROKE)
         n_min = int(np.ceil(0.05 / self.dt))
         still = 0

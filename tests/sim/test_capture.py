@@ -105,11 +105,12 @@ def test_height_walk_brackets_the_stored_thresholds(world):
 
 def test_records_are_measured_only_in_a_default_world():
     """A record says "GraspWorld() with its defaults"; another world is refused before any trial."""
-    with GraspWorld(time_step=1 / 480) as other:
-        with pytest.raises(ValueError, match="default GraspWorld"):
-            capture_radius_record([0.0], world=other)
-        with pytest.raises(ValueError, match="default GraspWorld"):
-            height_tolerance_record(world=other)
+    for other in (GraspWorld(time_step=1 / 480), GraspWorld(stepping="uniform")):
+        with other:
+            with pytest.raises(ValueError, match="default GraspWorld"):
+                capture_radius_record([0.0], world=other)
+            with pytest.raises(ValueError, match="default GraspWorld"):
+                height_tolerance_record(world=other)
 
 
 @pytest.mark.slow

@@ -181,15 +181,27 @@ def test_each_demonstration_grasps_its_block_and_misses_it_30mm_away(world, i):
     r = world.grasp(q)
     assert isinstance(r, TrialResult)
     assert r.success and r.reason is None, r
-    assert r.delta_d_mm == pytest.approx(0.0, abs=1e-6)
+    # read from the reached pose: the arm settles within a fraction of a mrad of the command,
+    # and its TCP (pybullet's link, not our kinematics) within micrometres of the commanded one
+    # horizontally (it sags by < 0.1 mm)
+    assert np.abs(r.reached_joints - q).max() < 0.5e-3
+    np.testing.assert_allclose(r.reached_tcp[:2], _tcp(world, q)[:2], atol=2e-5)
+    assert r.reached_tcp[2] == pytest.approx(_tcp(world, q)[2], abs=1e-4)
+    assert r.delta_d_mm == pytest.approx(1000 * np.hypot(*(r.reached_tcp[:2] - _tcp(world, q)[:2])))
+    assert r.delta_d_mm < 0.02
     assert r.lift_mm > 1000 * W.SUCCESS_LIFT
     assert r.block_pose_final[0][2] > world.layout.block_centre_z + W.SUCCESS_LIFT
     # the camera convention of the tables: the block-top point below the TCP
+    top = [*r.reached_tcp[:2], world.layout.block_top_z]
+    np.testing.assert_allclose(r.observed_pixel, world.layout.camera.project(top))
     assert np.linalg.norm(r.observed_pixel - DEMOS.pixels[i]) < 2.0
     _place_under(world, q, (0.030, 0.0))
     r = world.grasp(q)
     assert not r.success and r.reason in {"missed", "collision"}, r
-    assert r.delta_d_mm == pytest.approx(30.0, abs=1e-6)
+    # stopped on the block, above the grasp pose: Δd is where the arm stopped (the descent is
+    # vertical, so about the 30 mm still)
+    assert r.reached_tcp[2] > _tcp(world, q)[2] + 0.005
+    assert r.delta_d_mm == pytest.approx(30.0, abs=1.5)
     assert r.block_pose_final[0][2] < world.layout.block_centre_z + 0.01
 
 
@@ -209,13 +221,19 @@ def test_trial_moves_physically_and_records_phases(world):
     starts = [a for a, _ in tr.phases.values()]
     assert starts == sorted(starts) and tr.phases["hold"][1] == pytest.approx(tr.t[-1])
     assert r.sim_time_s == pytest.approx(tr.t[-1])
-    # no teleporting: joint speeds stay within the limits used (plus tracking slack)
-    dq = np.abs(np.diff(tr.arm_q, axis=0)) / world.time_step
+    # no teleporting: joint speeds stay within the limits used (plus tracking slack); the approach
+    # is stepped FREE_STEP_FACTOR times coarser, the rest at the world's time step
+    dt = np.diff(tr.t)
+    np.testing.assert_allclose(dt[tr.t[1:] > tr.phases["descend"][0] + 1e-9], world.time_step)
+    approach = tr.t[1:] <= tr.phases["approach"][1] + 1e-9
+    np.testing.assert_allclose(dt[approach][1:], W.FREE_STEP_FACTOR * world.time_step)
+    dq = np.abs(np.diff(tr.arm_q, axis=0)) / dt[:, None]
     assert np.all(dq.max(axis=0) < 1.25 * W.ARM_MAX_SPEED)
     assert np.max(np.linalg.norm(np.diff(tr.block_pose[:, :3], axis=0), axis=1)) < 0.01
-    # the arm reaches the grasp pose before the gripper closes
+    # the arm reaches the grasp pose before the gripper closes, and that is what was reported
     k = np.searchsorted(tr.t, tr.phases["close"][0])
     np.testing.assert_allclose(tr.arm_q[k], q, atol=3e-3)
+    np.testing.assert_array_equal(tr.arm_q[k], r.reached_joints)
     # the block rises with the gripper during the lift, and not before
     k_lift = np.searchsorted(tr.t, tr.phases["lift"][0])
     assert np.all(tr.block_pose[:k_lift, 2] < world.layout.block_centre_z + 0.003)
@@ -315,11 +333,17 @@ def test_blow_ups_are_failed_trials_not_exceptions(world):
     r = world.grasp(np.full(6, np.nan))
     assert not r.success and r.reason == "physics error" and np.isnan(r.delta_d_mm)
     assert np.all(np.isnan(r.observed_pixel))
+    assert np.all(np.isnan(r.reached_joints)) and np.all(np.isnan(r.reached_tcp))
     _place_under(world, q)
     beyond = q.copy()
     beyond[2] = -3.5  # elbow beyond -pi
     r = world.grasp(beyond)
-    assert not r.success and r.reason == "joint limit"
+    assert not r.success and r.reason == "joint limit" and np.isnan(r.delta_d_mm)
+    _place_under(world, q)  # inside the limits, but the execution error takes it beyond
+    edge = q.copy()
+    edge[2] = -np.pi + 0.001
+    r = world.grasp(edge, joint_error=[0, 0, -0.01, 0, 0, 0])
+    assert not r.success and r.reason == "joint limit" and r.sim_time_s == 0.0
     # a real blow-up mid-trial: a block shot off the table
     _place_under(world, q)
     p.resetBaseVelocity(world.block, [80.0, 0, 0], [0, 0, 0], physicsClientId=world.client)
@@ -377,6 +401,111 @@ def test_same_seed_same_trial_same_result_and_no_state_leaks(world):
     with W.GraspWorld(seed=0) as fresh:
         other = trial(fresh)
     assert first == again == other  # bit for bit
+
+
+def test_execution_error_is_reached_and_reported(world):
+    """grasp(q, joint_error=e): the motors are driven to the plan plus e, the arm reaches q + e and
+    reports it; Δd and the observed pixel follow the reached TCP, not the commanded one."""
+    q = DEMOS.joints[9]
+    e = np.array([4.0, -3.0, 2.5, -2.0, 3.0, 5.0]) * 1e-3
+    _place_under(world, q)
+    r = world.grasp(q, joint_error=e)
+    assert np.abs(r.reached_joints - (q + e)).max() < 0.5e-3
+    moved = _tcp(world, q + e)
+    np.testing.assert_allclose(r.reached_tcp, moved, atol=1e-4)
+    assert np.linalg.norm(moved[:2] - _tcp(world, q)[:2]) > 1e-3  # the error moves the tool > 1 mm
+    assert r.delta_d_mm == pytest.approx(1000 * np.hypot(*(r.reached_tcp[:2] - _tcp(world, q)[:2])))
+    top = [*r.reached_tcp[:2], world.layout.block_top_z]
+    np.testing.assert_allclose(r.observed_pixel, world.camera.project(top))
+    # an error too large for the capture radius fails the grasp that succeeds without it
+    _place_under(world, q)
+    assert world.grasp(q).success
+    _place_under(world, q)
+    assert not world.grasp(q, joint_error=[0.08, 0, 0, 0, 0, 0]).success
+
+
+def test_a_world_renders_through_the_camera_it_is_given(world):
+    """camera=...: the image and the observed tool pixel come from that camera (a perturbed
+    cell's true camera); the layout keeps the calibrated one."""
+    from gmm_grasp.perception.vision import detect_block_center
+    from gmm_grasp.sim.perturbation import CellErrors
+
+    errors = CellErrors(np.zeros(6), np.array([0.004, -0.003, 0.002]), np.radians([0.3, -0.2, 0.4]))
+    true = errors.true_camera(world.layout.camera)
+    xy = np.array([0.33, -0.10])
+    top = [*xy, world.layout.block_top_z]
+    with W.GraspWorld(layout=world.layout, camera=true) as moved:
+        assert moved.camera is true and moved.layout.camera is world.layout.camera
+        moved.place_cube(xy)
+        seen = np.array(detect_block_center(moved.render()))
+        assert np.linalg.norm(seen - true.project(top)) < 1.0
+        assert np.linalg.norm(seen - world.layout.camera.project(top)) > 5.0
+        q = DEMOS.joints[9]
+        _place_under(moved, q)
+        r = moved.grasp(q)
+        np.testing.assert_allclose(r.observed_pixel, true.project([*r.reached_tcp[:2], top[2]]))
+        moved.camera = world.layout.camera  # the setter re-renders through the new camera
+        moved.place_cube(xy)
+        assert np.linalg.norm(detect_block_center(moved.render()) - world.layout.camera.project(top)) < 1.0
+
+
+#: Varied trials for the stepping checks: (demonstration or new sample, block offset mm, TCP
+#: raised mm): centred grasps, an off-centre capture, a finger landing on the block, a brushed and
+#: a missed block, pads too high (slip), fingertips into the table, a Table 2 pose.
+VARIED = [
+    (9, (0.0, 0.0), 0.0),
+    (2, (8.0, -6.0), 0.0),
+    (9, (0.0, 24.0), 0.0),
+    (4, (-20.0, 0.0), 0.0),
+    (6, (45.0, 0.0), 0.0),
+    (6, (80.0, 0.0), 0.0),
+    (9, (0.0, 0.0), 21.7),
+    (9, (0.0, 0.0), -10.0),
+    (13, (3.0, 3.0), 0.0),
+]
+
+
+def _varied_trial(w, k, off, dz):
+    from gmm_grasp.data import load_table2
+
+    q = np.r_[DEMOS.joints, load_table2().joints][k]
+    w.place_cube(_tcp(w, q)[:2] + np.asarray(off) / 1000)
+    return w.grasp(tcp_shifted(q, [0, 0, dz / 1000], w.layout.tcp_offset))
+
+
+def test_phased_stepping_ends_every_trial_as_uniform_stepping(world):
+    """The default "phased" stepping (fewer iterations, no contact queries and a coarser step where
+    nothing can touch the robot) against "uniform" (the former settings): same outcomes, same
+    grasp pose, same final block pose (to solver rounding)."""
+    with W.GraspWorld(stepping="uniform") as uniform:
+        for k, off, dz in VARIED:
+            a, b = _varied_trial(world, k, off, dz), _varied_trial(uniform, k, off, dz)
+            assert (a.success, a.reason) == (b.success, b.reason), (k, off, dz)
+            np.testing.assert_allclose(a.reached_joints, b.reached_joints, atol=1e-6)
+            np.testing.assert_allclose(a.block_pose_final[0], b.block_pose_final[0], atol=1e-5)
+    reasons = {_varied_trial(world, *v).reason for v in VARIED}
+    assert reasons >= {None, "collision", "missed", "slipped"}
+    with pytest.raises(ValueError, match="stepping"):
+        W.GraspWorld(stepping="fast")
+
+
+def test_steps_called_free_touch_nothing(world, monkeypatch):
+    """Every step that "phased" stepping runs without contact queries (and with fewer
+    iterations) really has no contact of the robot with anything - checked on varied trials."""
+    free_steps = []
+    step = W._TrialRun.step
+
+    def checked(self, guard, contact=True):
+        q = step(self, guard, contact)
+        if not contact:
+            free_steps.append(len(p.getContactPoints(bodyA=self.w.robot, physicsClientId=self.c)))
+        return q
+
+    monkeypatch.setattr(W._TrialRun, "step", checked)
+    for v in VARIED:
+        _varied_trial(world, *v)
+    assert len(free_steps) > 20 * len(VARIED)
+    assert max(free_steps) == 0
 
 
 def test_closed_world_raises():

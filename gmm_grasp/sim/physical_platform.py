@@ -1,0 +1,206 @@
+"""The physical platform: the experiments' :class:`~gmm_grasp.sim.platform.Platform` with pybullet
+trials and rendered images instead of kinematics and projections.
+
+:class:`PhysicalPlatform` runs the paper's sequence (section 4.2) in a
+:class:`~gmm_grasp.sim.world.GraspWorld`, block by block (the world holds one block at a time):
+
+* ``place_blocks`` - where the blocks go: the target pixel back-projected onto the block-top plane
+  through the cell's *true* camera, plus the placement error (the same rule as
+  :class:`~gmm_grasp.sim.platform.FastPlatform`; nothing is simulated yet);
+* ``observe_blocks`` - the block is put down at each position, the scene rendered through the
+  true camera (the world's :attr:`~gmm_grasp.sim.world.GraspWorld.camera`), Gaussian sensor noise
+  added to every grey level (:func:`add_sensor_noise`), and the centre found by
+  :func:`gmm_grasp.perception.vision.detect_block_center` - the robot's view of the block;
+* ``execute`` - per trial: the block put down where it really is, the physical grasp run with the
+  cell's joint offset plus the trial's joint noise as execution error
+  (``GraspWorld.grasp(joints, joint_error=...)``: the arm reaches commanded + offset + noise and
+  its controller reports that), the tool pixel observed - there is no detector for the gripper:
+  the block-top-plane point below the *reached* TCP (pybullet's TCP link) projected through the
+  true camera, plus Gaussian noise of ``detection_noise_px`` per axis as on the fast platform -
+  and Δd (eq. 22) computed from the two observed pixels through the *calibrated* camera
+  (:func:`gmm_grasp.sim.platform.observed_delta_d_mm`), the robot's own idea of the geometry.
+
+The cell's constant errors (:class:`~gmm_grasp.sim.perturbation.CellErrors`) are drawn from the
+perturbation with ``seed`` exactly as :class:`FastPlatform` draws them, so the two platforms built
+with one perturbation and one seed model the same cell; per-trial noise comes from the ``rng`` of
+each call, drawn in the fast platform's order (joint noise for all trials, then the tool pixels'
+noise). The same seed and the same rng give bit-identical :class:`Outcomes`: pybullet is
+deterministic and ``place_cube`` resets the world before every block.
+
+A plain physical platform (``Perturbation.none()``) agrees with the plain fast one on the
+outcomes (measured in ``tests/sim/test_physical_platform.py``), and its observed pixels lie within
+1 px of the fast platform's projections (detection error < 0.5 px, the reached TCP within
+micrometres of the commanded one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.perturbation import CellErrors, Perturbation
+from gmm_grasp.sim.platform import Outcomes, observed_delta_d_mm
+from gmm_grasp.sim.world import GraspWorld
+
+__all__ = ["PhysicalPlatform", "add_sensor_noise"]
+
+
+def add_sensor_noise(image: ArrayLike, sigma: float, rng: np.random.Generator) -> NDArray[np.uint8]:
+    """``image`` (uint8, any shape) with independent Gaussian noise of ``sigma`` grey levels added
+    to every value, rounded to the nearest level and clipped to 0-255 (an 8-bit sensor's temporal
+    noise). ``sigma == 0`` returns the image unchanged and draws nothing from ``rng``."""
+    img = np.asarray(image)
+    if sigma < 0 or not np.isfinite(sigma):
+        raise ValueError(f"sigma must be a finite number >= 0, got {sigma!r}")
+    if sigma == 0:
+        return img
+    noisy = img + np.float32(sigma) * rng.standard_normal(img.shape, dtype=np.float32)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+class PhysicalPlatform:
+    """The pybullet world as a platform (module docstring), plain or perturbed.
+
+    Parameters
+    ----------
+    layout : Layout
+        The cell as calibrated from the demonstrations (its camera is the *calibrated* camera).
+    perturbation : Perturbation
+        Error magnitudes; ``Perturbation.none()`` (default) is the plain simulation.
+        ``detection_noise_px`` applies to the tool pixel only (the block pixels come from the
+        detector on images with ``sensor_noise``).
+    errors : CellErrors, optional
+        The cell's constant errors; default: drawn from ``perturbation`` with ``seed`` (as
+        :class:`~gmm_grasp.sim.platform.FastPlatform` does).
+    seed : int
+        Seeds the draw of ``errors`` only; per-trial noise comes from the ``rng`` of each call.
+    world : GraspWorld, optional
+        The world to run in; its :attr:`~gmm_grasp.sim.world.GraspWorld.camera` is set to the
+        true camera, its layout should be ``layout``. Default: a new world, owned (and closed by
+        :meth:`close`) by the platform. Use the platform as a context manager or call
+        :meth:`close`.
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        perturbation: Perturbation | None = None,
+        *,
+        errors: CellErrors | None = None,
+        seed: int = 0,
+        world: GraspWorld | None = None,
+    ) -> None:
+        self.layout = layout
+        self.perturbation = Perturbation.none() if perturbation is None else perturbation
+        self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
+        self.true_camera = self.errors.true_camera(layout.camera)
+        self._owns_world = world is None
+        if world is None:
+            world = GraspWorld(layout=layout, camera=self.true_camera)
+        elif world.layout is not layout:
+            raise ValueError("world.layout must be the platform's layout")
+        else:
+            world.camera = self.true_camera
+        self.world = world
+
+    # ------------------------------------------------------------------ lifecycle
+    def __enter__(self) -> PhysicalPlatform:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the world if the platform created it (idempotent)."""
+        if self._owns_world:
+            self.world.close()
+
+    @property
+    def is_deterministic(self) -> bool:
+        """True if no per-trial noise is drawn (placement, sensor, detection and joint noise all 0):
+        the methods then never touch their ``rng`` (see :class:`~gmm_grasp.sim.platform.Platform`)."""
+        p = self.perturbation
+        return (
+            p.placement_noise_mm == 0
+            and p.sensor_noise == 0
+            and p.detection_noise_px == 0
+            and p.joint_noise_mrad == 0
+        )
+
+    # ------------------------------------------------------------------ the platform
+    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """Block positions (n, 2) m: the target pixels (n, 2) seen by the true camera on the
+        block-top plane, plus ``placement_noise_mm`` per axis."""
+        px = np.asarray(pixels, dtype=float).reshape(-1, 2)
+        xy = self.true_camera.backproject(px, self.layout.block_top_z)[:, :2]
+        sigma = self.perturbation.placement_noise_mm * 1e-3
+        return xy + rng.normal(0.0, sigma, xy.shape) if sigma > 0 else xy
+
+    def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The detected block centres (n, 2) px: each block put down at ``block_xy`` (n, 2) m
+        (yaw 0), rendered through the true camera, ``sensor_noise`` added, detected. NaN for a
+        block the detector does not find (out of view)."""
+        from gmm_grasp.perception.vision import BlockNotFoundError, detect_block_center
+
+        xy = np.asarray(block_xy, dtype=float).reshape(-1, 2)
+        out = np.full((len(xy), 2), np.nan)
+        for i, p in enumerate(xy):
+            self.world.place_cube(p)
+            image = add_sensor_noise(self.world.render(), self.perturbation.sensor_noise, rng)
+            try:
+                out[i] = detect_block_center(image)
+            except BlockNotFoundError:
+                pass
+        return out
+
+    def execute(
+        self, joints: ArrayLike, block_xy: ArrayLike, block_pixel: ArrayLike, rng: np.random.Generator
+    ) -> Outcomes:
+        """Grasp the blocks at ``block_xy`` (n, 2) m with the commanded ``joints`` (n, 6) rad, one
+        physical trial each; ``block_pixel`` (n, 2) is where the robot saw them (for Δd).
+
+        ``reached_joints`` / ``tool_pixel`` / ``delta_d_mm`` / ``true_delta_d_mm`` are NaN for a
+        trial in which no motion was attempted (a non-finite joint vector, or one outside the
+        joint limits with its execution error)."""
+        q = np.atleast_2d(np.asarray(joints, dtype=float))
+        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
+        px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
+        n = len(q)
+        if q.shape != (n, 6) or xy.shape != (n, 2) or px.shape != (n, 2):
+            raise ValueError(
+                f"joints (n, 6), block_xy (n, 2) and block_pixel (n, 2) must have one row per trial, "
+                f"got {q.shape}, {xy.shape}, {px.shape}"
+            )
+        sigma_q = self.perturbation.joint_noise_mrad * 1e-3
+        error = np.broadcast_to(self.errors.joint_offset, (n, 6)).copy()
+        if sigma_q > 0:
+            error += rng.normal(0.0, sigma_q, (n, 6))
+        success = np.zeros(n, dtype=bool)
+        reason = np.full(n, None, dtype=object)
+        reached = np.full((n, 6), np.nan)
+        tool_px = np.full((n, 2), np.nan)
+        true_dd = np.full(n, np.nan)
+        for i in range(n):
+            self.world.place_cube(xy[i])
+            r = self.world.grasp(q[i], joint_error=error[i])
+            success[i], reason[i] = r.success, r.reason
+            reached[i], tool_px[i], true_dd[i] = r.reached_joints, r.observed_pixel, r.delta_d_mm
+        sigma_px = self.perturbation.detection_noise_px
+        if sigma_px > 0:
+            tool_px = tool_px + rng.normal(0.0, sigma_px, tool_px.shape)
+        finite = np.all(np.isfinite(tool_px), axis=1) & np.all(np.isfinite(px), axis=1)
+        dd = np.full(n, np.nan)
+        dd[finite] = observed_delta_d_mm(
+            self.layout.camera, px[finite], tool_px[finite], self.layout.block_top_z
+        )
+        return Outcomes(
+            success=success,
+            reason=reason,
+            block_xy=xy,
+            block_pixel=px,
+            reached_joints=reached,
+            tool_pixel=tool_px,
+            delta_d_mm=dd,
+            true_delta_d_mm=true_dd,
+        )

@@ -1,0 +1,206 @@
+"""Tests for gmm_grasp.sim.physical_platform: the Platform interface with pybullet trials, against
+the fast platform (gmm_grasp.sim.platform.FastPlatform).
+
+Rendering and detecting a block costs ~0.2 s, a physical trial ~0.05 s; the module shares one
+plain platform and keeps the perturbed ones small.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from gmm_grasp.data import load_table1
+from gmm_grasp.model.gaussian import condition, fit_mle
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.perturbation import CellErrors, Perturbation
+from gmm_grasp.sim.physical_platform import PhysicalPlatform, add_sensor_noise
+from gmm_grasp.sim.platform import FastPlatform, Outcomes
+
+DEMOS = load_table1()
+#: 30 pixels around the demonstrated area (x 239-455, y 87-297 px), out into the new area and beyond
+AROUND = np.array([(x, y) for y in (40, 130, 220, 310, 400) for x in (160, 280, 400, 520, 640, 760)], float)
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return Layout.from_demonstrations()
+
+
+@pytest.fixture(scope="module")
+def plain(layout):
+    with PhysicalPlatform(layout) as ph:
+        yield ph
+
+
+def _run(platform, pixels, joints, rng):
+    """The experiments' sequence: place, observe, predict (``joints(observed)``), execute."""
+    xy = platform.place_blocks(pixels, rng)
+    seen = platform.observe_blocks(xy, rng)
+    return platform.execute(joints(seen), xy, seen, rng), seen
+
+
+def _gaussian_model():
+    """The paper's original model: one Gaussian on Table 1, joints conditioned on the pixels."""
+    mean, cov = fit_mle(DEMOS.X)
+    return lambda pixels: condition(mean, cov, [6, 7], pixels)[0]
+
+
+def _errors(offset_mrad=(0.0,) * 6, shift_mm=(0.0, 0.0, 0.0), tilt_deg=(0.0, 0.0, 0.0)) -> CellErrors:
+    return CellErrors(
+        np.asarray(offset_mrad, float) * 1e-3, np.asarray(shift_mm, float) * 1e-3, np.radians(tilt_deg)
+    )
+
+
+# ----------------------------------------------------------------- plain: physical vs fast
+
+
+def test_plain_platforms_agree_on_the_demonstrations(layout, plain):
+    fast = FastPlatform(layout)
+    ph, ph_seen = _run(plain, DEMOS.pixels, lambda _: DEMOS.joints, np.random.default_rng(0))
+    fa, fa_seen = _run(fast, DEMOS.pixels, lambda _: DEMOS.joints, np.random.default_rng(0))
+    assert isinstance(ph, Outcomes) and len(ph) == 12
+    assert ph.success.all() and fa.success.all()
+    np.testing.assert_array_equal(ph.block_xy, fa.block_xy)  # placement is the same rule
+    assert np.linalg.norm(ph_seen - fa_seen, axis=1).max() < 1.0  # detected vs projected
+    assert np.linalg.norm(ph.tool_pixel - fa.tool_pixel, axis=1).max() < 1.0  # reached vs FK
+    assert np.abs(ph.reached_joints - DEMOS.joints).max() < 0.5e-3
+    np.testing.assert_allclose(ph.delta_d_mm, fa.delta_d_mm, atol=0.5)
+    np.testing.assert_allclose(ph.true_delta_d_mm, fa.true_delta_d_mm, atol=0.05)
+    assert plain.is_deterministic and plain.world.camera is plain.true_camera
+
+
+def test_plain_platforms_agree_around_the_trained_area(layout, plain):
+    """The original Gaussian model's predictions at 30 pixels in, around and beyond the
+    demonstrated area, executed on both platforms: the outcomes agree (measured: 30 of 30, 20
+    successes), and where both grasped, the tool pixels agree to < 1 px (they differ by ~1 mm
+    where a protective stop halted the arm mid-descent: the physical platform reports where it
+    stopped, the fast one the commanded pose)."""
+    model = _gaussian_model()
+    ph, ph_seen = _run(plain, AROUND, model, np.random.default_rng(0))
+    fa, fa_seen = _run(FastPlatform(layout), AROUND, model, np.random.default_rng(0))
+    agreement = np.mean(ph.success == fa.success)
+    assert agreement >= 0.95, (agreement, ph.reason, fa.reason)
+    assert 0.3 < ph.success.mean() < 0.9  # the points span both outcomes
+    assert np.linalg.norm(ph_seen - fa_seen, axis=1).max() < 1.0
+    both = ph.success & fa.success
+    assert np.linalg.norm(ph.tool_pixel[both] - fa.tool_pixel[both], axis=1).max() < 1.0
+
+
+# ----------------------------------------------------------------- perturbations reach the trial
+
+
+def test_the_joint_offset_and_noise_reach_the_trial(layout):
+    """Reached = commanded + offset + noise (the noise drawn first from the call's rng, as on the
+    fast platform), to the controller's residual (< 0.5 mrad); the tool pixel follows."""
+    pert = replace(Perturbation.none(), joint_noise_mrad=1.0)
+    offset = np.array([3.0, -2.0, 2.0, -3.0, 2.5, 4.0])
+    q = DEMOS.joints[[1, 9]]
+    with PhysicalPlatform(layout, pert, errors=_errors(offset)) as ph:
+        xy = layout.tcp_position(q)[:, :2]
+        out = ph.execute(q, xy, DEMOS.pixels[[1, 9]], np.random.default_rng(3))
+    noise = np.random.default_rng(3).normal(0.0, 1e-3, (2, 6))
+    assert np.abs(out.reached_joints - (q + offset * 1e-3 + noise)).max() < 0.5e-3
+    assert np.abs(out.reached_joints - q).max() > 3e-3
+    fast = FastPlatform(layout, pert, errors=_errors(offset)).execute(
+        q, xy, DEMOS.pixels[[1, 9]], np.random.default_rng(3)
+    )
+    np.testing.assert_allclose(out.reached_joints, fast.reached_joints, atol=0.5e-3)
+    assert np.linalg.norm(out.tool_pixel - fast.tool_pixel, axis=1).max() < 1.0
+
+
+def test_a_larger_joint_offset_lowers_the_physical_success_rate(layout):
+    """The demonstrations executed in cells whose joint offset grows (the same direction in joint
+    space, 0, 30 and 40 mrad per joint; the tool moves by 17.5 and 23 mm on average): the physical
+    success rate falls (measured: 12, 2 and 0 of 12), as the fast one does (12, 3, 0)."""
+    direction = np.array([1.0, -1.0, 1.0, -1.0, 1.0, 1.0])
+    rates, fast_rates = [], []
+    for size in (0.0, 30.0, 40.0):
+        errors = _errors(size * direction)
+        xy = layout.tcp_position(DEMOS.joints)[:, :2]
+        with PhysicalPlatform(layout, errors=errors) as ph:
+            out = ph.execute(DEMOS.joints, xy, DEMOS.pixels, np.random.default_rng(0))
+        fast = FastPlatform(layout, errors=errors).execute(DEMOS.joints, xy, DEMOS.pixels, None)
+        rates.append(out.success.mean())
+        fast_rates.append(fast.success.mean())
+        assert np.mean(out.success == fast.success) >= 11 / 12
+    assert rates[0] == 1.0 and rates[0] > rates[1] >= rates[2] and rates[1] < 0.5, rates
+    assert fast_rates[0] >= fast_rates[1] >= fast_rates[2], fast_rates
+
+
+def test_blocks_are_placed_and_seen_through_the_true_camera(layout):
+    """A moved camera: the blocks land where the *true* camera sees the target pixels, the robot
+    sees them there (not where the calibrated camera would project them), and Δd is computed
+    through the calibrated camera (the robot's belief) - as on the fast platform."""
+    errors = _errors(shift_mm=(3.0, -2.0, 1.0), tilt_deg=(0.2, -0.15, 0.1))
+    pixels = DEMOS.pixels[[0, 6, 9]]
+    with PhysicalPlatform(layout, errors=errors) as ph:
+        rng = np.random.default_rng(0)
+        xy = ph.place_blocks(pixels, rng)
+        seen = ph.observe_blocks(xy, rng)
+        out = ph.execute(DEMOS.joints[[0, 6, 9]], xy, seen, rng)
+    fast = FastPlatform(layout, errors=errors)
+    np.testing.assert_allclose(xy, fast.place_blocks(pixels, None))
+    tops = np.c_[xy, np.full(3, layout.block_top_z)]
+    assert np.linalg.norm(seen - fast.true_camera.project(tops), axis=1).max() < 1.0
+    assert np.linalg.norm(seen - layout.camera.project(tops), axis=1).min() > 3.0
+    tool = fast.execute(DEMOS.joints[[0, 6, 9]], xy, seen, None)
+    assert np.linalg.norm(out.tool_pixel - tool.tool_pixel, axis=1).max() < 1.0
+    np.testing.assert_allclose(out.delta_d_mm, tool.delta_d_mm, atol=0.5)
+    np.testing.assert_array_equal(out.success, tool.success)
+
+
+# ----------------------------------------------------------------- noise, determinism
+
+
+def test_sensor_noise_reaches_the_detector(layout, plain):
+    """The detector is robust to noise (measured on these blocks: the same centres up to
+    sigma = 8 grey levels); at 12 the centres move, by less than a pixel."""
+    xy = np.array([[0.30, -0.10], [0.34, -0.05]])
+    clean = plain.observe_blocks(xy, np.random.default_rng(0))
+    with PhysicalPlatform(layout, replace(Perturbation.none(), sensor_noise=12.0), errors=plain.errors) as ph:
+        assert not ph.is_deterministic
+        noisy = ph.observe_blocks(xy, np.random.default_rng(1))
+    assert not np.allclose(noisy, clean)
+    assert np.linalg.norm(noisy - clean, axis=1).max() < 1.0
+
+
+def test_add_sensor_noise_rounds_clips_and_draws_nothing_at_zero():
+    img = np.array([[0, 128, 255]], dtype=np.uint8)
+    rng = np.random.default_rng(0)
+    assert add_sensor_noise(img, 0.0, rng) is img
+    assert rng.bit_generator.state == np.random.default_rng(0).bit_generator.state
+    grey = add_sensor_noise(np.full((200, 200), 128, np.uint8), 5.0, rng).astype(float)
+    assert grey.mean() == pytest.approx(128.0, abs=0.1) and grey.std() == pytest.approx(5.0, abs=0.1)
+    assert np.array_equal(grey, np.rint(grey))  # whole grey levels
+    ends = add_sensor_noise(np.array([[0, 255]] * 1000, np.uint8), 5.0, rng)
+    assert ends.dtype == np.uint8 and ends[:, 0].min() == 0 and ends[:, 1].max() == 255
+    assert ends[:, 0].max() > 0 and ends[:, 1].min() < 255
+    with pytest.raises(ValueError):
+        add_sensor_noise(img, -1.0, rng)
+
+
+def test_same_seed_gives_bit_identical_outcomes(layout):
+    """Every error on (the defaults of Perturbation), three blocks: the same seed and rng give the
+    same Outcomes bit for bit, in fresh worlds."""
+    pert = Perturbation()
+    model = _gaussian_model()
+
+    def run():
+        with PhysicalPlatform(layout, pert, seed=4) as ph:
+            return _run(ph, DEMOS.pixels[[2, 5, 10]], model, np.random.default_rng(9))[0]
+
+    a, b = run(), run()
+    for field in ("success", "block_xy", "block_pixel", "reached_joints", "tool_pixel", "delta_d_mm"):
+        assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), field
+    assert list(a.reason) == list(b.reason)
+    assert a.success.all()
+
+
+def test_shapes_are_checked_and_a_foreign_world_is_refused(layout, plain):
+    with pytest.raises(ValueError, match="one row per trial"):
+        plain.execute(DEMOS.joints[:2], np.zeros((3, 2)), np.zeros((2, 2)), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="layout"):
+        PhysicalPlatform(Layout.from_demonstrations(), world=plain.world)
