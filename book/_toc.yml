@@ -7,7 +7,10 @@ parts:
       - file: chapters/01_data
       - file: chapters/02_em
       - file: chapters/03_conditioning
+      - file: chapters/04_expansion
       - file: chapters/05_simulation
+      - file: chapters/06_success_rates
+      - file: chapters/07_failure_deviation
   - caption: Back matter
     chapters:
       - file: errata

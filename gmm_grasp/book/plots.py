@@ -8,6 +8,9 @@ millimetres, angles in radians, pixels in the sensor's coordinates (x right, y d
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
@@ -35,6 +38,48 @@ def _finish_pixel_axes(ax, title: str, *, legend_loc: str = "best", grid: bool =
     ax.legend(fontsize="small", loc=legend_loc)
     if grid:
         ax.grid(alpha=0.3)
+
+
+#: How the new area is outlined on every pixel-plane figure.
+NEW_AREA_STYLE = dict(edgecolor="tab:orange", linestyle="--", linewidth=1.6, fill=False)
+
+
+def _draw_areas(
+    ax,
+    new_area: ArrayLike | None,
+    trained_vertices: ArrayLike | None = None,
+    *,
+    train_pixels: ArrayLike | None = None,
+    label: bool = True,
+) -> None:
+    """Draw the areas of the pixel plane the way every figure does: the trained area (hull of
+    Table 1) filled light blue, the demonstrations as squares (if given), and the new area outlined
+    dashed orange. ``new_area`` is either its bounds (x_min, x_max, y_min, y_max) or its vertices
+    (m, 2); None draws no new area."""
+    from matplotlib.patches import Polygon
+
+    if trained_vertices is not None:
+        ax.add_patch(
+            Polygon(
+                np.asarray(trained_vertices, float),
+                closed=True,
+                facecolor="tab:blue",
+                alpha=0.10,
+                edgecolor="tab:blue",
+                label="trained area (hull of Table 1)" if label else None,
+            )
+        )
+    if train_pixels is not None:
+        t = np.asarray(train_pixels, float)
+        ax.scatter(
+            t[:, 0], t[:, 1], marker="s", s=22, color="tab:blue", label="demonstration" if label else None
+        )
+    if new_area is not None:
+        v = np.asarray(new_area, float)
+        if v.shape == (4,):
+            x0, x1, y0, y1 = v
+            v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        ax.add_patch(Polygon(v, closed=True, label="new area" if label else None, **NEW_AREA_STYLE))
 
 
 def fig6_joint_angles(train: SampleSet, new: SampleSet | None = None) -> Figure:
@@ -308,9 +353,11 @@ def fig7_pixel_plane(
     success: ArrayLike,
     *,
     trained_vertices: ArrayLike | None = None,
+    new_area: ArrayLike | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Fig. 7: training samples (squares) and test points, successes and failures, on the pixel plane.
+    """Fig. 7: training samples (squares) and test points, successes and failures, on the pixel plane
+    (with the trained and, if given, the new area: bounds or vertices).
 
     A legend names every symbol, because the paper's Fig. 7 and Figs. 10-12 use opposite
     conventions for hollow and solid circles.
@@ -320,9 +367,7 @@ def fig7_pixel_plane(
     ok = np.asarray(success, bool)
     fig = Figure(figsize=(7.5, 4.8), layout="constrained")
     ax = fig.subplots()
-    if trained_vertices is not None:
-        v = np.asarray(trained_vertices, float)
-        ax.fill(v[:, 0], v[:, 1], color="tab:blue", alpha=0.08, label="trained area (hull of Table 1)")
+    _draw_areas(ax, new_area, trained_vertices)
     ax.scatter(train[:, 0], train[:, 1], marker="s", s=45, color="tab:blue", label="training sample")
     ax.scatter(
         test[ok, 0],
@@ -346,8 +391,10 @@ def error_map(
     *,
     acceptance_mm: float,
     new_pixels: ArrayLike | None = None,
+    new_area: ArrayLike | None = None,
 ) -> Figure:
-    """Δd (mm) of a model's prediction over a pixel grid, with the contour Δd = ``acceptance_mm``."""
+    """Δd (mm) of a model's prediction over a pixel grid, with the contour Δd = ``acceptance_mm``
+    (and the new area, bounds or vertices, if given)."""
     dd = np.asarray(delta_d_mm, float)
     fig = Figure(figsize=(8, 4.8), layout="constrained")
     ax = fig.subplots()
@@ -361,6 +408,7 @@ def error_map(
         new = np.asarray(new_pixels, float)
         ax.scatter(new[:, 0], new[:, 1], marker="o", s=30, color="tab:orange", label="Table 2 pixel")
     ax.plot([], [], color="k", linewidth=2, label=f"Δd = {acceptance_mm:g} mm")
+    _draw_areas(ax, new_area)
     _finish_pixel_axes(
         ax, "Position error of the prediction over the pixel plane", legend_loc="lower right", grid=False
     )
@@ -550,6 +598,689 @@ def capture_curve(
     return fig
 
 
-# Chapters 4, 6 and 7 (merged here when they land).
-from gmm_grasp.book._plots_expansion import *  # noqa: E402, F403
-from gmm_grasp.book._plots_outcomes import *  # noqa: E402, F403
+# ------------------------------------------------------------------- chapter 4: the expansion
+
+#: Colours of the vertical markers of :func:`sweep_panels` (the chapter's value, the paper's reading).
+_MARKER_COLORS = ("k", "tab:red", "tab:brown")
+
+
+def _pixel_limits(ax, xx: ArrayLike, yy: ArrayLike) -> None:
+    ax.set_xlim(float(np.min(xx)), float(np.max(xx)))
+    ax.set_ylim(float(np.max(yy)), float(np.min(yy)))  # rows grow downwards
+    ax.set_aspect("equal")
+
+
+def expansion_tries(
+    train_pixels: ArrayLike,
+    block_pixels: ArrayLike,
+    accepted: ArrayLike,
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    sample_pixels: ArrayLike | None = None,
+    table2_pixels: ArrayLike | None = None,
+    contour: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    acceptance_mm: float | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Every try of a self-taught run on the pixel plane: accepted (filled, numbered in the order
+    they were accepted) and rejected (crosses), over the trained and the new area.
+
+    ``block_pixels`` (n, 2) are where the robot saw each block; ``accepted`` (n,) bool.
+    ``sample_pixels`` (n, 2), if given, are the pixels the accepted samples were recorded at
+    (``relabel="observed"``: where the tool went), joined to the block pixel by a thin line.
+    ``contour = (xx, yy, Δd)`` draws the line Δd = ``acceptance_mm`` of a model's grasps (the
+    original model's: inside it the try is accepted).
+    """
+
+    train = np.asarray(train_pixels, float)
+    seen = np.asarray(block_pixels, float).reshape(-1, 2)
+    ok = np.asarray(accepted, bool).reshape(-1)
+    if len(ok) != len(seen):
+        raise ValueError(f"accepted ({len(ok)}) must have one entry per try ({len(seen)})")
+    fig = Figure(figsize=(9, 5), layout="constrained")
+    ax = fig.subplots()
+    _draw_areas(ax, new_area_px, trained_vertices)
+    if contour is not None:
+        if acceptance_mm is None:
+            raise ValueError("a contour needs acceptance_mm")
+        xx, yy, dd = (np.asarray(a, float) for a in contour)
+        ax.contour(xx, yy, np.nan_to_num(dd, nan=1e9), levels=[acceptance_mm], colors="k", linewidths=1.5)
+        ax.plot([], [], color="k", linewidth=1.5, label=f"original model: Δd = {acceptance_mm:g} mm")
+    ax.scatter(train[:, 0], train[:, 1], marker="s", s=40, color="tab:blue", label="Table 1 (demonstrations)")
+    if table2_pixels is not None:
+        t2 = np.asarray(table2_pixels, float)
+        ax.scatter(
+            t2[:, 0],
+            t2[:, 1],
+            marker="D",
+            s=45,
+            facecolors="none",
+            edgecolors="tab:purple",
+            label="Table 2 pixels",
+        )
+    ax.scatter(
+        seen[~ok, 0], seen[~ok, 1], marker="x", s=40, color="tab:red", label=f"try rejected ({(~ok).sum()})"
+    )
+    ax.scatter(
+        seen[ok, 0],
+        seen[ok, 1],
+        marker="o",
+        s=50,
+        color="tab:green",
+        edgecolors="k",
+        zorder=3,
+        label=f"try accepted ({ok.sum()})",
+    )
+    for k, p in enumerate(seen[ok], start=1):
+        ax.annotate(str(k), p, textcoords="offset points", xytext=(5, 4), fontsize=8)
+    if sample_pixels is not None:
+        sp = np.asarray(sample_pixels, float).reshape(-1, 2)[ok]
+        for a, b in zip(seen[ok], sp):
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:green", linewidth=0.8)
+        ax.scatter(
+            sp[:, 0], sp[:, 1], marker=".", s=30, color="k", zorder=4, label="pixel the sample records"
+        )
+    _finish_pixel_axes(ax, title or "The self-taught run on the pixel plane", legend_loc="upper left")
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return fig
+
+
+def new_area_tests(
+    train_pixels: ArrayLike,
+    test_pixels: ArrayLike,
+    success: Mapping[str, ArrayLike],
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+) -> Figure:
+    """The same test points of the new area, grasped or missed, one panel per model (cf. the
+    paper's Figs. 10-11). ``success``: model label -> (n,) bool."""
+
+    train = np.asarray(train_pixels, float)
+    test = np.asarray(test_pixels, float).reshape(-1, 2)
+    fig = Figure(figsize=(6.2 * len(success), 4.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(success)))  # not shared: each axes inverts its own y
+    for ax, (label, ok) in zip(axes, success.items()):
+        ok = np.asarray(ok, bool).reshape(-1)
+        if len(ok) != len(test):
+            raise ValueError(f"success of {label!r} has {len(ok)} entries for {len(test)} test points")
+        _draw_areas(ax, new_area_px, trained_vertices)
+        ax.scatter(train[:, 0], train[:, 1], marker="s", s=30, color="tab:blue", label="training sample")
+        ax.scatter(
+            test[ok, 0],
+            test[ok, 1],
+            s=36,
+            facecolors="none",
+            edgecolors="tab:green",
+            linewidths=1.5,
+            label=f"grasped ({ok.sum()} of {len(ok)})",
+        )
+        ax.scatter(test[~ok, 0], test[~ok, 1], s=36, color="tab:red", label=f"missed ({(~ok).sum()})")
+        _finish_pixel_axes(ax, label, legend_loc="lower left")
+    return fig
+
+
+def reward_curve(
+    cumulative_reward: ArrayLike,
+    accepted: ArrayLike,
+    kappa: float,
+    *,
+    references: Mapping[str, ArrayLike] | None = None,
+    other_kappas: Mapping[str, float] | None = None,
+) -> Figure:
+    """Eq. 23's running sum R against κ: per try (left) and per accepted sample (right).
+
+    ``cumulative_reward`` (n,) is R after each try, ``accepted`` (n,) which tries added a sample.
+    ``references`` maps a label to R after each of *its* samples (e.g. Table 2's six, scored with
+    the same eq. 22), drawn in the right panel; ``other_kappas`` labels further thresholds
+    (e.g. the paper-matching reading's), drawn dotted.
+    """
+    R = np.asarray(cumulative_reward, float).reshape(-1)
+    ok = np.asarray(accepted, bool).reshape(-1)
+    if len(R) != len(ok):
+        raise ValueError(f"cumulative_reward ({len(R)}) and accepted ({len(ok)}) must have one entry per try")
+    fig = Figure(figsize=(11, 4), layout="constrained")
+    ax_t, ax_n = fig.subplots(1, 2, sharey=True)
+    tries = np.arange(1, len(R) + 1)
+    ax_t.step(np.r_[0, tries], np.r_[0.0, R], where="post", color="tab:green", label="R after each try")
+    ax_t.scatter(tries[ok], R[ok], color="tab:green", edgecolors="k", zorder=3, label="accepted try")
+    ax_t.scatter(tries[~ok], R[~ok], marker="x", color="tab:red", zorder=3, label="rejected try (r = 0)")
+    ax_t.set(xlabel="try", ylabel="cumulative reward R (eq. 23)", title="R per try")
+    R_samples = R[ok]
+    ax_n.plot(
+        np.arange(0, len(R_samples) + 1),
+        np.r_[0.0, R_samples],
+        marker="o",
+        color="tab:green",
+        label="this run",
+    )
+    for i, (label, ref) in enumerate((references or {}).items()):
+        ref = np.asarray(ref, float).reshape(-1)
+        ax_n.plot(np.arange(0, len(ref) + 1), np.r_[0.0, ref], marker="D", color=f"C{i + 4}", label=label)
+    ax_n.set(xlabel="accepted samples", title="R per accepted sample")
+    for ax in (ax_t, ax_n):
+        ax.axhline(kappa, color="k", linestyle="--", linewidth=1.2, label=f"κ = {kappa:g}")
+        for j, (label, value) in enumerate((other_kappas or {}).items()):
+            ax.axhline(
+                value, color=f"C{j + 7}", linestyle=":", linewidth=1.2, label=f"{label}: κ = {value:g}"
+            )
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small", loc="upper left")
+    return fig
+
+
+def fig8_joint_maps(
+    xx: ArrayLike,
+    yy: ArrayLike,
+    before: ArrayLike,
+    after: ArrayLike,
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    train_pixels: ArrayLike | None = None,
+    sample_pixels: ArrayLike | None = None,
+    difference: bool = True,
+) -> Figure:
+    """Fig. 8: each predicted joint angle over the pixel plane, before (row 1) and after (row 2)
+    the update, on one colour scale per joint; with ``difference``, a third row shows
+    after − before in mrad on a symmetric scale per joint.
+
+    ``before``, ``after``: (ny, nx, 6) rad on the grid ``xx``, ``yy`` (ny, nx). The trained area,
+    the new area, the demonstrations (``train_pixels``) and the new samples (``sample_pixels``)
+    are drawn on every panel.
+    """
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    a0, a1 = np.asarray(before, float), np.asarray(after, float)
+    if a0.shape != xx.shape + (len(JOINT_NAMES),) or a1.shape != a0.shape:
+        raise ValueError(f"before {a0.shape} and after {a1.shape} must be grids of shape {xx.shape + (6,)}")
+    from gmm_grasp.book.plots import JOINT_LABELS
+
+    rows = 3 if difference else 2
+    fig = Figure(figsize=(17, 2.0 * rows + 1.2), layout="constrained")
+    axes = fig.subplots(rows, len(JOINT_NAMES), sharex=True, sharey=True)
+    row_titles = ["before (eq. 17)", "after the update"]
+    for j, name in enumerate(JOINT_NAMES):
+        vmin = float(np.nanmin([a0[..., j].min(), a1[..., j].min()]))
+        vmax = float(np.nanmax([a0[..., j].max(), a1[..., j].max()]))
+        for r, grid in enumerate((a0, a1)):
+            mesh = axes[r, j].pcolormesh(
+                xx, yy, grid[..., j], shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax
+            )
+        fig.colorbar(mesh, ax=axes[:2, j], location="bottom", shrink=0.9, label=f"{JOINT_LABELS[name]} (rad)")
+        axes[0, j].set_title(JOINT_LABELS[name])
+        if difference:
+            diff = (a1[..., j] - a0[..., j]) * 1000
+            lim = max(float(np.nanmax(np.abs(diff))), 1e-9)
+            dm = axes[2, j].pcolormesh(xx, yy, diff, shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
+            fig.colorbar(dm, ax=axes[2, j], location="bottom", shrink=0.9, label="after − before (mrad)")
+    for ax in axes.ravel():
+        _draw_areas(ax, new_area_px, trained_vertices, label=False)
+        if train_pixels is not None:
+            t = np.asarray(train_pixels, float)
+            ax.scatter(t[:, 0], t[:, 1], marker="s", s=8, color="w", edgecolors="k", linewidths=0.4)
+        _pixel_limits(ax, xx, yy)
+    if sample_pixels is not None and len(np.asarray(sample_pixels)):
+        s = np.asarray(sample_pixels, float).reshape(-1, 2)
+        for ax in axes[1:].ravel():
+            ax.scatter(s[:, 0], s[:, 1], marker="o", s=10, color="tab:orange", edgecolors="k", linewidths=0.4)
+    for r, label in enumerate(row_titles + (["after − before"] if difference else [])):
+        axes[r, 0].set_ylabel(f"{label}\npixel y", fontsize="small")
+    for ax in axes[-1]:
+        ax.set_xlabel("pixel x")
+    fig.suptitle(
+        "Predicted joint angles over the pixel plane (cf. paper Fig. 8): squares = Table 1, dots = new "
+        "samples, dashed = new area"
+    )
+    return fig
+
+
+def delta_d_maps(
+    xx: ArrayLike,
+    yy: ArrayLike,
+    maps: Mapping[str, ArrayLike],
+    *,
+    acceptance_mm: float,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    sample_pixels: Mapping[str, ArrayLike | None] | None = None,
+    vmax_mm: float | None = None,
+) -> Figure:
+    """Δd (mm) of several models' grasps over the pixel plane, one panel each, on one colour scale
+    (capped at ``vmax_mm``, default three acceptance radii), with the contour Δd = acceptance.
+
+    ``maps``: label -> (ny, nx) Δd grid; ``sample_pixels``: label -> (m, 2) samples to overlay.
+    """
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    vmax = 3 * acceptance_mm if vmax_mm is None else vmax_mm
+    fig = Figure(figsize=(5.2 * len(maps), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(maps), sharex=True, sharey=True))
+    mesh = None
+    for ax, (label, dd) in zip(axes, maps.items()):
+        dd = np.asarray(dd, float)
+        if dd.shape != xx.shape:
+            raise ValueError(f"map {label!r} has shape {dd.shape}, the grid {xx.shape}")
+        mesh = ax.pcolormesh(xx, yy, dd, shading="nearest", cmap="magma_r", vmin=0, vmax=vmax)
+        if np.nanmin(dd) < acceptance_mm < np.nanmax(dd):
+            ax.contour(xx, yy, np.nan_to_num(dd, nan=1e9), levels=[acceptance_mm], colors="c", linewidths=1.5)
+        _draw_areas(ax, new_area_px, trained_vertices, label=False)
+        pts = (sample_pixels or {}).get(label)
+        if pts is not None and len(np.asarray(pts)):
+            p = np.asarray(pts, float).reshape(-1, 2)
+            ax.scatter(p[:, 0], p[:, 1], s=14, color="tab:green", edgecolors="k", linewidths=0.5)
+        _pixel_limits(ax, xx, yy)
+        ax.set(title=label, xlabel="pixel x")
+    axes[0].set_ylabel("pixel y")
+    fig.colorbar(mesh, ax=axes, label=f"Δd (mm); cyan: Δd = {acceptance_mm:g} mm", shrink=0.9)
+    return fig
+
+
+def sweep_panels(
+    sweeps: Sequence[Mapping[str, Any]],
+    *,
+    title: str | None = None,
+    success_ylim: tuple[float, float] | None = None,
+) -> Figure:
+    """Monte Carlo sweeps of one parameter each (one column per sweep): accepted samples to
+    termination (top) and the success rate in the new area (bottom), with the spread across seeds.
+
+    Each sweep is a mapping with ``x`` (values), ``xlabel``, ``samples`` = (median, low, high),
+    ``success`` = (mean, low, high) in %, and optionally ``baseline`` (the original model's mean
+    success, %), ``markers`` (label -> x, drawn as vertical lines: the default, the paper's
+    reading), ``samples_refs`` / ``success_refs`` (label -> y, horizontal lines: the paper's
+    numbers) and ``log_x``. The success panels share one scale; ``success_ylim`` fixes it (e.g. to
+    compare two figures of sweeps).
+    """
+    fig = Figure(figsize=(4.4 * len(sweeps), 6.2), layout="constrained")
+    axes = np.asarray(fig.subplots(2, len(sweeps), sharex="col", squeeze=False))
+    for ax in axes[1, 1:]:
+        ax.sharey(axes[1, 0])  # one success scale, so the sweeps can be compared
+    for c, sw in enumerate(sweeps):
+        x = np.asarray(sw["x"], float)
+        ax_n, ax_s = axes[0, c], axes[1, c]
+        med, lo, hi = (np.asarray(a, float) for a in sw["samples"])
+        ax_n.fill_between(x, lo, hi, color="tab:green", alpha=0.2, label="5–95 % of seeds")
+        ax_n.plot(x, med, marker="o", color="tab:green", label="median")
+        mean, slo, shi = (np.asarray(a, float) for a in sw["success"])
+        ax_s.fill_between(x, slo, shi, color="tab:green", alpha=0.2, label="improved, 5–95 % of seeds")
+        ax_s.plot(x, mean, marker="o", color="tab:green", label="improved, mean")
+        if sw.get("baseline") is not None:
+            ax_s.plot(
+                x, np.asarray(sw["baseline"], float), color="0.4", linestyle="-.", label="original, mean"
+            )
+        for ax, refs in ((ax_n, sw.get("samples_refs")), (ax_s, sw.get("success_refs"))):
+            for label, y in (refs or {}).items():
+                ax.axhline(y, color="tab:purple", linestyle=":", linewidth=1.4, label=label)
+        for j, (label, xv) in enumerate((sw.get("markers") or {}).items()):
+            for ax in (ax_n, ax_s):
+                ax.axvline(
+                    xv,
+                    color=_MARKER_COLORS[j % len(_MARKER_COLORS)],
+                    linestyle="--",
+                    linewidth=1,
+                    label=label if ax is ax_n else None,
+                )
+        if sw.get("log_x"):
+            from matplotlib.ticker import NullFormatter
+
+            ax_n.set_xscale("log")
+            ax_s.set_xticks(x, [f"{v:.3g}" for v in x])
+            ax_s.xaxis.set_minor_formatter(NullFormatter())
+        ax_s.set_xlabel(sw["xlabel"])
+        for ax in (ax_n, ax_s):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize="x-small", loc="best")
+    if success_ylim is not None:
+        axes[1, 0].set_ylim(*success_ylim)
+    axes[0, 0].set_ylabel("accepted samples at the end of the run")
+    axes[1, 0].set_ylabel("grasp success in the new area (%)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def samples_distribution(
+    n_new_samples: ArrayLike, *, paper_samples: int | None = 6, shown: int | None = None
+) -> Figure:
+    """How many accepted samples the runs of many seeds took (bar per count), with the paper's
+    number and the chapter's shown run marked."""
+    n = np.asarray(n_new_samples).astype(int).reshape(-1)
+    values, counts = np.unique(n, return_counts=True)
+    fig = Figure(figsize=(6.5, 3.6), layout="constrained")
+    ax = fig.subplots()
+    ax.bar(values, 100 * counts / n.size, color="tab:green", alpha=0.8, label=f"{n.size} seeds")
+    if paper_samples is not None:
+        ax.axvline(
+            paper_samples, color="tab:purple", linestyle=":", linewidth=2, label=f"paper: {paper_samples}"
+        )
+    if shown is not None:
+        ax.axvline(shown, color="k", linestyle="--", linewidth=1.2, label=f"the run shown: {shown}")
+    ax.set(xlabel="accepted samples when the run stopped", ylabel="seeds (%)")
+    ax.set_xticks(np.arange(min(values.min(), paper_samples or values.min()), values.max() + 1))
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3, axis="y")
+    return fig
+
+
+# ------------------------------------------------------- chapters 6 and 7: success and failures
+
+#: Figs. 10-12's convention: a red solid circle is a successful grasp, a hollow one a failed grasp.
+GRASPED_STYLE = dict(marker="o", s=36, color="tab:red", edgecolors="tab:red")
+FAILED_STYLE = dict(marker="o", s=36, facecolors="none", edgecolors="0.25", linewidths=1.2)
+
+
+def success_maps(
+    test_pixels: ArrayLike,
+    success: Mapping[str, ArrayLike],
+    *,
+    trained_vertices: ArrayLike | None = None,
+    new_area_vertices: ArrayLike | None = None,
+    train_pixels: ArrayLike | None = None,
+    ncols: int = 2,
+) -> Figure:
+    """Figs. 10-12: the test points of one draw on the pixel plane, grasped or not, one panel per
+    entry of ``success`` (panel title -> (n,) bool), all panels on the same test points.
+
+    Markers follow Figs. 10-12 (red solid = grasped, hollow = failed), named in each legend.
+    """
+    pix = np.asarray(test_pixels, float)
+    n_panels = len(success)
+    if n_panels == 0:
+        raise ValueError("success must name at least one panel")
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig = Figure(figsize=(5.6 * ncols, 3.9 * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols)).ravel()
+
+    for ax, (title, ok) in zip(axes, success.items()):
+        ok = np.asarray(ok, bool)
+        if ok.shape != (len(pix),):
+            raise ValueError(f"panel {title!r}: {ok.shape} outcomes for {len(pix)} test points")
+        _draw_areas(ax, new_area_vertices, trained_vertices, train_pixels=train_pixels)
+        ax.scatter(pix[ok, 0], pix[ok, 1], label="test point, grasped (red solid)", **GRASPED_STYLE)
+        ax.scatter(pix[~ok, 0], pix[~ok, 1], label="test point, failed (hollow)", **FAILED_STYLE)
+        _finish_pixel_axes(ax, f"{title}\n{ok.sum()} of {len(ok)} grasped ({ok.mean():.1%})")
+        ax.get_legend().remove()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5), fontsize="small")
+    for ax in axes[n_panels:]:
+        ax.set_visible(False)
+    return fig
+
+
+def rate_distributions(
+    rates: Mapping[str, ArrayLike],
+    *,
+    n_test: int,
+    paper: Mapping[str, float] | None = None,
+    single: Mapping[str, float] | None = None,
+    ncols: int = 2,
+) -> Figure:
+    """Histograms of success rates over Monte Carlo seeds, one panel per entry of ``rates``
+    (title -> (S,) fractions), with bins one test point wide (1 / ``n_test``); the paper's value
+    and the single draw's, where given for a title, as vertical lines."""
+    n_panels = len(rates)
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig = Figure(figsize=(5.4 * ncols, 3.2 * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True)).ravel()
+    edges = (np.arange(n_test + 2) - 0.5) / n_test * 100
+    for ax, (title, r) in zip(axes, rates.items()):
+        r = np.asarray(r, float) * 100
+        ax.hist(r, bins=edges, color="tab:gray", alpha=0.8, label=f"{len(r)} seeds (mean {r.mean():.1f} %)")
+        if paper and title in paper and paper[title] is not None:
+            ax.axvline(
+                paper[title] * 100, color="k", linestyle="--", zorder=3, label=f"paper {paper[title]:.1%}"
+            )
+        if single and title in single:
+            ax.axvline(single[title] * 100, color="tab:red", label=f"single draw {single[title]:.1%}")
+        ax.set(title=title, xlabel="success rate (%)", ylabel="seeds", xlim=(0, 100))
+        ax.legend(fontsize="small", loc="upper left")
+        ax.grid(alpha=0.3)
+    for ax in axes[n_panels:]:
+        ax.set_visible(False)
+    return fig
+
+
+def sample_count_distribution(
+    counts: ArrayLike,
+    *,
+    paper_value: float | None = None,
+    single: float | None = None,
+    label: str = "new samples",
+) -> Figure:
+    """Histogram of an integer count over Monte Carlo seeds (e.g. the self-taught run's new
+    samples), with the paper's value and the single draw's as vertical lines."""
+    c = np.asarray(counts, int)
+    fig = Figure(figsize=(6, 3.4), layout="constrained")
+    ax = fig.subplots()
+    edges = np.arange(c.min(), c.max() + 2) - 0.5
+    ax.hist(c, bins=edges, color="tab:gray", alpha=0.8, label=f"{len(c)} seeds (mean {c.mean():.2f})")
+    if paper_value is not None:
+        ax.axvline(paper_value, color="k", linestyle="--", zorder=3, label=f"paper {paper_value:g}")
+    if single is not None:
+        ax.axvline(single, color="tab:red", label=f"single draw {single:g}")
+    ax.set(xlabel=label, ylabel="seeds", title=f"Number of {label} per self-taught run")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def perturbation_sensitivity(
+    factors: ArrayLike,
+    rates: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike]],
+    gap: tuple[ArrayLike, ArrayLike, ArrayLike],
+    *,
+    paper: Mapping[str, float] | None = None,
+    paper_gap: float | None = None,
+    unvalidated: ArrayLike | None = None,
+) -> Figure:
+    """Success rates (left) and the plain-minus-perturbed gap of the improved model (right) against
+    the factor by which every error magnitude is scaled. ``rates`` maps a label to (mean, p5,
+    p95) per factor (fractions), ``gap`` is (mean, p5, p95); bands are the 5-95 % range over
+    seeds. ``unvalidated`` (per factor, bool) marks factors where the kinematic rule warned."""
+    f = np.asarray(factors, float)
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    ax_r, ax_g = fig.subplots(1, 2, sharex=True)
+    for i, (label, (mean, lo, hi)) in enumerate(rates.items()):
+        color = f"C{i}"
+        ax_r.plot(f, np.asarray(mean) * 100, "o-", color=color, label=label)
+        ax_r.fill_between(f, np.asarray(lo) * 100, np.asarray(hi) * 100, color=color, alpha=0.15)
+        if paper and paper.get(label) is not None:
+            ax_r.axhline(paper[label] * 100, color=color, linestyle=":")
+    if paper and any(v is not None for v in paper.values()):
+        ax_r.plot([], [], color="0.3", linestyle=":", label="paper's value (same colour)")
+    mean, lo, hi = (np.asarray(a, float) * 100 for a in gap)
+    ax_g.plot(f, mean, "o-", color="k", label="mean over seeds")
+    ax_g.fill_between(f, lo, hi, color="k", alpha=0.12, label="5-95 % of seeds")
+    if paper_gap is not None:
+        ax_g.axhline(
+            paper_gap * 100, color="tab:red", linestyle="--", label=f"paper {paper_gap * 100:.1f} points"
+        )
+    ax_g.axhline(0, color="0.5", linewidth=0.8)
+    if unvalidated is not None and np.any(unvalidated):
+        u = np.asarray(unvalidated, bool)
+        for ax in (ax_r, ax_g):
+            ax.axvspan(
+                f[u].min(), f.max(), color="tab:orange", alpha=0.08, label="kinematic rule extrapolated"
+            )
+    for ax in (ax_r, ax_g):
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_xticks(f, [f"{v:g}" for v in f])
+        ax.set_xlabel("factor on every stated error magnitude (mean; band: 5-95 % of seeds)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    ax_r.set(ylabel="success rate (%)", title="Success rates in the new area", ylim=(0, 100))
+    ax_g.set(ylabel="percentage points", title="Improved model: plain minus perturbed")
+    return fig
+
+
+def fig13_failure_deviation(
+    point_labels: Sequence,
+    delta_d_mm: Mapping[str, ArrayLike],
+    *,
+    acceptance_mm: float | None = None,
+    title: str = "Positional deviation at the points where grasping failed (cf. paper Fig. 13)",
+) -> Figure:
+    """Fig. 13: Δd (mm) of each method (``delta_d_mm``: label -> (n,) values) at each of n failed
+    points, as grouped bars; the acceptance radius as a dashed line."""
+    labels = [str(x) for x in point_labels]
+    n, k = len(labels), len(delta_d_mm)
+    fig = Figure(figsize=(max(7.0, 0.45 * n * k / 2 + 3), 4.2), layout="constrained")
+    ax = fig.subplots()
+    x = np.arange(n)
+    width = 0.8 / max(k, 1)
+    for i, (label, dd) in enumerate(delta_d_mm.items()):
+        dd = np.asarray(dd, float)
+        if dd.shape != (n,):
+            raise ValueError(f"{label!r}: {dd.shape} values for {n} points")
+        ax.bar(
+            x + (i - (k - 1) / 2) * width,
+            dd,
+            width,
+            color=f"C{i}",
+            label=f"{label} (mean {np.nanmean(dd):.1f} mm)",
+        )
+    if acceptance_mm is not None:
+        ax.axhline(acceptance_mm, color="k", linestyle="--", linewidth=1, label=f"Δd = {acceptance_mm:g} mm")
+    ax.set_xticks(x, labels, rotation=90 if n > 20 else 0, fontsize="small")
+    ax.set(xlabel="test point", ylabel="Δd (mm)", title=title)
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3, axis="y")
+    return fig
+
+
+def failure_map(
+    test_pixels: ArrayLike,
+    n_failed: ArrayLike,
+    *,
+    labels: Mapping[int, str] | None = None,
+    trained_vertices: ArrayLike | None = None,
+    new_area_vertices: ArrayLike | None = None,
+    train_pixels: ArrayLike | None = None,
+    n_methods: int = 3,
+) -> Figure:
+    """The test points on the pixel plane, coloured by how many of ``n_methods`` methods failed
+    there (0 = all grasped); ``labels`` (point index -> text) annotates points, e.g. with their
+    number in Fig. 13."""
+    pix = np.asarray(test_pixels, float)
+    nf = np.asarray(n_failed, int)
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    _draw_areas(ax, new_area_vertices, trained_vertices, train_pixels=train_pixels)
+    colors = ["tab:green", "gold", "tab:orange", "tab:red", "darkred"]
+    for k in range(n_methods + 1):
+        sel = nf == k
+        text = "grasped by all" if k == 0 else f"failed in {k} of {n_methods}"
+        ax.scatter(
+            pix[sel, 0],
+            pix[sel, 1],
+            s=40,
+            color=colors[min(k, 4)],
+            edgecolors="k",
+            linewidths=0.4,
+            label=f"{text} ({sel.sum()})",
+        )
+    for i, text in (labels or {}).items():
+        ax.annotate(text, pix[i], textcoords="offset points", xytext=(4, 3), fontsize=7)
+
+    _finish_pixel_axes(ax, "Where grasping failed", legend_loc="lower left")
+    return fig
+
+
+def failure_profiles(
+    profiles: Mapping[str, tuple[ArrayLike, Mapping[str, ArrayLike]]],
+) -> Figure:
+    """Failure rates against covariates, one panel per entry of ``profiles``: x label ->
+    (bin centres, {method label: failure rate per bin (fractions)})."""
+    n = len(profiles)
+    fig = Figure(figsize=(5.5 * n, 3.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, n, sharey=True)).ravel()
+    for ax, (xlabel, (centres, curves)) in zip(axes, profiles.items()):
+        c = np.asarray(centres, float)
+        for i, (label, rate) in enumerate(curves.items()):
+            ax.plot(c, np.asarray(rate, float) * 100, "o-", color=f"C{i}", label=label)
+        ax.set(xlabel=xlabel, ylim=(0, 100))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("failure rate (%)")
+    axes[0].legend(fontsize="small")
+    fig.suptitle("How often grasping fails, over all Monte Carlo seeds")
+    return fig
+
+
+def worst_joint_counts(counts: Mapping[str, Mapping[str, int]]) -> Figure:
+    """Grouped bars: for each method (``counts``: method -> {joint: count}), how many failed
+    trials had each joint as the one deviating most from the oracle."""
+    from gmm_grasp.book.plots import JOINT_LABELS
+    from gmm_grasp.data import JOINT_NAMES
+
+    fig = Figure(figsize=(7.5, 3.8), layout="constrained")
+    ax = fig.subplots()
+    x = np.arange(len(JOINT_NAMES))
+    k = len(counts)
+    width = 0.8 / max(k, 1)
+    for i, (label, by_joint) in enumerate(counts.items()):
+        ax.bar(
+            x + (i - (k - 1) / 2) * width,
+            [by_joint.get(j, 0) for j in JOINT_NAMES],
+            width,
+            color=f"C{i}",
+            label=label,
+        )
+    ax.set_xticks(x, [JOINT_LABELS[j] for j in JOINT_NAMES])
+    ax.set(ylabel="failed trials", title="The joint deviating most from the oracle at each failure")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3, axis="y")
+    return fig
+
+
+def deviation_differences(differences: Mapping[str, ArrayLike], *, bins: int = 30) -> Figure:
+    """Histograms of per-seed differences of mean Δd (mm), one panel per entry of
+    ``differences`` (title -> (S,) values), with zero marked: the share right of zero is how
+    often the paper's ordering holds for that pair."""
+    n = len(differences)
+    fig = Figure(figsize=(5.2 * n, 3.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, n)).ravel()
+    for ax, (title, d) in zip(axes, differences.items()):
+        d = np.asarray(d, float)
+        d = d[np.isfinite(d)]
+        ax.hist(d, bins=bins, color="tab:gray", alpha=0.8, label=f"{len(d)} seeds; {np.mean(d > 0):.0%} > 0")
+        ax.axvline(0, color="k", linewidth=1)
+        ax.set(title=title, xlabel="difference of mean Δd (mm)", ylabel="seeds")
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def failure_rate_maps(
+    pixels: Mapping[str, ArrayLike],
+    failed: Mapping[str, ArrayLike],
+    *,
+    bin_px: float = 15.0,
+    trained_vertices: ArrayLike | None = None,
+    new_area_vertices: ArrayLike | None = None,
+    min_count: int = 3,
+) -> Figure:
+    """The failure rate over the pixel plane, one panel per method: ``pixels`` and ``failed`` map a
+    method label to (N, 2) test pixels and (N,) booleans pooled over many draws; square bins of
+    ``bin_px`` with fewer than ``min_count`` points are left blank."""
+    n = len(pixels)
+    fig = Figure(figsize=(5.2 * n, 3.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, n)).ravel()
+    all_px = np.concatenate([np.asarray(p, float) for p in pixels.values()])
+    x_edges = np.arange(all_px[:, 0].min(), all_px[:, 0].max() + bin_px, bin_px)
+    y_edges = np.arange(all_px[:, 1].min(), all_px[:, 1].max() + bin_px, bin_px)
+
+    mesh = None
+    for ax, label in zip(axes, pixels):
+        px = np.asarray(pixels[label], float)
+        f = np.asarray(failed[label], bool)
+        total, _, _ = np.histogram2d(px[:, 0], px[:, 1], [x_edges, y_edges])
+        bad, _, _ = np.histogram2d(px[f, 0], px[f, 1], [x_edges, y_edges])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rate = np.where(total >= min_count, bad / total, np.nan)
+        mesh = ax.pcolormesh(x_edges, y_edges, rate.T * 100, cmap="Reds", vmin=0, vmax=100)
+        _draw_areas(ax, new_area_vertices, trained_vertices)
+        _finish_pixel_axes(ax, f"{label}: {f.mean():.1%} failed", legend_loc="lower left", grid=False)
+    fig.colorbar(mesh, ax=list(axes), label="failure rate (%)", shrink=0.9)
+    return fig

@@ -11,22 +11,30 @@ computation of them.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import replace
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.cell import CellSetup
+from gmm_grasp.cell import NEW_AREA_PX, PIXEL_DIMS, CellSetup
 from gmm_grasp.data import JOINT_NAMES, SampleSet
+from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.perception.calibration import CameraFit, fit_camera, position_error
 from gmm_grasp.robot.gripper import FINGER_CLOSED_RADIUS, FINGER_OPEN_RADIUS
 from gmm_grasp.robot.kinematics import flange_position, tool_axis
 
 if TYPE_CHECKING:  # chapters 1 and 3 need no simulator: sim/ is imported only where it is used
+    from gmm_grasp.areas import ConvexArea
+    from gmm_grasp.experiments.monte_carlo import MonteCarloResult
+    from gmm_grasp.experiments.self_taught import SelfTaughtRun
+    from gmm_grasp.experiments.success import ExperimentConfig, GraspEvaluation
+    from gmm_grasp.model.improved import ImprovedModel
     from gmm_grasp.sim.layout import Layout
+    from gmm_grasp.sim.platform import Platform
     from gmm_grasp.sim.trial import TrialResult
 
 # ------------------------------------------------------------------------------------ any chapter
@@ -545,6 +553,1264 @@ def executor_comparison_summary(comparison: Mapping[str, Any]) -> dict[str, floa
     }
 
 
-# Chapters 4, 6 and 7 (merged here when they land).
-from gmm_grasp.book._reports_expansion import *  # noqa: E402, F403
-from gmm_grasp.book._reports_outcomes import *  # noqa: E402, F403
+# --------------------------------------------------------- the paper's numbers (section 4.2)
+
+#: Short names of the (model, platform) combinations in glue keys (module docstring).
+COMBO_KEYS: dict[tuple[str, str], str] = {
+    ("original", "plain"): "original",
+    ("original", "perturbed"): "original_perturbed",
+    ("improved", "plain"): "improved_sim",
+    ("improved", "perturbed"): "improved_perturbed",
+}
+#: How tables and figures name them.
+COMBO_LABELS: dict[tuple[str, str], str] = {
+    ("original", "plain"): "original model, plain sim.",
+    ("original", "perturbed"): "original model, perturbed sim. (Fig. 10)",
+    ("improved", "plain"): "improved model, plain sim. (Fig. 11)",
+    ("improved", "perturbed"): "improved model, perturbed sim. (Fig. 12)",
+}
+#: The paper's success rates (section 4.2): Fig. 10 18.3 %, Fig. 11 81.7 %, Fig. 12 75 % (of 60).
+PAPER_RATES: dict[tuple[str, str], float | None] = {
+    ("original", "plain"): None,
+    ("original", "perturbed"): 0.183,
+    ("improved", "plain"): 0.817,
+    ("improved", "perturbed"): 0.75,
+}
+#: The paper's gap between its simulation and its real robot for the improved model (81.7 − 75 %).
+PAPER_GAP: float = 0.817 - 0.75
+#: "only six new data were needed" (section 4.2).
+PAPER_NEW_SAMPLES: int = 6
+#: The paper's percentages are given to 0.1 %: "at or above 81.7 %" means a rate >= 0.8165.
+_ROUNDING = 0.0005
+#: The same in %, as chapter 4 quotes them.
+PAPER_SUCCESS_ORIGINAL_PCT: float = 100 * PAPER_RATES[("original", "perturbed")]
+PAPER_SUCCESS_IMPROVED_SIM_PCT: float = 100 * PAPER_RATES[("improved", "plain")]
+
+
+# ------------------------------------------------------------------- chapter 4: the expansion
+
+#: Parameters of :func:`monte_carlo_sweep` that live in ``ExperimentConfig.reward``.
+REWARD_FIELDS: tuple[str, ...] = ("s_r", "lam", "s_r_prime", "kappa")
+
+
+def _none_if_empty(values: NDArray[np.float64], fn) -> float | None:
+    """``fn(values)`` as a float, or None for no values (a results JSON refuses NaN)."""
+    return float(fn(values)) if len(values) else None
+
+
+# ------------------------------------------------------------------------------ the new area
+
+
+def lattice_steps(values: ArrayLike, *, merge_px: float = 5.0) -> tuple[NDArray[np.float64], float]:
+    """The lattice lines of one pixel coordinate and their spacing.
+
+    Values closer than ``merge_px`` to the previous one (sorted) belong to the same line (Table 1's
+    column at x = 454/455); each line sits at its values' mean. Returns ``(lines, step)`` with
+    ``step`` the median gap between neighbouring lines, px.
+    """
+    v = np.sort(np.asarray(values, float).ravel())
+    if v.size < 2:
+        raise ValueError("need at least two values to find a lattice spacing")
+    breaks = np.flatnonzero(np.diff(v) > merge_px) + 1
+    lines = np.array([g.mean() for g in np.split(v, breaks)])
+    if lines.size < 2:
+        raise ValueError(f"all values lie within {merge_px} px of each other: no lattice")
+    return lines, float(np.median(np.diff(lines)))
+
+
+def new_area_summary(
+    train_pixels: ArrayLike,
+    new_area_px: Sequence[float],
+    table2_pixels: ArrayLike,
+    *,
+    default_new_area_px: Sequence[float] = NEW_AREA_PX,
+) -> dict[str, float | int]:
+    """The lattice argument for the new area (``gmm_grasp.cell.NEW_AREA_PX``), in numbers.
+
+    Keys: ``trained_x_min_px`` ... ``trained_y_max_px`` (bounds of Table 1's pixels),
+    ``lattice_column_step_px`` / ``lattice_row_step_px`` (spacing of Table 1's columns and rows),
+    ``new_area_x_min_px`` ... ``new_area_y_max_px``, ``new_area_lattice_columns`` (the new area's
+    width in lattice columns), ``table2_n`` and ``table2_in_new_area`` (Table 2's points inside the
+    new area), ``table2_column_offset_max_px`` (largest distance of a Table 2 pixel x from the
+    trained lattice's columns continued to the right of the trained area).
+    """
+    train = np.asarray(train_pixels, float)
+    t2 = np.asarray(table2_pixels, float)
+    x0, x1, y0, y1 = (float(v) for v in new_area_px)
+    columns, col_step = lattice_steps(train[:, 0])
+    _, row_step = lattice_steps(train[:, 1])
+    right = columns.max()
+    k = np.round((t2[:, 0] - right) / col_step)
+    offset = np.abs(t2[:, 0] - (right + k * col_step))
+    inside = (t2[:, 0] >= x0) & (t2[:, 0] <= x1) & (t2[:, 1] >= y0) & (t2[:, 1] <= y1)
+    return {
+        "trained_x_min_px": float(train[:, 0].min()),
+        "trained_x_max_px": float(train[:, 0].max()),
+        "trained_y_min_px": float(train[:, 1].min()),
+        "trained_y_max_px": float(train[:, 1].max()),
+        "lattice_column_step_px": col_step,
+        "lattice_row_step_px": row_step,
+        "new_area_x_min_px": x0,
+        "new_area_x_max_px": x1,
+        "new_area_y_min_px": y0,
+        "new_area_y_max_px": y1,
+        "new_area_lattice_columns": (x1 - x0) / col_step,
+        "table2_n": int(len(t2)),
+        "table2_in_new_area": int(inside.sum()),
+        "table2_column_offset_max_px": float(offset.max()),
+        "default_new_area_lattice_columns": (float(default_new_area_px[1]) - float(default_new_area_px[0]))
+        / col_step,
+    }
+
+
+def map_bounds(*areas: ConvexArea, pad_px: float = 20.0) -> tuple[float, float, float, float]:
+    """``(x_min, x_max, y_min, y_max)`` px of the box around ``areas``, padded by ``pad_px``."""
+    v = np.vstack([a.vertices for a in areas])
+    lo, hi = v.min(axis=0) - pad_px, v.max(axis=0) + pad_px
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+# ------------------------------------------------------------------------------ eqs. 22-23
+
+
+def _termination_bounds(reward: RewardParameters, acceptance_mm: float) -> tuple[int | None, int | None]:
+    """Fewest and most accepted samples after which eq. 23 fires, whatever their Δd < acceptance.
+
+    Every accepted sample earns r in (r(acceptance), S_r + S_r′]: the fewest is the smallest n with
+    n (S_r + S_r′) > κ, the most the smallest n with n r(acceptance) >= κ (then R > κ strictly).
+    None where no such n exists (a reward that can be <= 0), 0 for κ < 0 (R = 0 > κ already).
+    """
+    if reward.kappa < 0:
+        return 0, 0
+    top, low = reward.max_reward, float(reward.reward(acceptance_mm))
+    fewest = math.floor(reward.kappa / top) + 1 if top > 0 else None
+    most = max(math.ceil(reward.kappa / low), 1) if low > 0 else None
+    return fewest, most
+
+
+def reward_summary(
+    reward: RewardParameters,
+    *,
+    acceptance_mm: float,
+    table2_delta_d_mm: ArrayLike,
+    default: RewardParameters | None = None,
+    paper_reading: RewardParameters | None = None,
+    paper_samples: int = PAPER_NEW_SAMPLES,
+) -> dict[str, Any]:
+    """The chapter's reward (eqs. 22-23), the library's default and the paper-matching reading,
+    and what each makes of Table 2's six printed Δd.
+
+    Keys: ``s_r``, ``lam_per_mm``, ``lam_half_mm`` (ln 2 / λ: the Δd over which the reward
+    halves), ``s_r_prime``, ``kappa``; ``reward_at_acceptance`` (r at Δd = acceptance radius);
+    ``samples_to_terminate_min`` / ``_max`` (only when defined) and ``termination_bounds_text``;
+    ``table2_cumulative_reward`` (R after each Table 2 sample), ``table2_R_final``,
+    ``table2_terminates`` (eq. 23 fires within Table 2), ``table2_samples_to_termination`` (0 if
+    it does not), ``table2_verdict`` (a sentence); ``default_*`` (s_r, lam_half_mm, s_r_prime,
+    kappa, table2_terminates) and ``paper_reading_kappa`` / ``paper_reading_table2_samples``;
+    ``table2_delta_d_mean_mm``; ``paper_samples_delta_d_mm`` (only when defined): the Δd at which
+    ``paper_samples`` equal samples reach exactly κ — below it on average (in reward), that many
+    samples terminate.
+    """
+    default = RewardParameters.default() if default is None else default
+    paper_reading = RewardParameters.paper_reading() if paper_reading is None else paper_reading
+    dd = np.asarray(table2_delta_d_mm, float)
+    R = np.cumsum(np.atleast_1d(reward.reward(dd)))
+    at = reward.samples_to_termination(dd)
+    fewest, most = _termination_bounds(reward, acceptance_mm)
+    if fewest is None:
+        bounds = "never: no sample can earn a positive reward"
+    elif most is None:
+        bounds = (
+            f"after at least {fewest} accepted samples, with no upper bound "
+            "(a sample near the acceptance radius earns r ≤ 0)"
+        )
+    elif fewest == most:
+        bounds = f"after exactly {fewest} accepted samples"
+    else:
+        bounds = f"after at least {fewest} and at most {most} accepted samples"
+    if at is None:
+        verdict = f"R stays at {R[-1]:.3f}, not above κ = {reward.kappa:g}: eq. 23 does not fire"
+    else:
+        verdict = f"R first exceeds κ = {reward.kappa:g} at sample {at} (R = {R[at - 1]:.3f})"
+    out: dict[str, Any] = {
+        "s_r": reward.s_r,
+        "lam_per_mm": reward.lam,
+        "lam_half_mm": math.log(2.0) / reward.lam,
+        "s_r_prime": reward.s_r_prime,
+        "kappa": reward.kappa,
+        "reward_at_acceptance": float(reward.reward(acceptance_mm)),
+        "termination_bounds_text": bounds,
+        "table2_cumulative_reward": R.tolist(),
+        "table2_R_final": float(R[-1]),
+        "table2_terminates": at is not None,
+        "table2_samples_to_termination": 0 if at is None else int(at),
+        "table2_verdict": verdict,
+        "default_s_r": default.s_r,
+        "default_lam_half_mm": math.log(2.0) / default.lam,
+        "default_s_r_prime": default.s_r_prime,
+        "default_kappa": default.kappa,
+        "default_table2_R_final": float(np.sum(default.reward(dd))),
+        "default_table2_terminates": default.samples_to_termination(dd) is not None,
+        "paper_reading_kappa": paper_reading.kappa,
+        "paper_reading_table2_samples": int(paper_reading.samples_to_termination(dd) or 0),
+    }
+    out["table2_delta_d_mean_mm"] = float(dd.mean())
+    level = (reward.kappa / paper_samples - reward.s_r_prime) / reward.s_r
+    if 0.0 < level < 1.0:
+        out["paper_samples_delta_d_mm"] = -math.log(level) / reward.lam
+    if fewest is not None:
+        out["samples_to_terminate_min"] = fewest
+    if most is not None:
+        out["samples_to_terminate_max"] = most
+    return out
+
+
+def reward_parameters_table(
+    chosen: RewardParameters, default: RewardParameters, paper_reading: RewardParameters
+) -> pd.DataFrame:
+    """Eqs. 22-23's four numbers (and the halving distance ln 2 / λ) for this chapter's run, the
+    library's default and the paper-matching reading, one column each."""
+    rows = ["S_r", "λ (mm⁻¹)", "ln 2 / λ (mm)", "S_r′", "κ"]
+
+    def column(p: RewardParameters) -> list[float]:
+        return [p.s_r, p.lam, math.log(2.0) / p.lam, p.s_r_prime, p.kappa]
+
+    return pd.DataFrame(
+        {
+            "this chapter": column(chosen),
+            "default (argued)": column(default),
+            "paper-matching reading": column(paper_reading),
+        },
+        index=pd.Index(rows, name="eqs. 22-23"),
+    ).round(4)
+
+
+# ------------------------------------------------------------------------------ one run
+
+
+def expansion_run_summary(run: SelfTaughtRun, trained_area: ConvexArea) -> dict[str, Any]:
+    """How one self-taught run went, keyed as chapter 4 quotes it.
+
+    Keys: ``n_tries``, ``n_new_samples``, ``terminated``, ``budget_exhausted``, ``stop_reason``,
+    ``stop_text`` (a sentence), ``relabel``, ``total_reward``, ``acceptance_rate_pct`` (accepted / tries), ``accepted_tries``
+    (1-based try numbers), ``accepted_delta_d_mean_mm`` / ``_max_mm``, ``accepted_distance_median_px``
+    / ``_max_px`` and ``rejected_distance_median_px`` (distance of the seen block pixel from the
+    trained area), ``tries_grasped`` (tries whose grasp held the block). Values over an empty set
+    are None.
+    """
+    d = trained_area.distance(run.block_pixel)
+    acc = run.accepted
+    dd = run.delta_d_mm
+    kappa = run.reward_parameters.kappa
+    stop_text = {
+        "terminated": f"eq. 23 fired: R = {run.total_reward:.3f} > κ = {kappa:g}",
+        "budget_exhausted": f"the budget of {run.max_tries} tries ran out at R = {run.total_reward:.3f} ≤ κ = {kappa:g}",
+        "unreachable": f"κ = {kappa:g} cannot be exceeded within {run.max_tries} tries, so none was made",
+    }[run.stop_reason]
+    return {
+        "n_tries": run.n_tries,
+        "n_new_samples": run.n_new_samples,
+        "terminated": bool(run.terminated),
+        "budget_exhausted": bool(run.budget_exhausted),
+        "stop_reason": run.stop_reason,
+        "stop_text": stop_text,
+        "relabel": run.relabel,
+        "total_reward": run.total_reward,
+        "acceptance_rate_pct": 100.0 * run.n_new_samples / run.n_tries if run.n_tries else None,
+        "accepted_tries": (np.flatnonzero(acc) + 1).tolist(),
+        "accepted_delta_d_mean_mm": _none_if_empty(dd[acc], np.mean),
+        "accepted_delta_d_max_mm": _none_if_empty(dd[acc], np.max),
+        "accepted_distance_median_px": _none_if_empty(d[acc], np.median),
+        "accepted_distance_max_px": _none_if_empty(d[acc], np.max),
+        "rejected_distance_median_px": _none_if_empty(d[~acc], np.median),
+        "tries_grasped": int(np.sum(run.success)),
+    }
+
+
+def expansion_samples_table(run: SelfTaughtRun, table2: SampleSet, reward: RewardParameters) -> pd.DataFrame:
+    """The run's accepted samples above Table 2's, laid out like Table 2, with eq. 22's reward r and
+    eq. 23's running sum R under ``reward`` for both (Table 2's from its printed Δd).
+
+    Index (source, No.); columns: try (the run's try number; empty for Table 2), pixel x, pixel y,
+    Δd (mm), r, R, and the six joint angles (rad).
+    """
+    new = run.new_samples()
+    parts = []
+    for source, samples, tries in (
+        ("this run", new, new.sample),
+        ("paper, Table 2", table2, np.full(len(table2), np.nan)),
+    ):
+        r = np.atleast_1d(reward.reward(samples.delta_d_mm)) if len(samples) else np.empty(0)
+        frame = pd.DataFrame(
+            {
+                "try": tries,
+                "pixel x": samples.pixels[:, 0],
+                "pixel y": samples.pixels[:, 1],
+                "Δd (mm)": samples.delta_d_mm,
+                "r": r,
+                "R": np.cumsum(r),
+                **{f"{j} (rad)": samples.joints[:, k] for k, j in enumerate(JOINT_NAMES)},
+            },
+            index=pd.MultiIndex.from_product([[source], np.arange(1, len(samples) + 1)], names=["", "No."]),
+        )
+        parts.append(frame)
+    out = pd.concat(parts)
+    out["try"] = out["try"].astype("Int64")
+    return out.round({"pixel x": 1, "pixel y": 1, "Δd (mm)": 2, "r": 3, "R": 3} | _joint_rounding())
+
+
+def _joint_rounding() -> dict[str, int]:
+    return {f"{j} (rad)": 3 for j in JOINT_NAMES}
+
+
+def grasp_test_summary(before: GraspEvaluation, after: GraspEvaluation) -> dict[str, float | int]:
+    """Success of the original (``before``) and the improved model (``after``) on the same test
+    points, in percent, with Wilson 95 % intervals; and the share of tries with Δd below the
+    acceptance radius. Keys ``n_test``, ``success_before_pct``, ``success_before_low_pct``,
+    ``success_before_high_pct``, ``within_before_pct`` and the same with ``after``."""
+    if before.n != after.n:
+        raise ValueError(f"before and after must test the same points, got {before.n} and {after.n}")
+    out: dict[str, float | int] = {"n_test": before.n}
+    for name, ev in (("before", before), ("after", after)):
+        s = ev.summary()
+        out[f"success_{name}_pct"] = 100.0 * s["success_rate"]
+        out[f"success_{name}_low_pct"] = 100.0 * s["success_wilson_low"]
+        out[f"success_{name}_high_pct"] = 100.0 * s["success_wilson_high"]
+        out[f"within_{name}_pct"] = 100.0 * s["within_rate"]
+    return out
+
+
+# ------------------------------------------------------------------------------ maps
+
+
+def _grid_pixels(xx: ArrayLike, yy: ArrayLike) -> NDArray[np.float64]:
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    if xx.shape != yy.shape:
+        raise ValueError(f"xx {xx.shape} and yy {yy.shape} must have the same shape")
+    return np.stack([xx, yy], axis=-1).reshape(-1, 2)
+
+
+def predict_grid(model: ImprovedModel, xx: ArrayLike, yy: ArrayLike) -> NDArray[np.float64]:
+    """The model's joint angles (rad) at every grid pixel: shape ``xx.shape + (6,)``."""
+    return np.asarray(model.predict(_grid_pixels(xx, yy))).reshape(np.shape(xx) + (-1,))
+
+
+def delta_d_grid(
+    model: ImprovedModel, platform: Platform, xx: ArrayLike, yy: ArrayLike
+) -> NDArray[np.float64]:
+    """Δd (mm, eq. 22 from the observed pixels) of the model's grasp for a block at every grid
+    pixel on ``platform`` (a deterministic one, e.g. the plain fast platform): shape ``xx.shape``.
+    NaN where the pose could not be executed."""
+    from gmm_grasp.experiments.success import evaluate_grasps
+
+    ev = evaluate_grasps({"model": model}, platform, _grid_pixels(xx, yy), np.random.default_rng(0))
+    return ev["model"].outcomes.delta_d_mm.reshape(np.shape(xx))
+
+
+def acceptance_region_summary(
+    delta_d_mm: ArrayLike,
+    distance_px: ArrayLike,
+    in_new_area: ArrayLike,
+    *,
+    acceptance_mm: float,
+    prefix: str,
+) -> dict[str, float | None]:
+    """Where on a pixel grid a model's grasp lands within the acceptance radius.
+
+    ``delta_d_mm``, ``distance_px`` (from the trained area) and ``in_new_area`` (bool) are grids of
+    one shape. Keys, prefixed ``<prefix>_``: ``within_new_area_pct`` (share of the new area's grid
+    points with Δd < acceptance), ``reach_px`` (the largest distance from the trained area of a
+    grid point with Δd < acceptance; None if there is none outside it) and ``max_delta_d_new_mm``
+    (worst Δd in the new area).
+    """
+    dd = np.asarray(delta_d_mm, float).ravel()
+    dist = np.asarray(distance_px, float).ravel()
+    new = np.asarray(in_new_area, bool).ravel()
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(dd) & (dd < acceptance_mm)
+    outside_ok = dist[ok & (dist > 0)]
+    return {
+        f"{prefix}_within_new_area_pct": 100.0 * float(ok[new].mean()) if new.any() else None,
+        f"{prefix}_reach_px": float(outside_ok.max()) if outside_ok.size else None,
+        f"{prefix}_max_delta_d_new_mm": float(np.nanmax(dd[new])) if np.isfinite(dd[new]).any() else None,
+    }
+
+
+def joint_change_summary(
+    before: ArrayLike, after: ArrayLike, in_new_area: ArrayLike
+) -> dict[str, float | str]:
+    """How much the update changed each predicted joint angle in the new area (Fig. 8).
+
+    ``before``, ``after``: (..., 6) rad on a grid; ``in_new_area``: (...) bool. Keys
+    ``change_max_mrad_<joint>`` (largest |after − before| in the new area), ``range_mrad_<joint>``
+    (the joint's range over the new area before the update), ``change_largest_joint`` (label of
+    the joint with the largest change), ``change_largest_mrad`` and ``change_text`` (a sentence
+    fragment: which joint changed most, or that none changed beyond rounding).
+    """
+    from gmm_grasp.book.plots import JOINT_LABELS
+
+    a0, a1 = np.asarray(before, float), np.asarray(after, float)
+    new = np.asarray(in_new_area, bool)
+    if a0.shape != a1.shape or a0.shape[:-1] != new.shape:
+        raise ValueError(f"before {a0.shape}, after {a1.shape} and in_new_area {new.shape} do not match")
+    if not new.any():
+        raise ValueError("no grid point lies in the new area")
+    change = np.abs(a1 - a0)[new].max(axis=0) * 1000
+    span = np.ptp(a0[new], axis=0) * 1000
+    k = int(np.argmax(change))
+    out: dict[str, float | str] = {}
+    for j, name in enumerate(JOINT_NAMES):
+        out[f"change_max_mrad_{name}"] = float(change[j])
+        out[f"range_mrad_{name}"] = float(span[j])
+    out["change_largest_joint"] = JOINT_LABELS[JOINT_NAMES[k]]
+    out["change_largest_mrad"] = float(change[k])
+    if change[k] < _NO_CHANGE_MRAD:
+        out["change_text"] = f"changes no joint angle beyond rounding (at most {change[k]:.0e} mrad)"
+    else:
+        out["change_text"] = f"changes the {out['change_largest_joint']} most, by up to {change[k]:.1f} mrad"
+    return out
+
+
+#: A change of a predicted joint angle below this (mrad) is rounding, not an update.
+_NO_CHANGE_MRAD = 1e-6
+
+
+#: The executors a chapter can run the self-taught loop on.
+EXECUTORS: tuple[str, str] = ("physical", "kinematic")
+
+
+def expansion_platform(executor: str, layout: Layout) -> Platform:
+    """The plain platform (no perturbation) of the named executor: ``"physical"`` — pybullet
+    trials and rendered images (:class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`; it
+    owns a world: call its ``close()``) — or ``"kinematic"`` — the fast executor
+    (:class:`~gmm_grasp.sim.platform.FastPlatform`)."""
+    if executor == "physical":
+        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+
+        return PhysicalPlatform(layout)
+    if executor == "kinematic":
+        from gmm_grasp.sim.platform import FastPlatform
+
+        return FastPlatform(layout)
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+
+
+# ------------------------------------------------------------------------------ relabelling
+
+
+def prediction_change_max_mrad(before: ImprovedModel, after: ImprovedModel, pixels: ArrayLike) -> float:
+    """The largest |after − before| of the predicted joint angles over ``pixels`` (n, 2), mrad."""
+    pix = np.asarray(pixels, float).reshape(-1, 2)
+    return float(np.abs(np.asarray(after.predict(pix)) - np.asarray(before.predict(pix))).max() * 1000)
+
+
+def eq17_gain(mean: ArrayLike, cov: ArrayLike, given: Sequence[int] = PIXEL_DIMS) -> NDArray[np.float64]:
+    """The slope G = Σ_ao Σ_oo⁻¹ of eq. 17 (joints per pixel, (6, 2)) of a Gaussian (mean, cov)."""
+    cov = np.asarray(cov, float)
+    g = np.asarray(given)
+    f = np.setdiff1d(np.arange(cov.shape[0]), g)
+    return np.linalg.solve(cov[np.ix_(g, g)], cov[np.ix_(g, f)]).T
+
+
+def relabel_summary(
+    runs: Mapping[str, SelfTaughtRun],
+    grid_pixels: ArrayLike,
+    monte_carlo_results: Mapping[str, MonteCarloResult] | None = None,
+) -> dict[str, float | int | None]:
+    """What each reading of an accepted sample (``relabel``) gives, and why.
+
+    For each relabel ``r`` of ``runs`` (one run each, same seed): ``relabel_<r>_n_new_samples``,
+    ``_n_tries``; ``_plane_residual_max_mrad`` — the largest |sample joints − the *original*
+    model's eq. 17 at the sample pixel| over the accepted samples (0 to rounding: the sample lies
+    on eq. 17's plane); ``_gain_change_rel`` — ‖G_new − G_trained‖ / ‖G_trained‖ for the new
+    component's eq. 17 slope; ``_prediction_change_max_mrad`` — the largest change of the
+    predicted joints over ``grid_pixels`` (n, 2). With ``monte_carlo_results`` (relabel -> result):
+    ``_mc_n_seeds``, ``_mc_samples_median``, ``_mc_success_original_pct``,
+    ``_mc_success_improved_pct`` (means over seeds) and ``_mc_success_improved_std_pct``.
+    """
+    grid = np.asarray(grid_pixels, float).reshape(-1, 2)
+    out: dict[str, float | int | None] = {}
+    for r, run in runs.items():
+        orig, new = run.original_model, run.model
+        acc = run.accepted
+        if acc.any():
+            plane = orig.predict(run.sample_pixel[acc])
+            resid = float(np.abs(run.sample_joints[acc] - plane).max() * 1000)
+            g_new = eq17_gain(new.means_[1], new.covariances_[1])
+            g_old = eq17_gain(orig.trained_mean_, orig.trained_cov_)
+            gain = float(np.linalg.norm(g_new - g_old) / np.linalg.norm(g_old))
+        else:
+            resid = gain = None
+        change = prediction_change_max_mrad(orig, new, grid)
+        out |= {
+            f"relabel_{r}_n_new_samples": run.n_new_samples,
+            f"relabel_{r}_n_tries": run.n_tries,
+            f"relabel_{r}_plane_residual_max_mrad": resid,
+            f"relabel_{r}_gain_change_rel": gain,
+            f"relabel_{r}_prediction_change_max_mrad": change,
+        }
+    for r, mc in (monte_carlo_results or {}).items():
+        t = mc.table
+        out |= {
+            f"relabel_{r}_mc_n_seeds": int(len(t)),
+            f"relabel_{r}_mc_samples_median": float(t["n_new_samples"].median()),
+            f"relabel_{r}_mc_success_original_pct": 100.0 * float(t["success_original_plain"].mean()),
+            f"relabel_{r}_mc_success_improved_pct": 100.0 * float(t["success_improved_plain"].mean()),
+            f"relabel_{r}_mc_success_improved_std_pct": 100.0 * float(t["success_improved_plain"].std(ddof=1))
+            if len(t) > 1
+            else 0.0,
+        }
+    return out
+
+
+_RELABEL_ROWS = {
+    "n_new_samples": "accepted samples (this seed)",
+    "n_tries": "tries (this seed)",
+    "plane_residual_max_mrad": "max |sample − eq. 17 of the original| (mrad)",
+    "gain_change_rel": "relative change of eq. 17's slope G",
+    "prediction_change_max_mrad": "max change of the prediction in the new area (mrad)",
+    "mc_samples_median": "accepted samples, median over seeds",
+    "mc_success_original_pct": "success of the original model (%), mean over seeds",
+    "mc_success_improved_pct": "success of the improved model (%), mean over seeds",
+    "mc_success_improved_std_pct": "… its standard deviation across seeds (points)",
+}
+
+
+def relabel_table(summary: Mapping[str, Any], relabels: Iterable[str]) -> pd.DataFrame:
+    """:func:`relabel_summary` as a table: one column per relabel, one row per quantity (counts as
+    integers, other numbers as text with three significant digits)."""
+    relabels = list(relabels)
+    keys = [k for k in _RELABEL_ROWS if f"relabel_{relabels[0]}_{k}" in summary]
+    data = {r: [_significant(summary.get(f"relabel_{r}_{k}")) for k in keys] for r in relabels}
+    index = pd.Index([_RELABEL_ROWS[k] for k in keys], name="relabel =")
+    return pd.DataFrame(data, index=index, dtype=object)
+
+
+def _significant(v: Any, digits: int = 3) -> Any:
+    """A float as text with ``digits`` significant digits (so that 2e-13 does not show as 0.0 in a
+    column of larger numbers); anything else unchanged."""
+    return f"{v:.{digits}g}" if isinstance(v, float) else v
+
+
+# ------------------------------------------------------------------------------ sweeps
+
+#: Per-seed columns of the Monte Carlo table a sweep keeps.
+SWEEP_COLUMNS: tuple[str, ...] = (
+    "seed",
+    "n_tries",
+    "n_new_samples",
+    "terminated",
+    "success_original_plain",
+    "success_improved_plain",
+    "within_improved_plain",
+)
+
+
+def monte_carlo_sweep(
+    parameter: str,
+    values: Iterable[float],
+    config: ExperimentConfig,
+    *,
+    seeds: Iterable[int],
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+) -> pd.DataFrame:
+    """The Monte Carlo (fast platform) of the whole experiment, once per value of one parameter.
+
+    ``parameter`` is one of :data:`REWARD_FIELDS` (replaced in ``config.reward``) or a field of
+    :class:`~gmm_grasp.experiments.success.ExperimentConfig` (e.g. ``prior_cov_strength``); every
+    other setting is ``config``'s. Returns one row per (value, seed): ``value`` and the columns
+    :data:`SWEEP_COLUMNS` of :attr:`MonteCarloResult.table`.
+    """
+    from gmm_grasp.experiments.monte_carlo import monte_carlo
+
+    config_fields = {f.name for f in fields(config)}
+    if parameter not in REWARD_FIELDS and parameter not in config_fields:
+        raise ValueError(f"cannot sweep {parameter!r}: not a reward parameter nor an ExperimentConfig field")
+    seeds = list(seeds)
+    frames = []
+    for value in values:
+        if parameter in REWARD_FIELDS:
+            cfg = replace(config, reward=replace(config.reward, **{parameter: float(value)}))
+        else:
+            cfg = replace(config, **{parameter: value})
+        table = monte_carlo(seeds, cfg, layout=layout, demos=demos, keep_points=False).table
+        frame = table[list(SWEEP_COLUMNS)].copy()
+        frame.insert(0, "value", float(value))
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def sweep_table(sweep: pd.DataFrame, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
+    """One row per swept value: accepted samples (median, low / high percentile), tries (median),
+    runs terminated by eq. 23 (%), success of the original and the improved model in the new area
+    (%, mean over seeds, and the improved model's low / high percentile), Δd below the acceptance
+    radius for the improved model (%, mean)."""
+    lo, hi = (p / 100.0 for p in percentiles)
+    g = sweep.groupby("value", sort=True)
+    out = pd.DataFrame(
+        {
+            "samples median": g["n_new_samples"].median(),
+            f"samples p{percentiles[0]:g}": g["n_new_samples"].quantile(lo),
+            f"samples p{percentiles[1]:g}": g["n_new_samples"].quantile(hi),
+            "tries median": g["n_tries"].median(),
+            "terminated (%)": 100.0 * g["terminated"].mean(),
+            "success original (%)": 100.0 * g["success_original_plain"].mean(),
+            "success improved (%)": 100.0 * g["success_improved_plain"].mean(),
+            f"success improved p{percentiles[0]:g} (%)": 100.0 * g["success_improved_plain"].quantile(lo),
+            f"success improved p{percentiles[1]:g} (%)": 100.0 * g["success_improved_plain"].quantile(hi),
+            "Δd < acceptance, improved (%)": 100.0 * g["within_improved_plain"].mean(),
+            "seeds": g["seed"].count(),
+        }
+    )
+    out.index.name = "value"
+    return out
+
+
+def sweep_summary(table: pd.DataFrame, name: str) -> dict[str, float]:
+    """Glue keys for one sweep table (:func:`sweep_table`), prefixed ``<name>_sweep_``:
+    ``first`` / ``last`` (the swept values at the ends), ``samples_first`` / ``samples_last``
+    (median accepted samples there), ``success_first_pct`` / ``success_last_pct`` (mean success of
+    the improved model there), ``success_min_pct`` / ``success_max_pct`` / ``success_range_pct``
+    over the whole grid, ``samples_min`` / ``samples_max`` (range of the medians) and
+    ``terminated_min_pct`` (the smallest share of runs that terminated)."""
+    p = f"{name}_sweep_"
+    s = table["success improved (%)"]
+    n = table["samples median"]
+    return {
+        p + "first": float(table.index[0]),
+        p + "last": float(table.index[-1]),
+        p + "samples_first": float(n.iloc[0]),
+        p + "samples_last": float(n.iloc[-1]),
+        p + "samples_min": float(n.min()),
+        p + "samples_max": float(n.max()),
+        p + "success_first_pct": float(s.iloc[0]),
+        p + "success_last_pct": float(s.iloc[-1]),
+        p + "success_min_pct": float(s.min()),
+        p + "success_max_pct": float(s.max()),
+        p + "success_range_pct": float(s.max() - s.min()),
+        p + "terminated_min_pct": float(table["terminated (%)"].min()),
+    }
+
+
+def sweep_success_limits(tables: Iterable[pd.DataFrame], *, pad: float = 2.0) -> tuple[float, float]:
+    """One success scale (%) for several :func:`sweep_table` s: from the lowest 5 % band or
+    original-model mean to the highest 95 % band, padded by ``pad`` points."""
+    tables = list(tables)
+    lo = min(min(t["success improved p5 (%)"].min(), t["success original (%)"].min()) for t in tables)
+    hi = max(t["success improved p95 (%)"].max() for t in tables)
+    return float(lo - pad), float(hi + pad)
+
+
+def sweep_panel(
+    table: pd.DataFrame,
+    xlabel: str,
+    *,
+    markers: Mapping[str, float] | None = None,
+    log_x: bool = False,
+    paper: bool = True,
+) -> dict[str, Any]:
+    """One column of :func:`gmm_grasp.book.plots.sweep_panels` from a :func:`sweep_table`: the
+    swept values, accepted samples (median, 5 %, 95 %), the improved model's success (mean, 5 %,
+    95 %), the original model's mean success as baseline, ``markers`` (label -> swept value) and,
+    with ``paper``, the paper's six samples and its 81.7 % (V-REP) as reference lines."""
+    return {
+        "x": table.index.to_numpy(float),
+        "xlabel": xlabel,
+        "samples": (table["samples median"], table["samples p5"], table["samples p95"]),
+        "success": (
+            table["success improved (%)"],
+            table["success improved p5 (%)"],
+            table["success improved p95 (%)"],
+        ),
+        "baseline": table["success original (%)"],
+        "markers": dict(markers or {}),
+        "samples_refs": {f"paper: {PAPER_NEW_SAMPLES} samples": PAPER_NEW_SAMPLES} if paper else {},
+        "success_refs": (
+            {f"paper, V-REP: {PAPER_SUCCESS_IMPROVED_SIM_PCT:g} %": PAPER_SUCCESS_IMPROVED_SIM_PCT}
+            if paper
+            else {}
+        ),
+        "log_x": log_x,
+    }
+
+
+def samples_distribution_summary(
+    mc: MonteCarloResult, *, paper_samples: int = PAPER_NEW_SAMPLES, prefix: str = "mc"
+) -> dict[str, float | int]:
+    """Accepted samples to termination over the Monte Carlo seeds at the chapter's settings.
+
+    Keys (with ``prefix`` in place of ``mc``) ``mc_n_seeds``, ``mc_samples_median``, ``mc_samples_p5`` / ``_p95``, ``mc_tries_median``,
+    ``mc_terminated_pct``, ``mc_samples_paper_pct`` (share of seeds that needed exactly the
+    paper's ``paper_samples``), ``mc_success_original_pct`` / ``mc_success_improved_pct`` (means),
+    ``mc_success_improved_p5_pct`` / ``_p95_pct``, ``mc_within_original_pct`` /
+    ``mc_within_improved_pct`` (Δd below the acceptance radius, means).
+    """
+    t = mc.table
+    n = t["n_new_samples"]
+    s = t["success_improved_plain"]
+    out = {
+        "mc_n_seeds": int(len(t)),
+        "mc_samples_median": float(n.median()),
+        "mc_samples_p5": float(n.quantile(0.05)),
+        "mc_samples_p95": float(n.quantile(0.95)),
+        "mc_tries_median": float(t["n_tries"].median()),
+        "mc_terminated_pct": 100.0 * float(t["terminated"].mean()),
+        "mc_samples_paper_pct": 100.0 * float((n == paper_samples).mean()),
+        "mc_success_original_pct": 100.0 * float(t["success_original_plain"].mean()),
+        "mc_success_improved_pct": 100.0 * float(s.mean()),
+        "mc_success_improved_p5_pct": 100.0 * float(s.quantile(0.05)),
+        "mc_success_improved_p95_pct": 100.0 * float(s.quantile(0.95)),
+        "mc_within_original_pct": 100.0 * float(t["within_original_plain"].mean()),
+        "mc_within_improved_pct": 100.0 * float(t["within_improved_plain"].mean()),
+    }
+    return {prefix + k[2:]: v for k, v in out.items()}
+
+
+# ------------------------------------------------------- chapters 6 and 7: success and failures
+
+
+# ------------------------------------------------------------------------------ chapter 6
+def _interval(k: int, n: int) -> tuple[list[float], list[float]]:
+    from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
+
+    return list(wilson_interval(k, n)), list(clopper_pearson_interval(k, n))
+
+
+def single_draw_summary(
+    summary: pd.DataFrame, *, seed: int, n_tries: int, n_new_samples: int
+) -> dict[str, Any]:
+    """Glue keys of one draw from :meth:`ExperimentResult.summary` (one row per combination):
+    ``success_rate_<K>`` with ``_ci95`` (Wilson) and ``_ci95_exact`` (Clopper-Pearson) as
+    [low, high] and ``_ci95_low`` / ``_ci95_high``, ``successes_<K>``, ``within_rate_<K>`` (Δd
+    below the acceptance radius) with ``_ci95``, ``mean_delta_d_mm_<K>``, ``paper_success_rate_<K>``
+    where the paper has one and ``paper_in_ci95_<K>`` ("inside" / "outside" our Wilson interval);
+    plus n_test, seed, n_tries, n_new_samples and the single draw's gap ``gap_improved_sim_perturbed``."""
+    out: dict[str, Any] = {"seed": int(seed), "n_test": int(summary["n"].iloc[0])}
+    out["n_tries"] = int(n_tries)
+    out["n_new_samples"] = int(n_new_samples)
+    rates = {}
+    for row in summary.itertuples(index=False):
+        key = COMBO_KEYS[(row.model, row.platform)]
+        wilson, exact = _interval(int(row.successes), int(row.n))
+        w_wilson, _ = _interval(int(row.n_within), int(row.n))
+        rates[key] = row.success_rate
+        out[f"successes_{key}"] = int(row.successes)
+        out[f"success_rate_{key}"] = float(row.success_rate)
+        out[f"success_rate_{key}_ci95"] = wilson
+        out[f"success_rate_{key}_ci95_low"], out[f"success_rate_{key}_ci95_high"] = wilson
+        out[f"success_rate_{key}_ci95_exact"] = exact
+        out[f"n_within_{key}"] = int(row.n_within)
+        out[f"within_rate_{key}"] = float(row.within_rate)
+        out[f"within_rate_{key}_ci95"] = w_wilson
+        out[f"mean_delta_d_mm_{key}"] = float(row.mean_delta_d_mm)
+        paper = PAPER_RATES[(row.model, row.platform)]
+        if paper is not None:
+            out[f"paper_success_rate_{key}"] = paper
+            out[f"paper_in_ci95_{key}"] = "inside" if wilson[0] <= paper <= wilson[1] else "outside"
+    out["gap_improved_sim_perturbed"] = float(rates["improved_sim"] - rates["improved_perturbed"])
+    return out
+
+
+def _pct(x: float) -> str:
+    return f"{x * 100:.1f} %"
+
+
+def _ci(ci: Sequence[float]) -> str:
+    return f"[{ci[0] * 100:.1f}, {ci[1] * 100:.1f}] %"
+
+
+def single_draw_table(values: Mapping[str, Any]) -> pd.DataFrame:
+    """The chapter's table of one draw: per combination the paper's figure and value, our grasp
+    success (k / n, rate, Wilson and Clopper-Pearson 95 % intervals) and our Δd-within rate."""
+    n = values["n_test"]
+    rows = []
+    for combo, key in COMBO_KEYS.items():
+        paper = PAPER_RATES[combo]
+        rows.append(
+            {
+                "model × platform": COMBO_LABELS[combo],
+                "paper": "—" if paper is None else _pct(paper),
+                "grasped": f"{values[f'successes_{key}']} / {n}",
+                "success rate": _pct(values[f"success_rate_{key}"]),
+                "95 % Wilson": _ci(values[f"success_rate_{key}_ci95"]),
+                "95 % Clopper-Pearson": _ci(values[f"success_rate_{key}_ci95_exact"]),
+                "Δd < acceptance": _pct(values[f"within_rate_{key}"]),
+                "Δd < acc., 95 % Wilson": _ci(values[f"within_rate_{key}_ci95"]),
+            }
+        )
+    return pd.DataFrame(rows).set_index("model × platform")
+
+
+def _stats(values: ArrayLike) -> dict[str, float]:
+    v = np.asarray(values, float)
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+        "p5": float(np.percentile(v, 5)),
+        "median": float(np.median(v)),
+        "p95": float(np.percentile(v, 95)),
+    }
+
+
+def monte_carlo_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
+    """Glue keys of a Monte Carlo (:attr:`MonteCarloResult.table`): a nested ``monte_carlo`` dict
+    (n_seeds, n_test, and mean / std / p5 / median / p95 of every success rate, Δd-within rate,
+    the number of new samples and of tries) and the same numbers flat for the prose
+    (``mc_success_rate_<K>_mean``, ...), plus ``mc_share_new_samples_eq_paper`` (runs that needed
+    exactly the paper's six samples)."""
+    nested: dict[str, Any] = {"n_seeds": len(table), "n_test": int(n_test), "executor": "kinematic"}
+    for combo, key in COMBO_KEYS.items():
+        m, p = combo
+        nested[f"success_rate_{key}"] = _stats(table[f"success_{m}_{p}"])
+        nested[f"within_rate_{key}"] = _stats(table[f"within_{m}_{p}"])
+    nested["n_new_samples"] = _stats(table["n_new_samples"])
+    nested["n_tries"] = _stats(table["n_tries"])
+    out: dict[str, Any] = {"monte_carlo": nested, "mc_n_seeds": len(table)}
+    for name, stats in nested.items():
+        if isinstance(stats, dict):
+            for stat, value in stats.items():
+                out[f"mc_{name}_{stat}"] = value
+    out["mc_share_new_samples_eq_paper"] = float(np.mean(table["n_new_samples"] == PAPER_NEW_SAMPLES))
+    out["mc_share_terminated"] = float(np.mean(table["terminated"]))
+    return out
+
+
+def monte_carlo_table(values: Mapping[str, Any], single: Mapping[str, Any] | None = None) -> pd.DataFrame:
+    """Per combination: the paper's value, the single draw's, and the Monte Carlo mean and 5-95 %
+    range of the grasp success rate and of the Δd-within rate."""
+    mc = values["monte_carlo"]
+    rows = []
+    for combo, key in COMBO_KEYS.items():
+        s, w = mc[f"success_rate_{key}"], mc[f"within_rate_{key}"]
+        paper = PAPER_RATES[combo]
+        row = {"model × platform": COMBO_LABELS[combo], "paper": "—" if paper is None else _pct(paper)}
+        if single is not None:
+            row["single draw"] = _pct(single[f"success_rate_{key}"])
+        row.update(
+            {
+                "MC mean": _pct(s["mean"]),
+                "MC 5-95 %": _ci([s["p5"], s["p95"]]),
+                "MC std": f"{s['std'] * 100:.1f} points",
+                "Δd < acc., MC mean": _pct(w["mean"]),
+                "Δd < acc., MC 5-95 %": _ci([w["p5"], w["p95"]]),
+            }
+        )
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("model × platform")
+
+
+def paper_odds_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
+    """How a single draw of the Monte Carlo compares with the paper's numbers.
+
+    ``mc_share_<K>_ge_81_7`` / ``_le_18_3`` / ``_le_75``: share of seeds whose success rate is at or
+    above 81.7 % / at or below 18.3 % / at or below 75 % (the paper's percentages, read to their
+    0.1 % rounding); the per-seed gap ``improved_sim − improved_perturbed``: ``mc_gap_mean``,
+    ``mc_gap_std``, ``mc_gap_p5``, ``mc_gap_p95``, ``mc_share_gap_ge_paper`` (a gap at least the
+    paper's 6.7 points) and ``mc_share_abs_gap_ge_paper`` (either sign); ``paper_gap_points``;
+    ``paper_gap_fisher_p``: two-sided Fisher exact test of the paper's 49 / 60 against 45 / 60
+    (its counts, n_test = 60); ``binomial_sd_difference_points``: the standard deviation of the
+    difference of two independent rates of n_test trials at the paper's 78 % (normal approx.)."""
+    from scipy.stats import fisher_exact
+
+    out: dict[str, Any] = {}
+    for combo, key in COMBO_KEYS.items():
+        r = table[f"success_{combo[0]}_{combo[1]}"].to_numpy(float)
+        out[f"mc_share_{key}_ge_81_7"] = float(np.mean(r >= 0.817 - _ROUNDING))
+        out[f"mc_share_{key}_le_18_3"] = float(np.mean(r <= 0.183 + _ROUNDING))
+        out[f"mc_share_{key}_le_75"] = float(np.mean(r <= 0.75 + _ROUNDING))
+    gap = (table["success_improved_plain"] - table["success_improved_perturbed"]).to_numpy(float)
+    out["paper_gap_points"] = PAPER_GAP * 100
+    out["mc_gap_mean"] = float(gap.mean())
+    out["mc_gap_std"] = float(gap.std(ddof=1)) if len(gap) > 1 else 0.0
+    out["mc_gap_p5"] = float(np.percentile(gap, 5))
+    out["mc_gap_p95"] = float(np.percentile(gap, 95))
+    out["mc_share_gap_ge_paper"] = float(np.mean(gap >= PAPER_GAP - 2 * _ROUNDING))
+    out["mc_share_abs_gap_ge_paper"] = float(np.mean(np.abs(gap) >= PAPER_GAP - 2 * _ROUNDING))
+    out["paper_gap_fisher_p"] = float(fisher_exact([[49, 11], [45, 15]])[1])
+    p = (0.817 + 0.75) / 2
+    out["binomial_sd_difference_points"] = float(np.sqrt(2 * p * (1 - p) / n_test) * 100)
+    return out
+
+
+def draw_rank_summary(table: pd.DataFrame, single: Mapping[str, Any]) -> dict[str, float]:
+    """Where one draw's success rates (``single``: ``success_rate_<K>``) fall in a Monte Carlo
+    (:attr:`MonteCarloResult.table`): ``draw_rank_<K>``, the share of seeds at or below it."""
+    out = {}
+    for combo, key in COMBO_KEYS.items():
+        r = table[f"success_{combo[0]}_{combo[1]}"].to_numpy(float)
+        out[f"draw_rank_{key}"] = float(np.mean(r <= single[f"success_rate_{key}"] + 1e-12))
+    return out
+
+
+def agreement_summary(agreement: pd.DataFrame, *, boundary_mm: tuple[float, float]) -> dict[str, Any]:
+    """Glue keys of :func:`gmm_grasp.experiments.monte_carlo.executor_agreement`: ``agreement_n``,
+    ``agreement_n_agree``, ``agreement_rate`` with ``agreement_ci95`` (Wilson) and its low / high,
+    the success rates under each executor, and the same for the trials whose kinematic Δd lies in
+    ``boundary_mm`` (the range of the capture radius, where a decision can flip):
+    ``agreement_boundary_n``, ``agreement_boundary_rate``; and for the others
+    ``agreement_outside_n``, ``agreement_outside_rate``."""
+    from gmm_grasp.experiments.stats import wilson_interval
+
+    n, k = len(agreement), int(agreement["agree"].sum())
+    ci = list(wilson_interval(k, n))
+    dd = agreement["true_delta_d_mm"].to_numpy(float)
+    with np.errstate(invalid="ignore"):
+        near = (dd >= boundary_mm[0]) & (dd <= boundary_mm[1])
+    out = {
+        "agreement_n": n,
+        "agreement_n_agree": k,
+        "agreement_n_disagree": n - k,
+        "agreement_rate": k / n,
+        "agreement_ci95": ci,
+        "agreement_ci95_low": ci[0],
+        "agreement_ci95_high": ci[1],
+        "agreement_kinematic_success_rate": float(agreement["kinematic_success"].mean()),
+        "agreement_physical_success_rate": float(agreement["physical_success"].mean()),
+        "agreement_boundary_low_mm": float(boundary_mm[0]),
+        "agreement_boundary_high_mm": float(boundary_mm[1]),
+        "agreement_boundary_n": int(near.sum()),
+        "agreement_boundary_n_agree": int(agreement["agree"].to_numpy()[near].sum()),
+    }
+    out["agreement_boundary_rate"] = out["agreement_boundary_n_agree"] / near.sum() if near.any() else 1.0
+    out["agreement_outside_n"] = int((~near).sum())
+    outside = agreement["agree"].to_numpy()[~near]
+    out["agreement_outside_rate"] = float(outside.mean()) if len(outside) else 1.0
+    return out
+
+
+def executor_comparison_table(
+    physical: pd.DataFrame, kinematic: pd.DataFrame
+) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The same draw (same seed, same configuration) decided by both executors, from the two
+    :meth:`ExperimentResult.points` tables: per combination both success rates and the share of
+    test points with the same outcome. Returns (table, glue keys ``e2e_kinematic_success_rate_<K>``,
+    ``e2e_same_outcome_<K>``, ``e2e_same_outcome_min``)."""
+    rows, values = [], {}
+    keys = ["point", "model", "platform"]
+    merged = physical.merge(kinematic, on=keys, suffixes=("_ph", "_kin"))
+    for combo, key in COMBO_KEYS.items():
+        sel = merged[(merged.model == combo[0]) & (merged.platform == combo[1])]
+        same = float((sel.success_ph == sel.success_kin).mean())
+        values[f"e2e_kinematic_success_rate_{key}"] = float(sel.success_kin.mean())
+        values[f"e2e_same_outcome_{key}"] = same
+        rows.append(
+            {
+                "model × platform": COMBO_LABELS[combo],
+                "physical": _pct(sel.success_ph.mean()),
+                "kinematic": _pct(sel.success_kin.mean()),
+                "same outcome": _pct(same),
+            }
+        )
+    values["e2e_same_outcome_min"] = min(v for k, v in values.items() if k.startswith("e2e_same_outcome_"))
+    return pd.DataFrame(rows).set_index("model × platform"), values
+
+
+def _gap(table: pd.DataFrame) -> np.ndarray:
+    return (table["success_improved_plain"] - table["success_improved_perturbed"]).to_numpy(float)
+
+
+def sensitivity_table(table: pd.DataFrame, unvalidated: Mapping[Any, int]) -> pd.DataFrame:
+    """One row per label of a :class:`~gmm_grasp.experiments.monte_carlo.SweepResult` table: the
+    mean success rate of each combination, the gap plain − perturbed of the improved model (mean,
+    5th and 95th percentile over seeds, share of seeds at or above the paper's gap), and whether the
+    kinematic rule warned (fractions, not percent)."""
+    rows = []
+    for label, group in table.groupby("label", sort=False):
+        gap = _gap(group)
+        row: dict[str, Any] = {"label": label}
+        for combo, key in COMBO_KEYS.items():
+            row[key] = float(group[f"success_{combo[0]}_{combo[1]}"].mean())
+        row.update(
+            gap_mean=float(gap.mean()),
+            gap_p5=float(np.percentile(gap, 5)),
+            gap_p95=float(np.percentile(gap, 95)),
+            share_gap_ge_paper=float(np.mean(gap >= PAPER_GAP - 2 * _ROUNDING)),
+            unvalidated=bool(unvalidated.get(label, 0) > 0),
+        )
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("label")
+
+
+def sensitivity_summary(sens: pd.DataFrame) -> dict[str, Any]:
+    """Glue keys of :func:`sensitivity_table` over scale factors: the factors, the mean gap per
+    factor, the gap at the stated magnitudes (factor 1, if swept), the smallest swept factor whose
+    mean gap reaches the paper's (``sens_factor_reaching_paper_gap``; None if none does), the
+    improved model's perturbed success rate there, and the smallest factor at which the kinematic
+    rule warned (``sens_first_unvalidated_factor``; None if none)."""
+    factors = [float(f) for f in sens.index]
+    out: dict[str, Any] = {
+        "sens_factors": factors,
+        "sens_gap_mean": [float(g) for g in sens["gap_mean"]],
+        "sens_improved_perturbed_mean": [float(g) for g in sens["improved_perturbed"]],
+    }
+    if 1.0 in factors:
+        out["sens_gap_at_stated"] = float(sens.loc[sens.index[factors.index(1.0)], "gap_mean"])
+    reach = [f for f, g in zip(factors, sens["gap_mean"]) if g >= PAPER_GAP - 2 * _ROUNDING]
+    out["sens_factor_reaching_paper_gap"] = min(reach) if reach else None
+    out["sens_factor_reaching_paper_gap_text"] = f"{min(reach):g}×" if reach else "none of the swept factors"
+    if reach:
+        row = sens.loc[sens.index[factors.index(min(reach))]]
+        out["sens_improved_perturbed_at_paper_gap"] = float(row["improved_perturbed"])
+        out["sens_improved_sim_at_paper_gap"] = float(row["improved_sim"])
+    unval = [f for f, u in zip(factors, sens["unvalidated"]) if u]
+    out["sens_first_unvalidated_factor"] = min(unval) if unval else None
+    out["sens_first_unvalidated_factor_text"] = f"{min(unval):g}×" if unval else "none of the swept factors"
+    return out
+
+
+def sensitivity_curves(
+    table: pd.DataFrame,
+    combos: Sequence[tuple[str, str]] = (
+        ("original", "perturbed"),
+        ("improved", "plain"),
+        ("improved", "perturbed"),
+    ),
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], tuple[np.ndarray, ...]]:
+    """The curves of :func:`gmm_grasp.book.plots.perturbation_sensitivity` from a sweep table over
+    scale factors: (factors, {label: (mean, p5, p95) of its success rate}, (mean, p5, p95) of the
+    improved model's gap plain − perturbed), per factor, over seeds."""
+    groups = list(table.groupby("label", sort=False))
+    factors = np.array([float(label) for label, _ in groups])
+    rates = {}
+    for combo in combos:
+        col = f"success_{combo[0]}_{combo[1]}"
+        rates[COMBO_LABELS[combo]] = tuple(
+            np.array([f(g[col].to_numpy(float)) for _, g in groups])
+            for f in (np.mean, lambda v: np.percentile(v, 5), lambda v: np.percentile(v, 95))
+        )
+    gaps = [_gap(g) for _, g in groups]
+    gap = tuple(
+        np.array([f(v) for v in gaps])
+        for f in (np.mean, lambda v: np.percentile(v, 5), lambda v: np.percentile(v, 95))
+    )
+    return factors, rates, gap
+
+
+def breakdown_summary(sens: pd.DataFrame, *, factor: float) -> dict[str, Any]:
+    """Glue keys of a one-error-at-a-time :func:`sensitivity_table`: the factor, the mean gap per
+    error (``breakdown_gap_<error>``) and the error with the largest mean gap."""
+    out: dict[str, Any] = {"breakdown_factor": float(factor)}
+    for label, gap in sens["gap_mean"].items():
+        out[f"breakdown_gap_{label}"] = float(gap)
+    out["breakdown_dominant_error"] = str(sens["gap_mean"].idxmax())
+    out["breakdown_dominant_gap"] = float(sens["gap_mean"].max())
+    return out
+
+
+# ------------------------------------------------------------------------------ chapter 7
+def failure_readings_summary(failures: pd.DataFrame) -> dict[str, Any]:
+    """How many test points each reading of "the 11 points where the grasping failed in any of
+    the three methods" selects in one draw (a :func:`failure_table`): ``n_failed_fig11`` (the
+    improved model failed in the plain simulation, Fig. 11), ``n_failed_all`` (all three failed),
+    ``n_failed_any`` (at least one failed), the failures of each method alone
+    (``n_failed_<K>``), and ``fig11_nested_share``: the share of the Fig. 11 failures where the
+    two other methods failed too (1 means the failure sets nest, and "fig11" = "all")."""
+    from gmm_grasp.experiments.success import failed_points
+
+    out: dict[str, Any] = {f"n_failed_{r}": len(failed_points(failures, r)) for r in ("fig11", "all", "any")}
+    for combo, key in COMBO_KEYS.items():
+        col = f"success_{combo[0]}_{combo[1]}"
+        out[f"n_failed_{key}"] = int((~failures[col].astype(bool)).sum()) if len(failures) else 0
+    out["fig11_nested_share"] = out["n_failed_all"] / out["n_failed_fig11"] if out["n_failed_fig11"] else 1.0
+    return out
+
+
+_METHODS = (("original", "perturbed"), ("improved", "plain"), ("improved", "perturbed"))
+
+
+def fig13_table(failed: pd.DataFrame) -> pd.DataFrame:
+    """Fig. 13 as a table: one row per failed point (numbered from 1 in the order of the test
+    points), its pixel, distance from the trained area, and per method Δd (mm) and outcome."""
+    rows = []
+    for i, r in enumerate(failed.itertuples(index=False), start=1):
+        row = {
+            "Fig. 13 point": i,
+            "test point": int(r.point) + 1,
+            "pixel x": round(float(r.pixel_x), 1),
+            "pixel y": round(float(r.pixel_y), 1),
+            "distance (px)": round(float(r.distance_px), 1),
+        }
+        for combo in _METHODS:
+            key = COMBO_KEYS[combo]
+            ok = bool(getattr(r, f"success_{combo[0]}_{combo[1]}"))
+            row[f"Δd {key} (mm)"] = round(float(getattr(r, f"delta_d_mm_{combo[0]}_{combo[1]}")), 1)
+            row[f"{key} grasped"] = "yes" if ok else "no"
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("Fig. 13 point")
+
+
+def fig13_summary(failed: pd.DataFrame, *, prefix: str = "") -> dict[str, Any]:
+    """The chosen reading's Fig. 13 numbers in one draw: ``n_failed_points``, the mean Δd (mm) of
+    each method at those points (``mean_delta_d_mm_<K>``), whether the paper's ordering holds
+    (``ordering_holds``: original > improved perturbed > improved plain, and each part; each also as
+    ``..._text``, "holds" / "does not hold"), and the
+    ratio of the original model's mean Δd to the improved model's on the perturbed platform.
+    ``prefix`` is prepended to every key (for the other readings)."""
+    out: dict[str, Any] = {f"{prefix}n_failed_points": len(failed)}
+    means = {}
+    for combo in _METHODS:
+        key = COMBO_KEYS[combo]
+        dd = failed[f"delta_d_mm_{combo[0]}_{combo[1]}"].to_numpy(float)
+        means[key] = float(np.nanmean(dd)) if np.isfinite(dd).any() else float("nan")
+    if all(np.isfinite(v) for v in means.values()):
+        for key, v in means.items():
+            out[f"{prefix}mean_delta_d_mm_{key}"] = v
+        a, b = (
+            means["original_perturbed"] > means["improved_perturbed"],
+            means["improved_perturbed"] > means["improved_sim"],
+        )
+        out[f"{prefix}ordering_original_gt_perturbed"] = bool(a)
+        out[f"{prefix}ordering_perturbed_gt_sim"] = bool(b)
+        out[f"{prefix}ordering_holds"] = bool(a and b)
+        for name in ("original_gt_perturbed", "perturbed_gt_sim", "holds"):
+            out[f"{prefix}ordering_{name}_text"] = (
+                "holds" if out[f"{prefix}ordering_{name}"] else "does not hold"
+            )
+        out[f"{prefix}ratio_original_to_perturbed"] = (
+            means["original_perturbed"] / means["improved_perturbed"]
+        )
+    return out
+
+
+def ordering_summary(ordering: pd.DataFrame, *, prefix: str = "mc_") -> dict[str, Any]:
+    """Across seeds (:func:`deviation_ordering`): the number of seeds with at least one failed point
+    (``<prefix>n_seeds_defined``), the mean number of failed points, and the shares of those seeds in
+    which the paper's ordering holds, in full and in each part; plus the mean of each method's mean Δd."""
+    defined = ordering[ordering["n_failed"] > 0]
+    out: dict[str, Any] = {
+        f"{prefix}n_seeds": len(ordering),
+        f"{prefix}n_seeds_defined": len(defined),
+        f"{prefix}n_failed_mean": float(ordering["n_failed"].mean()),
+        f"{prefix}n_failed_p5": float(np.percentile(ordering["n_failed"], 5)),
+        f"{prefix}n_failed_p95": float(np.percentile(ordering["n_failed"], 95)),
+    }
+    if len(defined):
+        out[f"{prefix}share_ordered"] = float(defined["ordered"].mean())
+        out[f"{prefix}share_original_gt_perturbed"] = float(defined["original_gt_perturbed"].mean())
+        out[f"{prefix}share_perturbed_gt_sim"] = float(defined["perturbed_gt_plain"].mean())
+        for combo in _METHODS:
+            col = f"mean_delta_d_mm_{combo[0]}_{combo[1]}"
+            out[f"{prefix}mean_delta_d_mm_{COMBO_KEYS[combo]}"] = float(defined[col].mean())
+    return out
+
+
+def failure_profile(
+    points: pd.DataFrame, column: str, edges: ArrayLike, combos: Sequence[tuple[str, str]] = _METHODS
+) -> tuple[np.ndarray, dict[str, np.ndarray], pd.DataFrame]:
+    """Failure rate per bin of ``column`` (e.g. ``distance_px``, ``direction_deg``) for each
+    combination, pooled over all rows of ``points`` (per-point records). Returns (bin centres,
+    {label: rate per bin}, a table with the counts). Empty bins give NaN."""
+    e = np.asarray(edges, float)
+    centres = (e[:-1] + e[1:]) / 2
+    curves, rows = {}, []
+    for combo in combos:
+        sel = points[(points.model == combo[0]) & (points.platform == combo[1])]
+        idx = np.digitize(sel[column].to_numpy(float), e) - 1
+        failed = ~sel["success"].to_numpy(bool)
+        rate = np.full(len(centres), np.nan)
+        for b in range(len(centres)):
+            in_bin = idx == b
+            if in_bin.any():
+                rate[b] = failed[in_bin].mean()
+            rows.append(
+                {
+                    "method": COMBO_KEYS[combo],
+                    "bin": f"[{e[b]:g}, {e[b + 1]:g})",
+                    "n": int(in_bin.sum()),
+                    "failure rate": rate[b],
+                }
+            )
+        curves[COMBO_LABELS[combo]] = rate
+    return centres, curves, pd.DataFrame(rows)
+
+
+def commonality_summary(
+    points: pd.DataFrame,
+    *,
+    combo: tuple[str, str] = ("improved", "plain"),
+    prefix: str = "mc_",
+    far_px: float = 200.0,
+    central_deg: float = 10.0,
+) -> dict[str, Any]:
+    """What the failures of one combination have in common, pooled over all rows of ``points``:
+    the median distance from the trained area of failed and of grasped points, the smallest
+    distance at which any failure occurred, the failure rate in the nearest and in the farthest
+    third of the test points (by distance), the range of directions (from the trained area's
+    centroid; 0° = +x, positive = image down) that the test points span, and among the points
+    farther than ``far_px`` the failure rate within ``central_deg`` of the +x axis and outside it
+    (direction at a given distance)."""
+    sel = points[(points.model == combo[0]) & (points.platform == combo[1])]
+    d = sel["distance_px"].to_numpy(float)
+    direction = sel["direction_deg"].to_numpy(float)
+    failed = ~sel["success"].to_numpy(bool)
+    lo, hi = np.percentile(d, [100 / 3, 200 / 3])
+    key = f"{prefix}{COMBO_KEYS[combo]}"
+    far = d > far_px
+    central = np.abs(direction) < central_deg
+
+    def rate(mask) -> float | None:
+        return float(failed[mask].mean()) if mask.any() else None
+
+    return {
+        f"{key}_median_distance_failed_px": float(np.median(d[failed])) if failed.any() else float("nan"),
+        f"{key}_median_distance_grasped_px": float(np.median(d[~failed]))
+        if (~failed).any()
+        else float("nan"),
+        f"{key}_min_distance_failed_px": float(d[failed].min()) if failed.any() else float("nan"),
+        f"{key}_failure_rate_near": rate(d <= lo),
+        f"{key}_failure_rate_far": rate(d >= hi),
+        f"{key}_direction_min_deg": float(direction.min()),
+        f"{key}_direction_max_deg": float(direction.max()),
+        f"{key}_far_px": float(far_px),
+        f"{key}_central_deg": float(central_deg),
+        f"{key}_far_failure_rate_central": rate(far & central),
+        f"{key}_far_failure_rate_outer": rate(far & ~central),
+    }
+
+
+def tool_offset_summary(
+    points: pd.DataFrame, layout: Any, *, combo: tuple[str, str] = ("improved", "plain"), prefix: str = "mc_"
+) -> dict[str, Any]:
+    """Where the tool lands relative to the block at the failed trials of one combination: the
+    reached TCP's block-top-plane point and the block's centre, both projected through the
+    calibrated camera, and the mean and median of their difference in pixels (x, y) and the mean
+    distance, px (``<prefix><K>_tool_offset_x_px``, ``..._y_px``, ``..._px``)."""
+    sel = points[(points.model == combo[0]) & (points.platform == combo[1]) & ~points["success"].astype(bool)]
+    key = f"{prefix}{COMBO_KEYS[combo]}"
+    if not len(sel):
+        return {}
+    reached = sel[[f"reached_{j}" for j in JOINT_NAMES]].to_numpy(float)
+    ok = np.all(np.isfinite(reached), axis=1)
+    tcp = layout.tcp_position(reached[ok])
+    z = np.full(ok.sum(), layout.block_top_z)
+    tool = layout.camera.project(np.c_[tcp[:, :2], z])
+    block = layout.camera.project(np.c_[sel[["block_x_m", "block_y_m"]].to_numpy(float)[ok], z])
+    off = tool - block
+    return {
+        f"{key}_tool_offset_x_px": float(off[:, 0].mean()),
+        f"{key}_tool_offset_y_px": float(off[:, 1].mean()),
+        f"{key}_tool_offset_px": float(np.linalg.norm(off, axis=1).mean()),
+    }
+
+
+def worst_joint_summary(
+    failures: pd.DataFrame, *, prefix: str = ""
+) -> tuple[dict[str, dict[str, int]], dict[str, Any]]:
+    """Which joint deviates most from the oracle at the failed trials of each method (a
+    :func:`failure_table` computed with a layout). Returns ({method label: {joint: count}}, glue keys
+    ``<prefix>worst_joint_<K>`` (the most frequent joint) and ``<prefix>worst_joint_share_<K>``)."""
+    counts, out = {}, {}
+    for combo in _METHODS:
+        c = f"{combo[0]}_{combo[1]}"
+        rows = failures[~failures[f"success_{c}"].astype(bool)]
+        tally = rows[f"worst_joint_{c}"].value_counts()
+        counts[COMBO_LABELS[combo]] = {j: int(tally.get(j, 0)) for j in JOINT_NAMES}
+        key = COMBO_KEYS[combo]
+        if len(rows):
+            joint = str(tally.idxmax())
+            dev = rows.loc[rows[f"worst_joint_{c}"] == joint, f"worst_joint_dev_mrad_{c}"].to_numpy(float)
+            out[f"{prefix}worst_joint_{key}"] = joint
+            out[f"{prefix}worst_joint_share_{key}"] = float(tally.max() / len(rows))
+            out[f"{prefix}worst_joint_median_dev_mrad_{key}"] = float(np.median(dev))
+    return counts, out

@@ -11,19 +11,25 @@ side, one try per run per step, with every run's prediction in one vectorised ca
 (:class:`gmm_grasp.model.improved.ImprovedModelStack`) and the plain platform's trials of all
 runs in one call; the test phase predicts and executes all seeds' test points at once. Every
 seed keeps its own random streams, so a seed's row equals ``run_experiment(seed).row()``.
+
+Two companions: :func:`executor_agreement` replays a random subsample of a Monte Carlo's trials
+physically (pybullet) to check that the kinematic executor decided them as the physical one
+would, and :func:`perturbation_sweep` repeats the Monte Carlo for several perturbed cells (e.g.
+the stated error magnitudes scaled by a factor, or one error at a time).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
-from dataclasses import dataclass
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from gmm_grasp.data import SampleSet
+from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.experiments.success import (
     ExperimentConfig,
     _config,
@@ -32,8 +38,19 @@ from gmm_grasp.experiments.success import (
     seed_table,
 )
 from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.perturbation import Perturbation
 
-__all__ = ["DEFAULT_N_SEEDS", "MonteCarloResult", "monte_carlo", "summarize"]
+__all__ = [
+    "DEFAULT_N_SEEDS",
+    "FAST_PLATFORM_ERRORS",
+    "MonteCarloResult",
+    "SweepResult",
+    "executor_agreement",
+    "monte_carlo",
+    "one_error_at_a_time",
+    "perturbation_sweep",
+    "summarize",
+]
 
 #: Default number of seeds.
 DEFAULT_N_SEEDS: int = 200
@@ -127,3 +144,169 @@ def monte_carlo(
     table = seed_table(ex)
     points = points_table(ex) if keep_points else None
     return MonteCarloResult(table=table, points=points, config=config, elapsed_s=time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- physical check
+def executor_agreement(
+    points: pd.DataFrame,
+    n: int,
+    seed: int = 0,
+    *,
+    layout: Layout | None = None,
+    world: Any = None,
+) -> pd.DataFrame:
+    """Replay ``n`` randomly chosen trials of per-point records physically and compare outcomes.
+
+    Each chosen trial (a row of :attr:`MonteCarloResult.points` or
+    :meth:`~gmm_grasp.experiments.success.ExperimentResult.points` of a kinematic experiment) is
+    run again in a :class:`~gmm_grasp.sim.world.GraspWorld`: the block put down where it was
+    (``block_x_m``, ``block_y_m``, yaw 0), the commanded joints (``pred_<joint>``) executed with
+    the trial's execution error (``reached_<joint>`` − ``pred_<joint>``: the perturbed cell's joint
+    offset and the trial's joint noise), so the physical arm reaches the joints the kinematic
+    executor decided at. Only the decision differs.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Per-point records with the columns above and ``success``, ``reason``, ``true_delta_d_mm``.
+    n : int >= 1
+        Trials to replay (all of them if there are fewer), drawn without replacement.
+    seed : int
+        Seeds the choice of trials.
+    layout : Layout, optional
+        The cell (default ``Layout.from_demonstrations()``); ignored if ``world`` is given.
+    world : GraspWorld, optional
+        The world to replay in (default: a new one, closed afterwards).
+
+    Returns
+    -------
+    DataFrame, one row per replayed trial in the order of ``points``: seed, point, model,
+    platform, true_delta_d_mm (the kinematic TCP-block distance), kinematic_success,
+    kinematic_reason, physical_success, physical_reason, physical_true_delta_d_mm (the reached
+    TCP's distance in pybullet), agree.
+    """
+    from gmm_grasp.model import _checks
+
+    _checks.integer_scalar("n", n, 1)
+    idx = np.sort(np.random.default_rng(seed).choice(len(points), size=min(n, len(points)), replace=False))
+    rows = points.iloc[idx]
+    pred = rows[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(float)
+    reached = rows[[f"reached_{j}" for j in JOINT_NAMES]].to_numpy(float)
+    xy = rows[["block_x_m", "block_y_m"]].to_numpy(float)
+    own = world is None
+    if own:
+        from gmm_grasp.sim.world import GraspWorld
+
+        world = GraspWorld(layout=Layout.from_demonstrations() if layout is None else layout)
+    success = np.zeros(len(rows), dtype=bool)
+    reason = np.full(len(rows), None, dtype=object)
+    true_dd = np.full(len(rows), np.nan)
+    try:
+        for i in range(len(rows)):
+            world.place_cube(xy[i])
+            r = world.grasp(pred[i], joint_error=reached[i] - pred[i])
+            success[i], reason[i], true_dd[i] = r.success, r.reason, r.delta_d_mm
+    finally:
+        if own:
+            world.close()
+    keep = [c for c in ("seed", "point", "model", "platform", "true_delta_d_mm") if c in rows.columns]
+    out = rows[keep].reset_index(drop=True)
+    out["kinematic_success"] = rows["success"].to_numpy(bool)
+    out["kinematic_reason"] = rows["reason"].to_numpy(object)
+    out["physical_success"] = success
+    out["physical_reason"] = reason
+    out["physical_true_delta_d_mm"] = true_dd
+    out["agree"] = out["kinematic_success"] == out["physical_success"]
+    return out
+
+
+# --------------------------------------------------------------------------- perturbation sweeps
+#: The :class:`Perturbation` fields the fast platform uses (``sensor_noise`` acts only on rendered
+#: images, which the fast platform does not make; see :class:`~gmm_grasp.sim.platform.FastPlatform`).
+FAST_PLATFORM_ERRORS: tuple[str, ...] = tuple(
+    f.name for f in fields(Perturbation) if f.name != "sensor_noise"
+)
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """Monte Carlo over seeds for several perturbations.
+
+    Attributes
+    ----------
+    table : DataFrame
+        The Monte Carlo tables (:attr:`MonteCarloResult.table`) of every perturbation, stacked, with
+        a first column ``label`` (the key of the perturbation).
+    perturbations : dict label -> Perturbation
+    unvalidated : dict label -> int
+        How many warnings the kinematic executor gave under each perturbation that some trials lie
+        outside the conditions its capture rule was measured in (0: the rule applies throughout).
+    elapsed_s : float
+    """
+
+    table: pd.DataFrame
+    perturbations: dict[Any, Perturbation]
+    unvalidated: dict[Any, int]
+    elapsed_s: float
+
+    def summary(self, columns: Iterable[str], percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
+        """Mean, std, percentiles and median of ``columns`` per label (one row per label and column)."""
+        cols = list(columns)
+        parts = {
+            label: summarize(group[cols], percentiles).reset_index()
+            for label, group in self.table.groupby("label", sort=False)
+        }
+        return pd.concat(parts, names=["label", None]).reset_index(level=1, drop=True).reset_index()
+
+
+def one_error_at_a_time(base: Perturbation | None = None, factor: float = 1.0) -> dict[str, Perturbation]:
+    """One perturbation per error the fast platform uses (:data:`FAST_PLATFORM_ERRORS`): that error
+    at ``factor`` times its magnitude in ``base`` (default ``Perturbation()``), every other zero."""
+    base = Perturbation() if base is None else base
+    none = Perturbation.none()
+    return {name: replace(none, **{name: getattr(base, name) * factor}) for name in FAST_PLATFORM_ERRORS}
+
+
+def perturbation_sweep(
+    perturbations: Mapping[Any, Perturbation],
+    seeds: int | Iterable[int] = DEFAULT_N_SEEDS,
+    config: ExperimentConfig | None = None,
+    *,
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+    **overrides: Any,
+) -> SweepResult:
+    """:func:`monte_carlo` (without per-point records) for each perturbation of ``perturbations``.
+
+    Every perturbation sees the same seeds, hence the same test points and self-taught targets;
+    with the default ``train_on="plain"`` the self-taught runs and the plain platform's results
+    are the same for all of them, so differences between labels are the perturbation's doing.
+    """
+    t0 = time.perf_counter()
+    config = _config(config, overrides)
+    layout = Layout.from_demonstrations(demos) if layout is None else layout
+    seeds = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else list(seeds)
+    tables, unvalidated = [], {}
+    for label, perturbation in perturbations.items():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UserWarning)
+            mc = monte_carlo(
+                seeds,
+                replace(config, perturbation=perturbation),
+                layout=layout,
+                demos=demos,
+                keep_points=False,
+            )
+        unvalidated[label] = sum("unvalidated" in str(w.message) for w in caught)
+        for w in caught:
+            if "unvalidated" not in str(w.message):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        tables.append(mc.table.assign(label=[label] * mc.n_seeds))
+    table = pd.concat(tables, ignore_index=True)
+    table = table[["label"] + [c for c in table.columns if c != "label"]]
+    return SweepResult(
+        table=table,
+        perturbations=dict(perturbations),
+        unvalidated=unvalidated,
+        elapsed_s=time.perf_counter() - t0,
+    )

@@ -16,12 +16,23 @@ perturbed platform. Randomness: the seed's :class:`numpy.random.SeedSequence` is
 independent streams for the perturbed cell's constant errors, the self-taught run, the test
 points and each platform's test trials, so that the test points of a seed do not depend on how
 long its self-taught run took, and both models face the same blocks, seen the same way.
+
+A single experiment runs on either executor (``run_experiment(..., executor="physical")``: pybullet
+trials and rendered images, :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`); both
+draw from the same streams, so a seed's test points, cell errors and block positions are the same
+for both. The Monte Carlo (:mod:`gmm_grasp.experiments.monte_carlo`) uses the kinematic one.
+
+Fig. 13 looks at "the 11 points where the grasping failed in any of the three methods":
+:func:`failure_table` lists every test point where some combination failed, :func:`failed_points`
+selects the points of one reading of that sentence (:data:`FAILURE_READINGS`) and
+:func:`deviation_ordering` tests the paper's ordering of the mean Δd there, seed by seed.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -48,11 +59,14 @@ from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.perturbation import Perturbation
+from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 from gmm_grasp.sim.platform import FastPlatform, Outcomes, Platform
 
 __all__ = [
     "COMBINATIONS",
+    "EXECUTORS",
+    "FAILURE_READINGS",
+    "PAPER_METHODS",
     "MODELS",
     "PAPER_FIGURES",
     "PLATFORMS",
@@ -60,6 +74,8 @@ __all__ = [
     "ExperimentResult",
     "GraspEvaluation",
     "evaluate_grasps",
+    "deviation_ordering",
+    "failed_points",
     "failure_table",
     "run_experiment",
 ]
@@ -77,6 +93,19 @@ PAPER_FIGURES: dict[tuple[str, str], str] = {
     ("improved", "perturbed"): "Fig. 12",
 }
 TRAIN_ON: tuple[str, str] = ("plain", "perturbed")
+#: The paper's three methods (Figs. 10, 11, 12): the original model on the real robot, the improved
+#: model in V-REP and the improved model on the real robot -> perturbed, plain, perturbed here.
+PAPER_METHODS: tuple[tuple[str, str], ...] = (
+    ("original", "perturbed"),
+    ("improved", "plain"),
+    ("improved", "perturbed"),
+)
+#: Readings of "the 11 points where the grasping failed in any of the three methods" (Fig. 13):
+#: ``"fig11"`` the points where the improved model failed in simulation (60 × (1 − 81.7 %) = 11),
+#: ``"all"`` where all three methods failed, ``"any"`` where at least one did (the literal text).
+FAILURE_READINGS: tuple[str, str, str] = ("fig11", "all", "any")
+#: The executors a single experiment can run on (:func:`run_experiment`).
+EXECUTORS: tuple[str, str] = ("kinematic", "physical")
 
 
 # --------------------------------------------------------------------------- one model, one platform
@@ -341,11 +370,18 @@ def experiment_lanes(
     config: ExperimentConfig,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
+    *,
+    make_platform: Callable[[Layout, Perturbation, CellErrors | None], Platform] | None = None,
 ) -> _ExperimentLanes:
     """The whole experiment for every seed, side by side (batched across seeds and test points).
 
     Used by :func:`run_experiment` (one seed) and :func:`gmm_grasp.experiments.monte_carlo`
     (many), so that a seed gives the same numbers either way.
+
+    ``make_platform(layout, perturbation, errors)`` builds a platform (default: a
+    :class:`FastPlatform` sharing one kinematic executor); it is called once for the plain
+    platform (``Perturbation.none()``, ``errors=None``) and once per seed for the perturbed one,
+    with that seed's cell errors.
     """
     seeds = _check_seeds(seeds)
     S = len(seeds)
@@ -369,12 +405,14 @@ def experiment_lanes(
     # independent streams per seed: cell, self-taught run, test points, plain trials, perturbed trials
     streams = [np.random.SeedSequence(int(s)).spawn(5) for s in seeds]
     rng = [[np.random.default_rng(ss) for ss in row] for row in streams]
-    executor = KinematicExecutor(layout)
-    plain = FastPlatform(layout, Perturbation.none(), executor=executor)
-    perturbed = [
-        FastPlatform(layout, c.perturbation, errors=c.perturbation.realize(r[0]), executor=executor)
-        for r in rng
-    ]
+    if make_platform is None:
+        executor = KinematicExecutor(layout)
+
+        def make_platform(lay: Layout, perturbation: Perturbation, errors: CellErrors | None) -> Platform:
+            return FastPlatform(lay, perturbation, errors=errors, executor=executor)
+
+    plain = make_platform(layout, Perturbation.none(), None)
+    perturbed = [make_platform(layout, c.perturbation, c.perturbation.realize(r[0])) for r in rng]
     platforms = {"plain": [plain] * S, "perturbed": perturbed}
 
     stack = ImprovedModelStack(template, S)
@@ -534,8 +572,15 @@ class ExperimentResult:
     original_model, improved_model : ImprovedModel
         The model before and after the self-taught run.
     trained_area, new_area : ConvexArea
-    platforms : dict "plain" / "perturbed" -> FastPlatform
-        The two platforms (the perturbed one with this seed's cell errors).
+    platforms : dict "plain" / "perturbed" -> Platform
+        The two platforms (the perturbed one with this seed's cell errors): :class:`FastPlatform`
+        for the kinematic executor, closed :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`
+        for the physical one (their worlds are closed when :func:`run_experiment` returns; their
+        ``errors`` and cameras remain).
+    executor : {"kinematic", "physical"}
+        Which executor decided every trial (self-taught run and tests).
+    elapsed_s : float
+        Wall time of the whole experiment, s.
     """
 
     seed: int
@@ -548,6 +593,8 @@ class ExperimentResult:
     trained_area: ConvexArea
     new_area: ConvexArea
     platforms: dict[str, Platform]
+    executor: str = "kinematic"
+    elapsed_s: float = 0.0
     _row: dict[str, Any] = field(repr=False, default_factory=dict)
     _points: pd.DataFrame | None = field(repr=False, default=None)
 
@@ -573,6 +620,7 @@ def run_experiment(
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
+    executor: str = "kinematic",
     **overrides: Any,
 ) -> ExperimentResult:
     """The whole experiment for one seed (module docstring).
@@ -587,13 +635,38 @@ def run_experiment(
         The cell; default ``Layout.from_demonstrations(demos)``.
     demos : SampleSet, optional
         The demonstrations; default Table 1.
+    executor : {"kinematic", "physical"}
+        ``"kinematic"`` (default): :class:`FastPlatform` (forward kinematics and the measured
+        capture rule; milliseconds). ``"physical"``: every trial of the self-taught run and of the
+        tests a pybullet trial and every block seen through rendering and the vision pipeline
+        (:class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`, one world per platform;
+        ~0.3 s per observed block, ~0.05 s per trial, so ~50 s for 60 test points). The random
+        streams are the same for both executors: the test points, the cell's errors, the blocks'
+        positions and, on the plain platform, the self-taught run's targets agree between the two;
+        what differs is how the blocks are seen and how the trials are decided.
 
     Returns
     -------
     ExperimentResult
     """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    t0 = time.perf_counter()
     config = _config(config, overrides)
-    ex = experiment_lanes([seed], config, layout, demos)
+    made: list[Any] = []
+    make_platform = None
+    if executor == "physical":
+        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+
+        def make_platform(lay: Layout, perturbation: Perturbation, errors: CellErrors | None) -> Platform:
+            made.append(PhysicalPlatform(lay, perturbation, errors=errors))
+            return made[-1]
+
+    try:
+        ex = experiment_lanes([seed], config, layout, demos, make_platform=make_platform)
+    finally:
+        for platform in made:
+            platform.close()
     run = ex.run(0)
     evaluations = {
         (m, p): GraspEvaluation(
@@ -617,6 +690,8 @@ def run_experiment(
         trained_area=ex.trained_area,
         new_area=ex.area,
         platforms={p: ex.platforms[p][0] for p in PLATFORMS},
+        executor=executor,
+        elapsed_s=time.perf_counter() - t0,
         _row={k: v.item() if isinstance(v, np.generic) else v for k, v in seed_table(ex).iloc[0].items()},
         _points=points_table(ex),
     )
@@ -684,3 +759,59 @@ def failure_table(points: pd.DataFrame, layout: Layout | None = None) -> pd.Data
             out[f"worst_joint_{c}"] = np.array(JOINT_NAMES, dtype=object)[worst]
             out[f"worst_joint_dev_mrad_{c}"] = dev[np.arange(len(dev)), worst] * 1000.0
     return out.reset_index()
+
+
+def failed_points(failures: pd.DataFrame, reading: str = "fig11") -> pd.DataFrame:
+    """The rows of a :func:`failure_table` that are "points where grasping failed" under ``reading``
+    (:data:`FAILURE_READINGS`), judged on the paper's three methods (:data:`PAPER_METHODS`):
+    ``"fig11"`` the improved model failed on the plain platform, ``"all"`` all three failed,
+    ``"any"`` at least one of the three failed."""
+    if reading not in FAILURE_READINGS:
+        raise ValueError(f"reading must be one of {FAILURE_READINGS}, got {reading!r}")
+    failed = pd.DataFrame({f"{m}_{p}": ~failures[f"success_{m}_{p}"].astype(bool) for m, p in PAPER_METHODS})
+    if reading == "fig11":
+        keep = failed["improved_plain"]
+    elif reading == "all":
+        keep = failed.all(axis=1)
+    else:
+        keep = failed.any(axis=1)
+    return failures[keep.to_numpy()].reset_index(drop=True)
+
+
+def deviation_ordering(points: pd.DataFrame, reading: str = "fig11") -> pd.DataFrame:
+    """The paper's Fig. 13 claim, seed by seed: at the points where grasping failed (``reading``,
+    :func:`failed_points`), is the mean Δd of the original model on the perturbed platform above
+    that of the improved model on the perturbed platform, and that above the improved model's on
+    the plain platform ("highest in the original Gaussian model, [...] the improved Gaussian model
+    [on the real robot] higher than that of V-REP simulation")?
+
+    Parameters
+    ----------
+    points : DataFrame
+        Per-point records of one or many seeds (:meth:`ExperimentResult.points`,
+        :attr:`~gmm_grasp.experiments.monte_carlo.MonteCarloResult.points`).
+    reading : str
+        One of :data:`FAILURE_READINGS`.
+
+    Returns
+    -------
+    DataFrame, one row per seed: seed, n_failed (points under the reading), ``mean_delta_d_mm_<m>_<p>``
+    for the three methods (observed Δd, NaN where there is no failed point), ``original_gt_perturbed``,
+    ``perturbed_gt_plain``, ``ordered`` (both), each False where n_failed is 0.
+    """
+    failed = failed_points(failure_table(points), reading)
+    seeds = np.unique(points["seed"].to_numpy())
+    out = pd.DataFrame({"seed": seeds})
+    counts = failed.groupby("seed").size()
+    out["n_failed"] = counts.reindex(seeds, fill_value=0).to_numpy()
+    for m, p in PAPER_METHODS:
+        col = f"delta_d_mm_{m}_{p}"
+        means = failed.groupby("seed")[col].mean() if len(failed) else pd.Series(dtype=float)
+        out[f"mean_{col}"] = means.reindex(seeds).to_numpy(float)
+    orig = out["mean_delta_d_mm_original_perturbed"]
+    pert = out["mean_delta_d_mm_improved_perturbed"]
+    plain = out["mean_delta_d_mm_improved_plain"]
+    out["original_gt_perturbed"] = (orig > pert).to_numpy()
+    out["perturbed_gt_plain"] = (pert > plain).to_numpy()
+    out["ordered"] = out["original_gt_perturbed"] & out["perturbed_gt_plain"]
+    return out

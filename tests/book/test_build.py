@@ -66,7 +66,10 @@ CHAPTER_FIGURES = {
     "01_data": 4,  # Fig. 6, plan view, camera residuals, Table 2 check
     "02_em": 4,  # EM iterations, components, convergence, BIC
     "03_conditioning": 3,  # Fig. 7, error map, error vs distance
+    "04_expansion": 8,  # tries, reward, Fig. 8, Δd maps, tests, relabel, sweeps, samples
     "05_simulation": 4,  # Fig. 9, vision pipeline, trial anatomy, capture curve
+    "06_success_rates": 4,  # Figs. 10-12 maps, rate distributions, samples, sensitivity
+    "07_failure_deviation": 7,  # Fig. 13 and the failure analyses
 }
 
 
@@ -161,7 +164,14 @@ def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
         assert data["notebook"] == stem
         recorded[stem] = data["results"]
     with_camera = {stem for stem, values in recorded.items() if "camera_focal_px" in values}
-    assert with_camera == {"01_data", "03_conditioning", "05_simulation"}
+    assert with_camera == {
+        "01_data",
+        "03_conditioning",
+        "04_expansion",
+        "05_simulation",
+        "06_success_rates",
+        "07_failure_deviation",
+    }
     # ... which are exactly the chapters that declare the lens
     assert with_camera == {
         nb.stem for nb in book_notebooks(book) if "focal_length_mm" in notebook_parameters(nb)

@@ -11,7 +11,14 @@ from gmm_grasp.cell import CellSetup
 
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 #: the chapters that calibrate a camera to Table 1 (and so depend on the lens)
-CAMERA_CHAPTERS = {"01_data", "03_conditioning", "05_simulation"}
+CAMERA_CHAPTERS = {
+    "01_data",
+    "03_conditioning",
+    "04_expansion",
+    "05_simulation",
+    "06_success_rates",
+    "07_failure_deviation",
+}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -6,7 +6,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gmm_grasp.experiments.monte_carlo import MonteCarloResult, monte_carlo, summarize
+from gmm_grasp.experiments.monte_carlo import (
+    FAST_PLATFORM_ERRORS,
+    MonteCarloResult,
+    SweepResult,
+    executor_agreement,
+    monte_carlo,
+    one_error_at_a_time,
+    perturbation_sweep,
+    summarize,
+)
 from gmm_grasp.experiments.success import COMBINATIONS, run_experiment
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
@@ -102,3 +111,53 @@ def test_a_larger_joint_offset_lowers_the_perturbed_success_rate(layout):
     for m in ("original", "improved"):
         assert huge[f"success_{m}_perturbed"].mean() < small[f"success_{m}_perturbed"].mean() - 0.3
         np.testing.assert_array_equal(large[f"success_{m}_plain"], small[f"success_{m}_plain"])
+
+
+# ----------------------------------------------------------------- physical replay, sweeps
+def test_executor_agreement_replays_the_chosen_trials(layout, mc):
+    out = executor_agreement(mc.points, 4, seed=1, layout=layout)
+    assert len(out) == 4 and out.agree.dtype == bool
+    assert list(out.columns[:4]) == ["seed", "point", "model", "platform"]
+    again = executor_agreement(mc.points, 4, seed=1, layout=layout)
+    pd.testing.assert_frame_equal(out, again)  # the choice and pybullet are deterministic
+    # the rows are the Monte Carlo's own, in its order, with its kinematic outcome
+    merged = out.merge(mc.points, on=["seed", "point", "model", "platform"])
+    assert len(merged) == 4
+    np.testing.assert_array_equal(merged.kinematic_success, merged.success)
+    np.testing.assert_array_equal(out.agree, out.kinematic_success == out.physical_success)
+    # the physical arm reached the same pose: its TCP lands where the kinematic one did (unless a
+    # protective stop halted it above the block: then it reports where it stopped)
+    reached = (out.physical_reason != "collision").to_numpy()
+    assert reached.any()
+    np.testing.assert_allclose(out.physical_true_delta_d_mm[reached], out.true_delta_d_mm[reached], atol=1.0)
+    with pytest.raises(ValueError, match="n"):
+        executor_agreement(mc.points, 0, layout=layout)
+
+
+def test_one_error_at_a_time():
+    base = Perturbation()
+    errors = one_error_at_a_time(base, 3.0)
+    assert tuple(errors) == FAST_PLATFORM_ERRORS and "sensor_noise" not in errors
+    for name, p in errors.items():
+        assert getattr(p, name) == pytest.approx(3.0 * getattr(base, name))
+        assert all(getattr(p, other) == 0 for other in FAST_PLATFORM_ERRORS if other != name)
+
+
+def test_perturbation_sweep(layout):
+    seeds = [0, 1, 2]
+    sweep = perturbation_sweep(
+        {0.0: Perturbation.none(), 30.0: Perturbation().scaled(30.0)}, seeds, layout=layout
+    )
+    assert isinstance(sweep, SweepResult) and list(sweep.table.columns[:2]) == ["label", "seed"]
+    assert sweep.table.label.tolist() == [0.0] * 3 + [30.0] * 3
+    zero, big = (sweep.table[sweep.table.label == f].reset_index(drop=True) for f in (0.0, 30.0))
+    # the plain platform and the self-taught runs do not depend on the perturbation
+    np.testing.assert_array_equal(zero.success_improved_plain, big.success_improved_plain)
+    np.testing.assert_array_equal(zero.n_new_samples, big.n_new_samples)
+    np.testing.assert_array_equal(zero.success_improved_perturbed, zero.success_improved_plain)
+    assert big.success_improved_perturbed.mean() < zero.success_improved_perturbed.mean()
+    alone = monte_carlo(seeds, layout=layout, keep_points=False, perturbation=Perturbation.none()).table
+    pd.testing.assert_frame_equal(zero.drop(columns="label"), alone)
+    assert set(sweep.unvalidated) == {0.0, 30.0} and sweep.unvalidated[0.0] == 0
+    s = sweep.summary(["success_improved_perturbed"])
+    assert list(s.label) == [0.0, 30.0] and {"mean", "p5", "p95"} <= set(s.columns)

@@ -10,11 +10,15 @@ import pytest
 from gmm_grasp.data import JOINT_NAMES, load_table1
 from gmm_grasp.experiments.success import (
     COMBINATIONS,
+    FAILURE_READINGS,
     PAPER_FIGURES,
+    PAPER_METHODS,
     ExperimentConfig,
     ExperimentResult,
     GraspEvaluation,
+    deviation_ordering,
     evaluate_grasps,
+    failed_points,
     failure_table,
     run_experiment,
 )
@@ -223,3 +227,97 @@ def test_bad_seeds_and_areas(layout):
         r.evaluations[("improved", "plain")].predicted_joints,
         r.evaluations[("original", "plain")].predicted_joints,
     )
+
+
+# ----------------------------------------------------------------- the physical executor
+@pytest.fixture(scope="module")
+def physical(layout):
+    """A small physical experiment (at most 4 tries, 3 test points: ~5 s) and its kinematic twin."""
+    kw = dict(layout=layout, n_test=3, max_tries=4)
+    return run_experiment(5, executor="physical", **kw), run_experiment(5, executor="kinematic", **kw)
+
+
+def test_the_physical_experiment_shares_the_kinematic_ones_random_streams(physical):
+    from gmm_grasp.sim.physical_platform import PhysicalPlatform
+
+    ph, kin = physical
+    assert ph.executor == "physical" and kin.executor == "kinematic" and ph.elapsed_s > kin.elapsed_s
+    assert all(isinstance(p, PhysicalPlatform) and p.world.closed for p in ph.platforms.values())
+    np.testing.assert_array_equal(ph.test_pixels, kin.test_pixels)  # the same test points
+    assert ph.run.n_tries > 0
+    n = min(ph.run.n_tries, kin.run.n_tries)
+    np.testing.assert_array_equal(ph.run.target_pixel[:n], kin.run.target_pixel[:n])  # plain: same targets
+    np.testing.assert_array_equal(
+        ph.platforms["perturbed"].errors.joint_offset, kin.platforms["perturbed"].errors.joint_offset
+    )
+    for c in COMBINATIONS:
+        a, b = ph.evaluations[c].outcomes, kin.evaluations[c].outcomes
+        np.testing.assert_array_equal(a.block_xy, b.block_xy)  # placement is the same rule
+        assert np.linalg.norm(a.block_pixel - b.block_pixel, axis=1).max() < 1.5  # detected vs projected
+    assert set(ph.points().columns) == set(kin.points().columns)
+    assert ph.row().keys() == kin.row().keys()
+
+
+def test_an_unknown_executor_is_refused(layout):
+    with pytest.raises(ValueError, match="executor"):
+        run_experiment(0, layout=layout, executor="real robot")
+
+
+# ----------------------------------------------------------------- the readings of Fig. 13
+def _failures(rows):
+    """A failure table of (original perturbed, improved plain, improved perturbed) outcomes."""
+    data = {"seed": 0, "point": np.arange(len(rows))}
+    for k, (m, p) in enumerate(PAPER_METHODS):
+        data[f"success_{m}_{p}"] = [bool(r[k]) for r in rows]
+        data[f"delta_d_mm_{m}_{p}"] = 10.0 + k
+    data["success_original_plain"] = True
+    return pd.DataFrame(data)
+
+
+def test_failed_points_under_each_reading():
+    table = _failures([(0, 0, 0), (0, 1, 1), (1, 0, 1), (0, 1, 0), (1, 1, 1)])
+    assert failed_points(table, "fig11").point.tolist() == [0, 2]
+    assert failed_points(table, "all").point.tolist() == [0]
+    assert failed_points(table, "any").point.tolist() == [0, 1, 2, 3]
+    assert set(FAILURE_READINGS) == {"fig11", "all", "any"}
+    assert PAPER_METHODS == tuple(c for c, fig in PAPER_FIGURES.items() if fig)
+    with pytest.raises(ValueError, match="reading"):
+        failed_points(table, "some")
+
+
+def test_deviation_ordering_per_seed(result):
+    points = result.points()
+    out = deviation_ordering(points, "fig11")
+    assert out.seed.tolist() == [0] and list(out.columns[:2]) == ["seed", "n_failed"]
+    failed = failed_points(failure_table(points), "fig11")
+    assert out.n_failed.iloc[0] == len(failed)
+    for m, p in PAPER_METHODS:
+        assert out[f"mean_delta_d_mm_{m}_{p}"].iloc[0] == pytest.approx(failed[f"delta_d_mm_{m}_{p}"].mean())
+    row = out.iloc[0]
+    assert row.original_gt_perturbed == (
+        row.mean_delta_d_mm_original_perturbed > row.mean_delta_d_mm_improved_perturbed
+    )
+    assert row.perturbed_gt_plain == (
+        row.mean_delta_d_mm_improved_perturbed > row.mean_delta_d_mm_improved_plain
+    )
+    assert row.ordered == (row.original_gt_perturbed and row.perturbed_gt_plain)
+
+
+def test_deviation_ordering_of_a_seed_without_failures():
+    pts = []
+    for m, p in COMBINATIONS:
+        pts.append(
+            pd.DataFrame(
+                {
+                    "seed": [3, 3],
+                    "point": [0, 1],
+                    "model": m,
+                    "platform": p,
+                    "success": True,
+                    "delta_d_mm": 2.0,
+                }
+            )
+        )
+    out = deviation_ordering(pd.concat(pts, ignore_index=True), "any")
+    assert out.n_failed.tolist() == [0] and not out.ordered.any()
+    assert np.isnan(out.mean_delta_d_mm_original_perturbed.iloc[0])
