@@ -182,3 +182,36 @@ def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
         assert recorded[stem]["camera_focal_px"] == pytest.approx(expected, rel=1e-9), stem
         if "focal_length_mm" in recorded[stem]:
             assert recorded[stem]["focal_length_mm"] == 12.0, stem
+
+
+RATES = ("original", "original_perturbed", "improved_sim", "improved_perturbed")
+
+
+def test_the_results_contract_of_the_expansion_chapters(built_book):
+    """The keys later tooling and the book's summary read (issue 8's results contract)."""
+    _, results, _ = built_book
+
+    def load(stem):
+        data = json.loads((results / f"{stem}.json").read_text(encoding="utf-8"))
+        assert data["notebook"] == stem
+        return data["results"]
+
+    r4 = load("04_expansion")
+    assert isinstance(r4["n_new_samples"], int) and 0 <= r4["n_new_samples"] <= r4["n_tries"]
+    assert r4["relabel"] in ("observed", "target") and isinstance(r4["seed"], int) and r4["kappa"] > 0
+    r6 = load("06_success_rates")
+    assert r6["n_test"] == 60 and isinstance(r6["seed"], int)
+    mc = r6["monte_carlo"]
+    assert mc["n_seeds"] >= 200
+    for name in RATES:
+        rate, (lo, hi) = r6[f"success_rate_{name}"], r6[f"success_rate_{name}_ci95"]
+        assert 0 <= lo <= rate <= hi <= 1, name
+        # a rate of 60 trials is a multiple of 1/60
+        assert rate * r6["n_test"] == pytest.approx(round(rate * r6["n_test"])), name
+        stats = mc[f"success_rate_{name}"]
+        assert 0 <= stats["p5"] <= stats["mean"] <= stats["p95"] <= 1, name
+    r7 = load("07_failure_deviation")
+    assert isinstance(r7["n_failed_points"], int) and 0 <= r7["n_failed_points"] <= r6["n_test"]
+    assert r7["seed"] == r6["seed"]
+    for method in ("original_perturbed", "improved_sim", "improved_perturbed"):
+        assert r7[f"mean_delta_d_mm_{method}"] > 0, method
