@@ -1,20 +1,27 @@
 """Benchmark the simulated work cell (gmm_grasp.sim): physical trials, rendering + detection,
 kinematic trials, and the physical-vs-kinematic agreement.
 
-(1) Physical trials per second on one core (target >= 10): each of Table 1's 12 demonstrations
-    grasped with its block centred, and with it 30 mm off (a failing trial, which ends early),
-    in one GraspWorld; their real-time factor (simulated trial durations / wall time: the
-    speed-up over a real UR3 doing the same motions) next to the real-time factor of stepping the
-    bare arm (the same URDF and meshes alone in a world: no table, block or gripper contacts,
-    pybullet's default solver settings, the arm following a joint move) measured in the same run,
-    and the ratio of the two. Both stepping modes of GraspWorld in the same run: "phased" (the
-    default) and "uniform" (the former settings: 200 solver iterations, every check on every step,
-    one time step), with the cost ratio; the outcomes must be the same.
-(2) Render at 1600 x 1200 (TinyRenderer) + block detection (gmm_grasp.perception.vision.detect_block_center
-    if that module exists, else render only - said so), frames per second (target >= 4).
+(1) Physical trials per second on one core: each of Table 1's 12 demonstrations grasped with its
+    block centred (a successful trial) and with it 30 mm off (a failing one, which ends on the
+    descent), by the current GraspWorld and by the *reference*: gmm_grasp/sim/world.py as of
+    commit 21325f2 (before the phased stepping and the lighter grasp physics; 45 N grip, 200
+    solver iterations on every step), read from git into a temporary module together with that
+    commit's gripper force and URDF. The two are interleaved trial by trial, so both see the same
+    machine load; each round of the 24 trials gives one ratio, and the spread of the ratios over
+    the rounds is printed. Wall time and the process's CPU time are both measured (the CPU time
+    is the steadier on a shared machine). Also the real-time factor (simulated trial duration /
+    wall time) next to the bare arm's (the same URDF and meshes alone in a world: no table,
+    block or gear constraints, pybullet's default solver settings, the arm following a joint
+    move), and the ratio of the two.
+(2) Observing a block: the full 1600 x 1200 frame (TinyRenderer, composited over the cached
+    table) + gmm_grasp.perception.vision.detect_block_center, against rendering and searching only
+    the window around the block (GraspWorld.block_window, render(window=...)), what
+    PhysicalPlatform.observe_blocks does; frames per second, the ratio, and the difference between
+    the two detections.
 (3) Kinematic trials per second, vectorised over 1 000 000 trials (target >= 100 000).
 (4) Agreement of physical and kinematic outcomes on 300 trials drawn around the capture
-    boundary (``compare_executors``; the unit suite checks >= 95 % in a slow test).
+    boundary (``compare_executors``; the unit suite checks >= 95 % in a slow test, the target is
+    >= 99 %), and how many of those trials end differently with the reference's physics.
 (5) The gripper's capture tolerance: physical success rate vs offset of the block from the TCP,
     24 directions per offset (``measure_capture_curve``) - the book plots it.
 (6) The physical platform (``PhysicalPlatform``, default perturbation): place, observe (render +
@@ -29,15 +36,21 @@ thresholds - are re-measured by ``.venv/bin/python -m gmm_grasp.sim.measured cap
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import re
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
 from gmm_grasp.data import load_table1
 from gmm_grasp.robot import assets as ra
+from gmm_grasp.robot import gripper as G
 from gmm_grasp.robot.gripper import compose_robot_urdf
 from gmm_grasp.sim import executor as K
 from gmm_grasp.sim import world as W
@@ -103,109 +116,172 @@ def bare_arm_rate(world: GraspWorld, steps: int = 480) -> float:
         p.disconnect(c)
 
 
-def _physical_trials(world: GraspWorld, rounds: int) -> dict:
-    demos = load_table1()
-    tcp = world.layout.tcp_position(demos.joints)
-    keys = (("centred", (0.0, 0.0)), ("30 mm off", (0.03, 0.0)))
-    out = {k: {"wall": 0.0, "sim": 0.0, "n": 0} for k, _ in keys}
-    outcomes: list = []
-    for _ in range(rounds):
-        for i, q in enumerate(demos.joints):
-            for key, off in keys:
-                t0 = time.perf_counter()
-                world.place_cube(tcp[i, :2] + off)
-                r = world.grasp(q)
-                out[key]["wall"] += time.perf_counter() - t0
-                out[key]["sim"] += r.sim_time_s
-                out[key]["n"] += 1
-                outcomes.append((r.success, r.reason, r.block_pose_final[0].tolist()))
-    return {"per": out, "outcomes": outcomes}
+#: The code the speed-up is measured against: world.py before the phased stepping.
+REFERENCE_COMMIT = "21325f2"
+_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _git_show(path: str) -> str:
+    return subprocess.run(
+        ["git", "show", f"{REFERENCE_COMMIT}:{path}"], cwd=_ROOT, capture_output=True, text=True, check=True
+    ).stdout
+
+
+def load_reference(tmp: Path) -> ModuleType | None:
+    """gmm_grasp/sim/world.py as of :data:`REFERENCE_COMMIT`, imported from a temporary file as the
+    module ``reference_world``, with that commit's gripper force and gripper URDF (the rest of the
+    package is the current one: kinematics, layout, measured home pose are unchanged since).
+    None (and a message) if git cannot provide it."""
+    try:
+        source = _git_show("gmm_grasp/sim/world.py")
+        force = float(
+            re.search(r"^GRIPPER_FORCE = ([0-9.]+)", _git_show("gmm_grasp/robot/gripper.py"), re.M)[1]
+        )
+        urdf = tmp / "three_finger_gripper.urdf"
+        urdf.write_text(_git_show("gmm_grasp/robot/urdf/three_finger_gripper.urdf"), encoding="utf-8")
+    except (OSError, subprocess.CalledProcessError, TypeError) as exc:
+        print(f"    (reference {REFERENCE_COMMIT} not available from git: {exc}; not compared)")
+        return None
+    path = tmp / "reference_world.py"
+    path.write_text(source, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("reference_world", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["reference_world"] = mod
+    spec.loader.exec_module(mod)
+    mod.GRIPPER_FORCE = force
+
+    def compose(tcp_offset: float) -> str:
+        saved = G.GRIPPER_URDF
+        G.GRIPPER_URDF = urdf
+        try:
+            return compose_robot_urdf(tcp_offset)
+        finally:
+            G.GRIPPER_URDF = saved
+
+    mod.compose_robot_urdf = compose
+    return mod
+
+
+KEYS = (("centred", (0.0, 0.0)), ("30 mm off", (0.03, 0.0)))
+
+
+def _trial(world, q, xy) -> tuple[float, float, float, tuple]:
+    """(wall s, CPU s, simulated s, outcome) of place_cube + grasp."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    world.place_cube(xy)
+    r = world.grasp(q)
+    return time.perf_counter() - t0, time.process_time() - c0, r.sim_time_s, (r.success, r.reason)
 
 
 def bench_physical(world: GraspWorld, rounds: int) -> None:
     bare = bare_arm_rate(world)
-    with GraspWorld(layout=world.layout, stepping="uniform") as old:
-        _physical_trials(world, 1)  # warm-up
-        _physical_trials(old, 1)
-        # interleave the two modes round by round, so that both see the same machine load
-        runs = {"phased": [], "uniform": []}
-        for _ in range(rounds):
-            runs["phased"].append(_physical_trials(world, 1))
-            runs["uniform"].append(_physical_trials(old, 1))
-    stats = {}
-    for mode, rs in runs.items():
-        per = {k: {f: sum(r["per"][k][f] for r in rs) for f in ("wall", "sim", "n")} for k in rs[0]["per"]}
-        n = sum(v["n"] for v in per.values())
-        wall, sim = sum(v["wall"] for v in per.values()), sum(v["sim"] for v in per.values())
-        stats[mode] = {
-            "per": per,
-            "n": n,
-            "wall": wall,
-            "sim": sim,
-            "outcomes": [o for r in rs for o in r["outcomes"]],
-        }
-    new, old_s = stats["phased"], stats["uniform"]
+    demos = load_table1()
+    tcp = world.layout.tcp_position(demos.joints)
+    with tempfile.TemporaryDirectory() as tmp:
+        ref_mod = load_reference(Path(tmp))
+        ref = None if ref_mod is None else ref_mod.GraspWorld(layout=world.layout)
+        worlds = {"new": world} if ref is None else {"new": world, "reference": ref}
+        try:
+            for w in worlds.values():  # warm-up
+                for i, q in enumerate(demos.joints[:4]):
+                    _trial(w, q, tcp[i, :2])
+            # [round][world][key] -> sums of wall, cpu, sim, n; outcomes per world
+            per_round = []
+            outcomes = {name: [] for name in worlds}
+            for _ in range(rounds):
+                acc = {name: {k: np.zeros(4) for k, _ in KEYS} for name in worlds}
+                for i, q in enumerate(demos.joints):
+                    for key, off in KEYS:
+                        for name, w in worlds.items():  # interleaved trial by trial
+                            wall, cpu, sim, out = _trial(w, q, tcp[i, :2] + off)
+                            acc[name][key] += (wall, cpu, sim, 1)
+                            outcomes[name].append(out)
+                per_round.append(acc)
+        finally:
+            if ref is not None:
+                ref.close()
+    tot = {name: {k: sum(r[name][k] for r in per_round) for k, _ in KEYS} for name in worlds}
+    new = tot["new"]
+    n_all = sum(v[3] for v in new.values())
     tally: dict[str, int] = {}
-    for ok, reason, _ in new["outcomes"]:
+    for ok, reason in outcomes["new"]:
         k = "success" if ok else reason
         tally[k] = tally.get(k, 0) + 1
-    same = sum(a[:2] == b[:2] for a, b in zip(new["outcomes"], old_s["outcomes"]))
-    drift = max(np.max(np.abs(np.subtract(a[2], b[2]))) for a, b in zip(new["outcomes"], old_s["outcomes"]))
     print(
-        f"(1) physical trials (place_cube + grasp), stepping 'phased' (default): {new['n']} in "
-        f"{new['wall']:.2f} s = {new['n'] / new['wall']:.1f} trials/s on one core (target >= 10); "
-        f"outcomes {tally}"
+        f"(1) physical trials (place_cube + grasp), {rounds} rounds of Table 1's 12 demonstrations, "
+        f"centred and 30 mm off; outcomes {tally}"
     )
-    print("    trials/s                 phased  uniform (former)  cost ratio uniform/phased")
-    for key in new["per"]:
-        a, b = new["per"][key], old_s["per"][key]
-        ra_, rb = a["n"] / a["wall"], b["n"] / b["wall"]
+    print("                     trials/s (wall)      trials/s (CPU)     cost ratio reference/new")
+    print("                     new   reference      new   reference    wall (rounds)         CPU (rounds)")
+
+    def rate(v, col):
+        return v[3] / v[col]
+
+    keys = [k for k, _ in KEYS]
+    for key in keys + ["all"]:
+        pick = (lambda d, k=key: d[k]) if key != "all" else (lambda d: sum(d[k] for k in keys))
+        v = pick(new)
+        line = f"    {key:9s}  {rate(v, 0):8.1f}"
+        if "reference" in tot:
+            u = pick(tot["reference"])
+            line += f"  {rate(u, 0):8.1f}   {rate(v, 1):8.1f}  {rate(u, 1):8.1f}"
+            walls = [pick(r["reference"])[0] / pick(r["new"])[0] for r in per_round]
+            cpus = [pick(r["reference"])[1] / pick(r["new"])[1] for r in per_round]
+            line += (
+                f"    {u[0] / v[0]:5.2f}x ({min(walls):.2f}-{max(walls):.2f})"
+                f"    {u[1] / v[1]:5.2f}x ({min(cpus):.2f}-{max(cpus):.2f})"
+            )
+        else:
+            line += f"  {'-':>8s}   {rate(v, 1):8.1f}"
+        print(line)
+    if "reference" in tot:
+        same = sum(a == b for a, b in zip(outcomes["new"], outcomes["reference"]))
         print(
-            f"    {key:9s} ({a['sim'] / a['n']:.2f} s robot time) {ra_:6.1f}  {rb:16.1f}  {ra_ / rb:10.2f}x"
+            f"    same outcome as the reference ({REFERENCE_COMMIT}): {same} of {len(outcomes['new'])} trials"
         )
-    ra_, rb = new["n"] / new["wall"], old_s["n"] / old_s["wall"]
-    print(f"    all                        {ra_:6.1f}  {rb:16.1f}  {ra_ / rb:10.2f}x")
+    c = new["centred"]
+    rtf_c = c[2] / c[0]
+    rtf_all = sum(v[2] for v in new.values()) / sum(v[0] for v in new.values())
     print(
-        f"    same outcome in both modes: {same} of {new['n']} trials; final block positions within "
-        f"{drift:.1e} m"
+        f"    real-time factor (new): {rtf_all:5.1f}x overall, {rtf_c:5.1f}x centred "
+        f"({c[2] / c[3]:.2f} s of robot time per centred trial; a real UR3: 1x); the bare arm steps at "
+        f"{bare:5.1f}x real time, {bare / rtf_c:.1f}x a centred trial's rate ({int(n_all)} trials)"
     )
-    for mode, st in stats.items():
-        c = st["per"]["centred"]
-        rtf_c = c["sim"] / c["wall"]
-        print(
-            f"    real-time factor ({mode:7s}): {st['sim'] / st['wall']:5.1f}x overall, {rtf_c:5.1f}x centred "
-            f"(a real UR3 doing the same motions in real time: 1x); the bare arm {bare:5.1f}x, "
-            f"{bare / rtf_c:.1f}x a centred trial's"
-        )
 
 
 def bench_render(world: GraspWorld, frames: int) -> None:
-    try:
-        from gmm_grasp.perception.vision import detect_block_center
-    except ImportError:
-        detect_block_center = None
-    world.place_cube([0.32, -0.10])
-    world.render()  # warm-up
+    from gmm_grasp.perception.vision import detect_block_center
+
+    xy = [0.32, -0.10]
+    world.place_cube(xy)
+    window = world.block_window()
+    x0, y0, ww, hh = window
+    world.render()  # warm-up (caches the table)
+    world.render(window=window)
+    times = {"full": [], "window": []}
+    uv = {}
+    for _ in range(frames):  # interleaved
+        t0 = time.perf_counter()
+        uv["full"] = np.array(detect_block_center(world.render()))
+        times["full"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        uv["window"] = np.add(detect_block_center(world.render(window=window)), (x0, y0))
+        times["window"].append(time.perf_counter() - t0)
     t0 = time.perf_counter()
     for _ in range(frames):
-        img = world.render()
-    t_render = (time.perf_counter() - t0) / frames
-    w, h = world.layout.camera.image_size
-    if detect_block_center is None:
-        print(
-            f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s (gmm_grasp.perception.vision not available: "
-            "render only, no detection)"
-        )
-        return
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        uv = detect_block_center(world.render())
-    t_both = (time.perf_counter() - t0) / frames
-    truth = world.layout.camera.project([0.32, -0.10, world.layout.block_top_z])
+        world.render(window=window)
+    t_win_render = (time.perf_counter() - t0) / frames
+    w, h = world.camera.image_size
+    full, win = np.median(times["full"]), np.median(times["window"])
+    ratios = [a / b for a, b in zip(times["full"], times["window"])]
+    truth = world.camera.project([*xy, world.layout.block_top_z])
     print(
-        f"(2) render {w}x{h}: {1 / t_render:.2f} frames/s; render + detect_block_center: "
-        f"{1 / t_both:.2f} frames/s (target >= 4); detection error "
-        f"{np.hypot(*(np.asarray(uv) - truth)):.2f} px; image {img.shape}"
+        f"(2) observe a block (render + detect_block_center, median of {frames}): full {w}x{h} frame "
+        f"{1 / full:.1f}/s ({full * 1000:.0f} ms), {ww}x{hh} window around the block {1 / win:.1f}/s "
+        f"({win * 1000:.1f} ms, of which rendering {t_win_render * 1000:.1f} ms): {full / win:.1f}x "
+        f"({min(ratios):.1f}-{max(ratios):.1f}); the two detections differ by "
+        f"{np.abs(uv['full'] - uv['window']).max():.1e} px, {np.hypot(*(uv['window'] - truth)):.2f} px from "
+        f"the projected top centre"
     )
 
 
@@ -232,20 +308,23 @@ def bench_agreement(world: GraspWorld, n: int) -> None:
     out = compare_executors(world, n, seed=2024)
     wall = time.perf_counter() - t0
     dis = out["physical"] != out["kinematic"]
-    with GraspWorld(layout=world.layout, stepping="uniform") as old:
-        t0 = time.perf_counter()
-        ref = compare_executors(old, n, seed=2024)
-        wall_old = time.perf_counter() - t0
     print(
         f"(4) physical vs kinematic on {n} boundary trials: agreement {out['agreement']:.3f} "
         f"(target >= 0.99); physical success {out['physical'].mean():.3f}, kinematic "
         f"{out['kinematic'].mean():.3f}; {wall:.1f} s"
     )
-    print(
-        f"    with 'uniform' stepping (the former settings): agreement {ref['agreement']:.3f}, the same "
-        f"physical outcome in {int(np.sum(ref['physical'] == out['physical']))} of {n} trials; "
-        f"{wall_old:.1f} s ({wall_old / wall:.2f}x the time)"
-    )
+    with tempfile.TemporaryDirectory() as tmp:
+        mod = load_reference(Path(tmp))
+        if mod is not None:
+            with mod.GraspWorld(layout=world.layout) as ref:
+                t0 = time.perf_counter()
+                old = compare_executors(ref, n, seed=2024)
+                wall_old = time.perf_counter() - t0
+            print(
+                f"    the reference's physics ({REFERENCE_COMMIT}) on the same trials: the same physical "
+                f"outcome in {int(np.sum(old['physical'] == out['physical']))} of {n}; {wall_old:.1f} s "
+                f"({wall_old / wall:.2f}x the time)"
+            )
     if dis.any():
         r = K.KinematicExecutor(world.layout).capture_radius(out["direction_deg"][dis])
         gap = out["offset_mm"][dis] - r
@@ -299,8 +378,8 @@ def main() -> None:
     args = ap.parse_args()
     one_core()
     with GraspWorld() as world:
-        bench_physical(world, 1 if args.quick else 4)
-        bench_render(world, 2 if args.quick else 6)
+        bench_physical(world, 2 if args.quick else 5)
+        bench_render(world, 3 if args.quick else 9)
         bench_kinematic(100_000 if args.quick else 1_000_000)
         bench_agreement(world, 60 if args.quick else 300)
         if not args.quick:

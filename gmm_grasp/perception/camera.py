@@ -268,6 +268,31 @@ class Camera:
             image_size=(int(round(size[0])), int(round(size[1]))),
         )
 
+    def cropped(self, x0: int, y0: int, width: int, height: int) -> Camera:
+        """The same camera seeing only the window of ``width`` x ``height`` pixels whose top-left
+        pixel is pixel ``(x0, y0)`` of this camera's image: same pose and focal length, principal
+        point minus ``(x0, y0)``, image size ``(width, height)``.
+
+        A point projects to ``project(points) - (x0, y0)`` of this camera, so pixel ``(i, j)`` of the
+        window is pixel ``(x0 + i, y0 + j)`` of the full image (rendered with
+        :meth:`pybullet_matrices`, the window's image is that crop of the full frame; tested).
+        ``x0``, ``y0`` are whole pixels (any sign: a window may reach beyond the full image);
+        ``width`` and ``height`` positive whole pixels.
+        """
+        vals = (x0, y0, width, height)
+        if not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in vals):
+            raise ValueError(f"x0, y0, width, height must be whole numbers of pixels, got {vals!r}")
+        if width <= 0 or height <= 0:
+            raise ValueError(f"width and height must be positive, got {width!r}, {height!r}")
+        cx, cy = self.principal_point
+        return Camera(
+            self.rotation,
+            self.translation,
+            focal_px=self.focal_px,
+            principal_point=(cx - int(x0), cy - int(y0)),
+            image_size=(int(width), int(height)),
+        )
+
     # ------------------------------------------------------------------ pybullet
     def pybullet_matrices(self, near: float = 0.01, far: float = 10.0) -> tuple[list[float], list[float]]:
         """``(view_matrix, projection_matrix)`` for ``p.getCameraImage(W, H, view, proj)``.

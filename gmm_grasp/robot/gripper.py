@@ -49,7 +49,10 @@ FINGER_OUTER_RADIUS = FINGER_OPEN_RADIUS + 0.011
 PAD_HEIGHT = 0.016
 PAD_WIDTH = 0.014
 #: The single motor's force limit (N, shared by the three coupled fingers) and closing speed (m/s).
-GRIPPER_FORCE = 45.0
+#: 5 N is a gentle grip for the 30 g block, which ~0.2 N per pad already holds (weight / 2 /
+#: pad-on-block friction 0.8): 20 times that, and a squeeze the simulator's iterative solver
+#: resolves in 30 iterations (the former 45 N took 200; :mod:`gmm_grasp.sim.world`, *Physics*).
+GRIPPER_FORCE = 5.0
 GRIPPER_SPEED = 0.1
 
 

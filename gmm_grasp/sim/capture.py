@@ -209,7 +209,7 @@ def capture_radius_record(
     """Measure the capture-radius table (:func:`measure_capture_radius`) at ``directions_deg``
     (default every 5°) in a default :class:`GraspWorld` (or ``world``) with the reference
     demonstration's pose and block yaw 0, and return it as the record of
-    ``measured/capture_radius.json`` (radii rounded to 0.01 mm). ~45 s for the 72 directions."""
+    ``measured/capture_radius.json`` (radii rounded to 0.01 mm). ~15 s for the 72 directions."""
     from gmm_grasp.sim.world import GraspWorld
 
     dirs = np.arange(0.0, 360.0, 5.0) if directions_deg is None else np.asarray(directions_deg, float)
@@ -296,7 +296,7 @@ def height_tolerance_record(
 ) -> dict[str, Any]:
     """Measure the height thresholds of the executor's rule (:func:`measure_height_thresholds`,
     reference demonstration's pose, block centred, yaw 0) in a default :class:`GraspWorld` (or
-    ``world``) and return them as the record of ``measured/height_tolerance.json``. ~40 s (351 trials).
+    ``world``) and return them as the record of ``measured/height_tolerance.json``. ~13 s (351 trials).
 
     Each bracket is reported to 0.01 mm; a threshold is its bracket's midpoint, to 0.01 mm (half
     up): ``tip_clearance_min`` between the collision and the lowest grasp, ``min_pad_overlap`` =

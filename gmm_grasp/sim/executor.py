@@ -1,7 +1,7 @@
 """The fast executor: grasp trials decided from forward kinematics and the camera alone (no
 physics), vectorised.
 
-The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.075 s of CPU for a centred grasp (~0.012 s for a trial stopped on the descent);
+The physical executor (:class:`gmm_grasp.sim.world.GraspWorld`) needs ~0.033 s of CPU for a centred grasp (~0.008 s for a trial stopped on the descent);
 large experiments (Monte Carlo over thousands of predictions) use this module instead. It
 applies the *same* outcome rule that the physical gripper exhibits, with the rule's parameters
 measured on the physical gripper (:mod:`gmm_grasp.sim.capture`).
@@ -143,8 +143,8 @@ _TIP_CLEARANCE_MIN, _MIN_PAD_OVERLAP = read_height_thresholds()
 #: (:func:`gmm_grasp.sim.capture.measure_height_thresholds`).
 TIP_CLEARANCE_MIN = _TIP_CLEARANCE_MIN
 #: Minimum vertical overlap (m) of the pads with the block's side for a grasp to hold, measured the
-#: same way raising the pose (0.1 mm steps): tips 28.39 mm above the table (1.61 mm below the
-#: 30 mm block top) hold, 28.49 mm slip. Stored with :data:`TIP_CLEARANCE_MIN`.
+#: same way raising the pose (0.1 mm steps): tips 27.89 mm above the table (2.11 mm below the
+#: 30 mm block top) hold, 27.99 mm slip. Stored with :data:`TIP_CLEARANCE_MIN`.
 MIN_PAD_OVERLAP = _MIN_PAD_OVERLAP
 
 #: Directions (deg) at which the capture radius is tabulated: in the gripper frame, seen from

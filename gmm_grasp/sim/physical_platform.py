@@ -10,7 +10,14 @@ trials and rendered images instead of kinematics and projections.
 * ``observe_blocks`` - the block is put down at each position, the scene rendered through the
   true camera (the world's :attr:`~gmm_grasp.sim.world.GraspWorld.camera`), Gaussian sensor noise
   added to every grey level (:func:`add_sensor_noise`), and the centre found by
-  :func:`gmm_grasp.perception.vision.detect_block_center` - the robot's view of the block;
+  :func:`gmm_grasp.perception.vision.detect_block_center` - the robot's view of the block. Only
+  the window of the image around the block is rendered, noised and searched
+  (``GraspWorld.block_window``: the block's projected bounding box plus 12 px; the simulator
+  knows where it put the block), and the detected centre is shifted back to full-image pixels.
+  The window is the same crop of the full frame, bit for bit, so a noise-free detection is the
+  full frame's (to 1e-12 px, tested); the noise is drawn for the window's pixels only - the
+  same noise model, another draw than a full frame's (each block consumes ``3 x width x
+  height`` normal deviates of ``rng``, not 3 x 1600 x 1200). ~20x cheaper than a full frame;
 * ``execute`` - per trial: the block put down where it really is, the physical grasp run with the
   cell's joint offset plus the trial's joint noise as execution error
   (``GraspWorld.grasp(joints, joint_error=...)``: the arm reaches commanded + offset + noise and
@@ -44,6 +51,10 @@ from gmm_grasp.sim.platform import Outcomes, observed_delta_d_mm
 from gmm_grasp.sim.world import GraspWorld
 
 __all__ = ["PhysicalPlatform", "add_sensor_noise"]
+
+#: Background pixels kept around the block's projected bounding box in the rendered window
+#: (the detector needs 4, :meth:`gmm_grasp.sim.world.GraspWorld.block_window`).
+_WINDOW_MARGIN_PX = 12
 
 
 def add_sensor_noise(image: ArrayLike, sigma: float, rng: np.random.Generator) -> NDArray[np.uint8]:
@@ -147,11 +158,16 @@ class PhysicalPlatform:
         out = np.full((len(xy), 2), np.nan)
         for i, p in enumerate(xy):
             self.world.place_cube(p)
-            image = add_sensor_noise(self.world.render(), self.perturbation.sensor_noise, rng)
+            # only the window around the block is rendered, noised and searched (module docstring)
+            window = self.world.block_window(_WINDOW_MARGIN_PX)
+            if window is None:  # no part of the block can be in the image
+                continue
+            image = add_sensor_noise(self.world.render(window=window), self.perturbation.sensor_noise, rng)
             try:
-                out[i] = detect_block_center(image)
+                u, v = detect_block_center(image)
             except BlockNotFoundError:
-                pass
+                continue
+            out[i] = (u + window[0], v + window[1])  # window -> full-image pixels
         return out
 
     def execute(

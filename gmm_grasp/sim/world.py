@@ -28,37 +28,66 @@ Scene
   The TCP is ``layout.tcp_offset`` (≈ 0.173 m) from the flange at mid-height of the pads; a spacer
   of ``layout.tcp_offset - 0.173`` m between flange and palm keeps that true for other layouts.
 * **One degree of freedom**: pybullet has no mimic joints. ``finger_0_joint`` carries the single
-  position motor (force limit 45 N, 0.1 m/s); ``finger_1_joint`` and ``finger_2_joint`` have their
-  motors disabled and follow through two ``JOINT_GEAR`` constraints (equal travel, max force
-  200 N) - the scroll of a self-centring chuck. A block pushed by one finger therefore also
-  loads the others, and the motor's 45 N is shared by the fingers in contact (measured on
-  demonstration 10's grasp: the square block ends up held by two of the three fingers, with
-  26 N and 21 N of normal force, against its 0.29 N weight).
+  position motor (force limit ``GRIPPER_FORCE`` = 5 N, 0.1 m/s); ``finger_1_joint`` and
+  ``finger_2_joint`` have their motors disabled and follow through two ``JOINT_GEAR`` constraints
+  (equal travel, max force 200 N) - the scroll of a self-centring chuck, solved with the contacts
+  by pybullet's iterative solver. A block pushed by one finger therefore also loads the others,
+  and the motor's 5 N is shared by the fingers in contact (measured on demonstration 10's grasp:
+  the square block ends up held by all three fingers, 1.3-1.8 N each, against its 0.29 N
+  weight; the tests check that the normal forces add up to the motor's force within 30 %). The
+  coupling is not exact: while squeezing the block the three travels differ by up to 0.26 mm
+  over Table 1's grasps (tests: < 0.5 mm), by < 0.1 mm closing on nothing or carried open.
 * **Camera**: :attr:`GraspWorld.camera` (1600 × 1200; by default the calibrated
   ``layout.camera``, a perturbed cell passes its true camera) through
-  ``Camera.pybullet_matrices()`` and ``ER_TINY_RENDERER`` (:meth:`GraspWorld.render`).
-* **Physics**: fixed time step (default 1/240 s), 200 solver iterations wherever something can
-  be in contact (needed to keep the geared fingers together under load,
-  :data:`SOLVER_ITERATIONS`), deterministic overlapping pairs, sleeping disabled; gravity
-  -9.81 m/s². The table and the robot's base link (both fixed) do not collide. pybullet is
-  deterministic in DIRECT mode and nothing in a trial is random: ``seed`` only seeds
+  ``Camera.pybullet_matrices()`` and ``ER_TINY_RENDERER`` (:meth:`GraspWorld.render`; a window of
+  the image alone, e.g. :meth:`GraspWorld.block_window` around the block, with
+  ``render(window=...)``).
+* **Physics**: fixed time step (default 1/240 s), :data:`SOLVER_ITERATIONS` (30) solver
+  iterations wherever something can be in contact, deterministic overlapping pairs, sleeping
+  disabled; gravity -9.81 m/s². The table and the robot's base link (both fixed) do not collide.
+  pybullet is deterministic in DIRECT mode and nothing in a trial is random: ``seed`` only seeds
   :attr:`GraspWorld.rng` (execution errors come in through ``grasp(..., joint_error=...)``).
   The same trial gives bit-identical results in a fresh world and after any other trials
   (``place_cube`` clears the contact caches, see there).
+
+  Why 5 N and 30 iterations (measured): pybullet starts every multibody constraint row - the
+  gear, the motors and the contacts of the fingers - from zero impulse at every step, and each
+  solver iteration adds about (effective mass x velocity error) to a row, for 30-40 g fingers
+  and block a fraction of a newton. A squeeze of 45 N (the former force limit) therefore needed
+  ~200 iterations, ~75 % of a centred trial's CPU time (held block: ~245 µs per step at 200
+  iterations, ~90 µs at 30, ~45 µs at one); with fewer, the geared fingers drifted apart (7 mm at
+  60 iterations, 1.7 mm at 100) and pads sank into the block. That is a matter of the force, not
+  of the gear: the fingers coupled instead by position servos following a common scroll position
+  every step (no gear constraints) sank up to 10 mm into the block at 45 N and 20 iterations
+  (physics errors), 3.4 mm at 10 N. A 30 g block needs far less: it is held by ~0.2 N per pad
+  (weight / 2 / friction 0.8), so the motor is set to 5 N - a gentle setting of the kind servo
+  grippers offer for light parts, still 20 times what the block needs (and 10 times with friction
+  0.3) - at which 30 iterations converge: against 200 iterations, the same finger travels at the
+  end of the close to 0.1 mm, the same final block positions to 0.7 mm, the same outcome in all
+  300 boundary trials of ``benchmarks/bench_sim.py`` (as with the former 45 N and 200 iterations);
+  at 20 iterations the fingers drift by up to 1 mm. The capture table and the height thresholds
+  were re-measured with these settings (``measured/*.json``: 7 of the 72 radii moved by <= 0.47
+  mm, the pads' minimum overlap with the block from 1.56 to 2.06 mm).
 * **Stepping** (``stepping="phased"``, the default): before the gripper closes, a step whose arm
   references keep the fingertips :data:`FREE_CLEARANCE` (30 mm) above the block's top cannot
-  touch anything; it runs with :data:`FREE_SOLVER_ITERATIONS` (20; the unloaded arm converges in
-  fewer) and without contact queries, and the approach - free throughout - is integrated with
-  :data:`FREE_STEP_FACTOR` (4) times the time step. Everything from the first step that could
-  touch the block or the table on (the rest of the descent, close, lift, hold) is stepped as
-  before. Against ``stepping="uniform"`` (the former settings: 200 iterations and every check on
-  every step, one time step) the arm reaches the same grasp pose (to 1e-13 rad on the
-  demonstrations) and every trial of ``benchmarks/bench_sim.py`` ends the same (final block
-  positions within 5 µm); the capture table measured both ways differs in one of 72 directions,
-  where the boundary is not a single radius (``measured/capture_radius.json``). The saving is the
-  free-space part of a trial: the close, lift and hold - three quarters of a centred trial's CPU
-  time, each step ~5x the bare arm's cost - need the 200 iterations and are stepped as before
-  (the benchmark prints both modes and the bare arm's rate).
+  touch anything; it runs with :data:`FREE_SOLVER_ITERATIONS` (20: enough for the unloaded arm,
+  and for the gear to keep the open fingers within 0.06 mm while the arm accelerates; at 10 they
+  drift by 0.7 mm) and without contact queries, and the approach - free throughout - is
+  integrated with :data:`FREE_STEP_FACTOR` (4) times the time step. Everything from the first
+  step that could touch the block or the table on (the rest of the descent, close, lift) is
+  stepped at the world's time step with :data:`SOLVER_ITERATIONS`; the hold, in which nothing is
+  commanded to move, with :data:`HOLD_STEP_FACTOR` (2) times the time step; in the close, lift
+  and hold the arm's state is checked on every 4th step. Against ``stepping="uniform"`` (every
+  step a contact step: :data:`SOLVER_ITERATIONS`, every check, the world's time step) the arm
+  reaches the same grasp pose (to < 1e-7 rad on varied trials) and every trial of the tests ends
+  the same (final block positions within 0.12 mm, but for a block slipping out of the grip,
+  whose fall is chaotic). The coarser hold is the one change a measurement sees: a block held
+  by barely overlapping pads slides out of them sooner, so the pads' minimum overlap is 2.06 mm
+  with it, 1.66 mm without (``measured/height_tolerance.json``).
+
+  Cost (``benchmarks/bench_sim.py``, interleaved with the code of commit 21325f2 in the same
+  run): ~3.1x fewer CPU seconds per centred trial and ~3.2x per failing one; a centred trial's
+  rate is ~1.8x below the bare arm's stepping rate.
 
 The trial (:meth:`GraspWorld.grasp`)
 ------------------------------------
@@ -66,14 +95,14 @@ From :data:`HOME_Q` (gripper open):
 
 1. **approach** - synchronised joint move ("movej", one trapezoidal profile for all joints) to
    the *pre-grasp* pose: the grasp joint vector with the TCP raised by ``PREGRASP_HEIGHT`` =
-   60 mm and the tool orientation unchanged (:func:`gmm_grasp.robot.kinematics.tcp_shifted`: damped
-   Newton steps on our own DH Jacobian, same arm configuration). Joint speed ≤ π/2 rad/s for
+   60 mm and the tool orientation unchanged (what :func:`gmm_grasp.robot.kinematics.tcp_shifted`
+   solves, same arm configuration; in closed form, see :func:`_vertical_line`). Joint speed ≤ π/2 rad/s for
    base, shoulder and elbow and ≤ π rad/s for the wrists, acceleration ≤ 4π rad/s² - half the
    UR3's rated speeds (π and 2π rad/s), faster than a cautious operator's program (URScript's
    default movej is 1.05 rad/s, 1.4 rad/s²). From :data:`HOME_Q` this takes 0.3-0.45 s;
 2. **descend** - straight vertical TCP line ("movel") to the given grasp joint vector (the
-   paper's joint vector *is* the grasp pose): joint references from ``tcp_shifted`` at every
-   step, TCP speed ≤ 0.3 m/s, acceleration ≤ 3 m/s² (0.3 s for the 60 mm). When it has
+   paper's joint vector *is* the grasp pose): joint references at every step (the line's inverse
+   kinematics in closed form, :func:`_vertical_line`), TCP speed ≤ 0.3 m/s, acceleration ≤ 3 m/s² (0.3 s for the 60 mm). When it has
    settled, the arm's joint state and pybullet's TCP pose are read: the *reached* pose of the
    result;
 3. **close** - the gripper motor is driven to fully closed (0.1 m/s per finger); the phase ends
@@ -82,7 +111,7 @@ From :data:`HOME_Q` (gripper open):
 4. **lift** - straight vertical TCP line up by ``LIFT_HEIGHT`` = 80 mm, same speed limits;
 5. **hold** - ``HOLD_TIME`` = 0.3 s at the lifted pose.
 
-A trial thus simulates ~1.5-1.8 s of robot time (a failing trial that stops on a collision
+A trial thus simulates ~1.5-1.9 s of robot time (a failing trial that stops on a collision
 less).
 
 The arm's motors are POSITION_CONTROL with the reference position and velocity streamed every
@@ -144,6 +173,7 @@ from gmm_grasp.robot.gripper import (
     compose_robot_urdf,
 )
 from gmm_grasp.robot.kinematics import (
+    UR3_DH,
     UR3_JOINT_LOWER,
     UR3_JOINT_UPPER,
     tcp_shifted,
@@ -274,17 +304,17 @@ TABLE_FRICTION = 0.5
 TABLE_RGB = (0.55, 0.55, 0.55)
 
 #: Constraint solver iterations per step wherever something can be in contact (every step with
-#: ``stepping="uniform"``). The two gear constraints compete with the stiff pad contacts in the
-#: iterative solver: at 60 iterations the coupled fingers drift apart by ~7 mm while squeezing the
-#: block, at 100 by 1.7 mm (and the success rate of the benchmark's 300 boundary trials falls
-#: from 0.45 to 0.43), at 200 by < 0.4 mm (measured; tests check < 0.5 mm). A coarser time step
-#: does not help either: at 1/120 s the fingers drift by 3 mm.
-SOLVER_ITERATIONS = 200
+#: ``stepping="uniform"``). With the gripper's 5 N (``GRIPPER_FORCE``) the geared fingers drift
+#: apart by up to 0.26 mm while squeezing the block at 30 iterations (1 mm at 20; tests check
+#: < 0.5 mm), and grasps end as at 200 iterations (module docstring, *Physics*). With the former
+#: 45 N it took 200 (7 mm of drift at 60 iterations, 1.7 mm at 100).
+SOLVER_ITERATIONS = 30
 GEAR_ERP = 0.8
 GEAR_MAX_FORCE = 200.0
 
 #: Solver iterations while nothing can touch the robot (``stepping="phased"``): the arm's motors
-#: and the unloaded gear constraints converge in a few iterations.
+#: converge in a few iterations (the same reached pose at 5 or 20); the gear keeps the open
+#: fingers within 0.06 mm while the arm accelerates (0.7 mm at 10 or 15 iterations).
 FREE_SOLVER_ITERATIONS = 20
 #: Clearance (m) above the block's top that the fingertips of every arm reference of a step must
 #: keep for the step to count as free of contacts (``stepping="phased"``): far more than the arm's
@@ -295,6 +325,11 @@ FREE_CLEARANCE = 0.030
 #: for the default 1/240 s): the arm's position motors and the trapezoidal profile need no finer
 #: step in free space, and the move ends settled at the pre-grasp pose like any other.
 FREE_STEP_FACTOR = 4
+#: The hold (``stepping="phased"``) is integrated with this many times the time step (1/120 s for
+#: the default 1/240 s): nothing is commanded to move, the block stays in the static grip or
+#: slips out under gravity. Measured against the hold at the world's time step: the same outcome
+#: in all 300 boundary trials of ``benchmarks/bench_sim.py`` and in the slip scan of the tests.
+HOLD_STEP_FACTOR = 2
 STEPPING_MODES = ("phased", "uniform")
 
 _ARM_FORCES = ARM_MAX_TORQUE.tolist()
@@ -304,7 +339,14 @@ _SETTLE_TOL = 2e-3
 _SETTLE_MAX = 0.25
 _CLOSE_MAX = 0.5
 _PENETRATION_MAX = 0.010
+_STATE_CHECK_EVERY = 4  # unguarded steps whose joint angles nobody needs: check every 4th (phased)
 _LIMIT_SLACK = 1e-3  # pybullet's limit constraint lets a joint overshoot its limit slightly
+#: How far (m) the robot's visual meshes may reach beyond its links' (collision) bounding boxes,
+#: for deciding that the robot cannot appear in a rendered window (``render(window=...)``).
+_ROBOT_VIEW_MARGIN = 0.02
+_NEAR = 0.01  # m, the near plane of Camera.pybullet_matrices()
+#: The eight corners of the cube [-1, 1]^3.
+_CUBE_CORNERS = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
 
 
 class WorldClosedError(RuntimeError):
@@ -389,10 +431,11 @@ class GraspWorld:
     record : bool
         Attach a :class:`Trajectory` to every :class:`TrialResult`.
     stepping : ``"phased"`` or ``"uniform"``
-        How the trial is stepped (module docstring, *Physics*): ``"phased"`` (default) spends the
-        solver iterations and the contact checks only where something can be in contact;
-        ``"uniform"`` restores the former settings (:data:`SOLVER_ITERATIONS` and every check on
-        every step), for comparison (``benchmarks/bench_sim.py`` measures both).
+        How the trial is stepped (module docstring, *Stepping*): ``"phased"`` (default) spends the
+        solver iterations and the contact checks only where something can be in contact and
+        holds with a coarser step; ``"uniform"`` steps every step as a contact step
+        (:data:`SOLVER_ITERATIONS`, every check, the world's time step), for comparison (the
+        tests compare the two).
     """
 
     def __init__(
@@ -554,6 +597,13 @@ class GraspWorld:
         self._reset_robot()
         self._view, self._proj = self._camera.pybullet_matrices()
         self._background: tuple[NDArray[np.uint8], NDArray[np.float32]] | None = None
+        # the robot's visual shapes (link, shape index within the link, colour), for hiding it
+        # while a window it cannot appear in is rendered (render(window=...))
+        self._robot_visuals: list[tuple[int, int, tuple[float, ...]]] = []
+        for v in p.getVisualShapeData(self.robot, physicsClientId=c):
+            k = sum(1 for link, _, _ in self._robot_visuals if link == v[1])
+            self._robot_visuals.append((v[1], k, tuple(v[7])))
+        self._robot_visual_links = sorted({link for link, _, _ in self._robot_visuals})
         self._iterations = SOLVER_ITERATIONS
 
     @property
@@ -681,7 +731,9 @@ class GraspWorld:
         self._placed = (xy.copy(), float(yaw))
         self._ready = True
 
-    def render(self, *, composite: bool = True) -> NDArray[np.uint8]:
+    def render(
+        self, *, composite: bool = True, window: tuple[int, int, int, int] | None = None
+    ) -> NDArray[np.uint8]:
         """RGB image (H, W, 3) uint8 from :attr:`camera` (TinyRenderer, no shadows).
 
         TinyRenderer spends ~0.3 s of a 1600 x 1200 frame filling the table, which fills the
@@ -689,9 +741,27 @@ class GraspWorld:
         once per world (with nothing else in view, colour and depth kept) and every frame renders
         only the other bodies (table hidden), pasting them over the cached table wherever they
         are not behind the table. Everything visible stands on or above the table and shadows are off, so the
-        result is bit-identical to the full render (``composite=False``; tested) at ~4x the
-        speed.
+        result is the full render (``composite=False``; tested) at ~4x the speed - bit for bit but
+        for a rare pixel where a block's bottom edge meets the table and the depths tie (measured
+        on 40 random placements: one pixel, of the block's colour instead of the table's, in 3).
+
+        ``window=(x0, y0, width, height)`` (whole pixels, inside the image) renders only that
+        window, through ``camera.cropped(x0, y0, width, height)``: the result (height, width, 3)
+        is the crop ``full[y0:y0 + height, x0:x0 + width]`` of the full render
+        (``composite=False``), so pixel ``(i, j)`` of the window is pixel ``(x0 + i, y0 + j)`` of
+        the image. Bit for bit (tested: windows anywhere in the image; measured: 40 of 40 windows
+        around blocks, 180 of 180 random ones), but for a rare pixel on an edge of the arm's
+        meshes when they are in the window (1 pixel in 1 of the tests' windows): TinyRenderer
+        rasterises in float32 window coordinates, which the window's principal point rounds
+        differently by ~1e-5 px. A window is rendered directly (``composite`` does not apply:
+        filling the table in a small window is cheap), and with the robot hidden when no part of
+        it can appear in the window (its links' bounding boxes, enlarged by
+        :data:`_ROBOT_VIEW_MARGIN`, project outside the window): transforming the arm's meshes is
+        most of a small window's cost. The ~120 x 125 window around a block renders in ~5 ms
+        (``benchmarks/bench_sim.py``); :meth:`block_window` gives that window.
         """
+        if window is not None:
+            return self._render_window(window)
         if not composite:
             return self._render_raw()[0]
         if self._background is None:
@@ -726,14 +796,99 @@ class GraspWorld:
         )
         return np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3].copy()
 
-    def _render_raw(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+    def block_window(self, margin_px: int = 12) -> tuple[int, int, int, int] | None:
+        """The window ``(x0, y0, width, height)`` of :attr:`camera`'s image that holds the whole
+        block with ``margin_px`` pixels to spare: the bounding box of the block's eight corners
+        (from its current pose) projected through the camera, rounded outwards, widened by
+        ``margin_px`` and clipped to the image. ``None`` if no part of the block can be in the
+        image (the box misses the image, or a corner is not in front of the camera).
+
+        The block's pixels lie inside the box of its projected corners (a convex body's image is
+        the convex hull of its vertices' images), so a detector run on the window sees every
+        block pixel and ``margin_px`` pixels of background around it: the vision pipeline works
+        in the block's bounding box plus 4 px (:mod:`gmm_grasp.perception.vision`), so any
+        ``margin_px`` >= 5 gives the full frame's detection.
+        """
+        if margin_px < 0:
+            raise ValueError(f"margin_px must be >= 0, got {margin_px!r}")
+        pos, orn = self.block_pose()
+        R = np.array(self._p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        corners = pos + _CUBE_CORNERS * (self.layout.block.edge / 2) @ R.T
+        return self._window_of(corners, int(margin_px))
+
+    def _window_of(self, points: NDArray, margin_px: int) -> tuple[int, int, int, int] | None:
+        """Window of the image holding the projections of ``points`` (n, 3), widened by
+        ``margin_px`` and clipped to the image; None if it is empty or a point is not in front of
+        the camera."""
+        cam = self._camera
+        if not np.all(np.isfinite(points)) or np.any(cam.to_camera(points)[:, 2] <= _NEAR):
+            return None
+        uv = cam.project(points)
+        w, h = cam.image_size
+        x0 = max(int(np.floor(uv[:, 0].min())) - margin_px, 0)
+        y0 = max(int(np.floor(uv[:, 1].min())) - margin_px, 0)
+        x1 = min(int(np.ceil(uv[:, 0].max())) + margin_px, w - 1)
+        y1 = min(int(np.ceil(uv[:, 1].max())) + margin_px, h - 1)
+        if x1 < x0 or y1 < y0:
+            return None
+        return x0, y0, x1 - x0 + 1, y1 - y0 + 1
+
+    def _robot_may_appear(self, window: tuple[int, int, int, int]) -> bool:
+        """Whether any part of the robot can be seen in ``window``: False only if every link's
+        bounding box, enlarged by :data:`_ROBOT_VIEW_MARGIN` (pybullet's boxes bound the collision
+        shapes, not the visual meshes), lies in front of the camera and projects outside it."""
+        p, c = self._p, self.client
+        boxes = [p.getAABB(self.robot, link, physicsClientId=c) for link in self._robot_visual_links]
+        lo = np.array([b[0] for b in boxes]) - _ROBOT_VIEW_MARGIN
+        hi = np.array([b[1] for b in boxes]) + _ROBOT_VIEW_MARGIN
+        corners = np.where(_CUBE_CORNERS[None] > 0, hi[:, None], lo[:, None]).reshape(-1, 3)
+        box = self._window_of(corners, 1)
+        if box is None:  # behind or beside the camera: assume it may be seen, unless off-image
+            return bool(np.any(self._camera.to_camera(corners)[:, 2] <= _NEAR))
+        x0, y0, w, h = window
+        bx, by, bw, bh = box
+        return bx < x0 + w and x0 < bx + bw and by < y0 + h and y0 < by + bh
+
+    def _render_window(self, window: tuple[int, int, int, int]) -> NDArray[np.uint8]:
+        vals = tuple(window)
+        W_, H_ = self._camera.image_size
+        if len(vals) != 4 or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in vals
+        ):
+            raise ValueError(f"window must be (x0, y0, width, height) in whole pixels, got {window!r}")
+        x0, y0, w, h = (int(v) for v in vals)
+        if not (w > 0 and h > 0 and 0 <= x0 and 0 <= y0 and x0 + w <= W_ and y0 + h <= H_):
+            raise ValueError(f"window {vals} is not a non-empty window inside the {W_} x {H_} image")
+        view, proj = self._camera.cropped(x0, y0, w, h).pybullet_matrices()
+        hide = not self._robot_may_appear((x0, y0, w, h))
+        p, c = self._p, self.client
+        if hide:
+            for link, k, rgba in self._robot_visuals:
+                p.changeVisualShape(
+                    self.robot, link, shapeIndex=k, rgbaColor=[*rgba[:3], 0.0], physicsClientId=c
+                )
+        try:
+            return self._render_raw(view, proj, (w, h))[0]
+        finally:
+            if hide:
+                for link, k, rgba in self._robot_visuals:
+                    p.changeVisualShape(
+                        self.robot, link, shapeIndex=k, rgbaColor=list(rgba), physicsClientId=c
+                    )
+
+    def _render_raw(
+        self,
+        view: list[float] | None = None,
+        proj: list[float] | None = None,
+        size: tuple[int, int] | None = None,
+    ) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         p = self._p
-        w, h = self._camera.image_size
+        w, h = self._camera.image_size if size is None else size
         _, _, rgba, depth, _ = p.getCameraImage(
             w,
             h,
-            self._view,
-            self._proj,
+            self._view if view is None else view,
+            self._proj if proj is None else proj,
             shadow=0,
             renderer=p.ER_TINY_RENDERER,
             flags=p.ER_NO_SEGMENTATION_MASK,
@@ -909,15 +1064,47 @@ def _vertical_profile(dz: float, dt: float) -> NDArray:
     return s * dz
 
 
+def _vertical_line(q_goal: NDArray, z: NDArray, tcp_offset: float) -> NDArray:
+    """Joint vectors (n, 6) that put the TCP ``z`` (n,) m above ``TCP(q_goal)`` with the tool
+    orientation of ``q_goal`` unchanged, on ``q_goal``'s elbow branch: what
+    ``tcp_shifted(q_goal, (0, 0, z))`` solves iteratively, here in closed form (its four to six
+    batched Newton steps were a third of a failing trial's CPU time).
+
+    The UR3's joints 2-4 turn about parallel horizontal axes. Moving the TCP vertically with the
+    tool orientation fixed keeps the base angle, the wrist-2/3 angles and ``q2 + q3 + q4``, and
+    moves the origin of DH frame 3 (the wrist-1 joint) by the same vertical ``z``: in DH frame 1,
+    whose y axis is the world's z, it sits at ``(a2 cos q2 + a3 cos(q2 + q3),
+    a2 sin q2 + a3 sin(q2 + q3))``, a planar two-link arm solved for ``q2, q3`` (elbow sign of
+    ``q_goal``, ``q2`` unwrapped next to ``q_goal``'s); ``q4`` keeps the sum. Agrees with
+    ``tcp_shifted`` to < 1e-9 rad on Tables 1 and 2 (tested). Rows with ``z == 0`` are ``q_goal``
+    exactly; unreachable rows fall back to ``tcp_shifted``."""
+    a2, a3 = UR3_DH.a[1], UR3_DH.a[2]
+    q = np.broadcast_to(q_goal, (len(z), 6)).copy()
+    q2, q3, q4 = q_goal[1], q_goal[2], q_goal[3]
+    x = a2 * np.cos(q2) + a3 * np.cos(q2 + q3)
+    y = a2 * np.sin(q2) + a3 * np.sin(q2 + q3) + z
+    c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2 * a2 * a3)
+    with np.errstate(invalid="ignore"):
+        n3 = np.copysign(np.arccos(c3), q3)
+    n2 = np.arctan2(y, x) - np.arctan2(a3 * np.sin(n3), a2 + a3 * np.cos(n3))
+    n2 = q2 + (n2 - q2 + np.pi) % (2 * np.pi) - np.pi  # the same turn as q_goal's
+    q[:, 1], q[:, 2], q[:, 3] = n2, n3, q2 + q3 + q4 - n2 - n3
+    q[z == 0] = q_goal
+    bad = ~np.all(np.isfinite(q), axis=1)
+    if bad.any():
+        shifts = np.zeros((int(bad.sum()), 3))
+        shifts[:, 2] = z[bad]
+        q[bad] = tcp_shifted(np.broadcast_to(q_goal, (len(shifts), 6)), shifts, tcp_offset)
+    return q
+
+
 def _plan(q_goal: NDArray, tcp_offset: float, dt: float) -> _Plan:
     """Plan descent and lift ("movel": straight vertical TCP lines, tool orientation fixed) in one
-    batch of :func:`tcp_shifted` (joint references at every step; velocities by finite
+    batch of :func:`_vertical_line` (joint references at every step; velocities by finite
     differences)."""
     z_down = PREGRASP_HEIGHT - _vertical_profile(PREGRASP_HEIGHT, dt)  # PREGRASP_HEIGHT -> 0
     z_up = _vertical_profile(LIFT_HEIGHT, dt)  # 0 -> LIFT_HEIGHT
-    shifts = np.zeros((len(z_down) + len(z_up), 3))
-    shifts[:, 2] = np.r_[z_down, z_up]
-    qs = tcp_shifted(np.broadcast_to(q_goal, (len(shifts), 6)), shifts, tcp_offset)
+    qs = _vertical_line(q_goal, np.r_[z_down, z_up], tcp_offset)
     down, up = qs[: len(z_down)], qs[len(z_down) :]
     down_qd, up_qd = np.gradient(down, dt, axis=0), np.gradient(up, dt, axis=0)
     return _Plan(
@@ -989,14 +1176,20 @@ class _TrialRun:
         return q, tcp
 
     # -- one physics step + state checks
-    def step(self, guard: bool, contact: bool = True) -> list[float]:
-        """One physics step, then the checks of the outcome rules (module docstring). ``contact``:
-        whether anything can touch the robot during this step; if not (``"phased"`` stepping),
-        the contact queries are skipped."""
+    def step(self, guard: bool, contact: bool = True, need_q: bool = True) -> list[float] | None:
+        """One physics step, then the checks of the outcome rules (module docstring); returns the
+        arm's joint angles. ``contact``: whether anything can touch the robot during this step; if
+        not (``"phased"`` stepping), the contact queries are skipped. ``need_q=False`` (unguarded
+        steps whose caller does not use the joint angles: streaming the lift, closing, holding):
+        with ``"phased"`` stepping the state is read and checked on every
+        :data:`_STATE_CHECK_EVERY`-th step only (returning None on the others) - a blow-up or a
+        joint leaving its limits is then caught up to three steps later, with the same outcome."""
         p, c, w = self.p, self.c, self.w
         p.stepSimulation(physicsClientId=c)
         self.t += self.dt
         self.n_steps += 1
+        if not (need_q or guard or self.rec or self.uniform) and self.n_steps % _STATE_CHECK_EVERY:
+            return None
         q = [s[0] for s in p.getJointStates(w.robot, w.arm_joints, physicsClientId=c)]
         pos, orn = p.getBasePositionAndOrientation(w.block, physicsClientId=c)
         if not math.isfinite(sum(q) + sum(pos) + sum(orn)):
@@ -1079,7 +1272,7 @@ class _TrialRun:
         for q, qd, f in zip(targets.tolist(), qds.tolist(), free.tolist()):
             w._command_arm_lists(q, qd)
             w._set_iterations(FREE_SOLVER_ITERATIONS if f else SOLVER_ITERATIONS)
-            self.step(guard, not f)
+            self.step(guard, not f, need_q=False)
         goal = targets[-1].tolist()
         w._command_arm_lists(goal, [0.0] * 6)
         self.q_cmd = qs[-1].copy()
@@ -1099,7 +1292,7 @@ class _TrialRun:
         n_min = int(np.ceil(0.05 / self.dt))
         still = 0
         for k in range(int(np.ceil(_CLOSE_MAX / self.dt))):
-            self.step(guard=False)
+            self.step(guard=False, need_q=False)
             v = self.p.getJointState(w.robot, w.finger_joints[0], physicsClientId=self.c)[1]
             still = still + 1 if abs(v) < 1e-3 else 0
             if k >= n_min and still >= 6:
@@ -1109,9 +1302,19 @@ class _TrialRun:
         return touched
 
     def hold(self, duration: float) -> None:
+        """Hold the lifted pose for ``duration`` s; with ``"phased"`` stepping integrated with
+        :data:`HOLD_STEP_FACTOR` times the time step."""
         self._begin("hold")
-        for _ in range(int(np.ceil(duration / self.dt))):
-            self.step(guard=False)
+        factor = 1 if self.uniform else HOLD_STEP_FACTOR
+        dt0 = self.dt
+        self.w._set_time_step(dt0 * factor)
+        self.dt = dt0 * factor
+        try:
+            for _ in range(int(np.ceil(duration / self.dt - 1e-9))):
+                self.step(guard=False, need_q=False)
+        finally:
+            self.w._set_time_step(dt0)
+            self.dt = dt0
 
     def block_touches_fingers(self) -> bool:
         w = self.w

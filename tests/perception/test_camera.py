@@ -180,6 +180,77 @@ def test_scaled_keeps_field_of_view():
         cam.scaled(0.3333)
 
 
+def test_cropped_camera_projects_as_the_full_image_minus_the_corner():
+    cam = Camera.looking_at([0.3, 0.1, 0.8], [0.35, 0.0, 0.0], up=[-1, 0, 0], principal_point=(830.25, 570.5))
+    win = cam.cropped(312, 95, 140, 120)
+    assert win.image_size == (140, 120) and win.focal_px == cam.focal_px
+    assert win.principal_point == (830.25 - 312, 570.5 - 95)
+    np.testing.assert_array_equal(win.rotation, cam.rotation)
+    np.testing.assert_array_equal(win.translation, cam.translation)
+    rng = np.random.default_rng(3)
+    P = cam.backproject(rng.uniform([0, 0], [1600, 1200], (50, 2)), rng.uniform(0.0, 0.1, 50))
+    np.testing.assert_allclose(win.project(P), cam.project(P) - (312, 95), atol=1e-9)
+    uv = rng.uniform(0, 100, (20, 2))
+    np.testing.assert_allclose(win.backproject(uv, 0.02), cam.backproject(uv + (312, 95), 0.02), atol=1e-12)
+    # a window of a window is the window at the summed offset
+    twice = win.cropped(-10, 7, 30, 40)
+    assert twice.principal_point == cam.cropped(302, 102, 30, 40).principal_point
+    for bad in ((0.5, 0, 10, 10), (0, 0, 0, 10), (0, 0, 10, -1), (True, 0, 10, 10)):
+        with pytest.raises(ValueError):
+            cam.cropped(*bad)
+
+
+def _render_rgb(cams, P, radius_px=6.0):
+    """RGB images of the same scene (camera-facing discs at P, as :func:`_render_markers`, on a
+    grey ground plane) through each camera of ``cams``, rendered in one pybullet client."""
+    import pybullet as p
+
+    client = p.connect(p.DIRECT)
+    try:
+        ref = cams[0]
+        depth = ref.to_camera(P)[:, 2]
+        quat = Rotation.from_matrix(ref.rotation.T).as_quat()
+        for k, (q, d) in enumerate(zip(P, depth)):
+            vs = p.createVisualShape(
+                p.GEOM_CYLINDER,
+                radius=radius_px * d / ref.focal_px,
+                length=1e-4,
+                rgbaColor=[1, 0.2 * (k % 4), 0.2, 1],
+                physicsClientId=client,
+            )
+            p.createMultiBody(
+                0, -1, vs, basePosition=q.tolist(), baseOrientation=quat.tolist(), physicsClientId=client
+            )
+        ground = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=[1, 1, 0.01], rgbaColor=[0.5, 0.5, 0.5, 1], physicsClientId=client
+        )
+        p.createMultiBody(0, -1, ground, basePosition=[0.4, 0.0, -0.011], physicsClientId=client)
+        out = []
+        for cam in cams:
+            w, h = cam.image_size
+            view, proj = cam.pybullet_matrices(0.05, 3.0)
+            img = p.getCameraImage(
+                w, h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0, physicsClientId=client
+            )
+            out.append(np.asarray(img[2], dtype=np.uint8).reshape(h, w, 4)[..., :3])
+        return out
+    finally:
+        p.disconnect(client)
+
+
+def test_pybullet_render_through_a_cropped_camera_is_the_crop_of_the_full_render():
+    """TinyRenderer through camera.cropped(x0, y0, w, h) draws exactly the pixels
+    [y0:y0+h, x0:x0+w] of the full frame (windows anywhere, including the image's edges and
+    corners): the window's principal point shifts the sampling grid by whole pixels."""
+    cam = RENDER_CAMERA.scaled(0.25)
+    P = cam.backproject(np.random.default_rng(4).uniform([5, 5], [395, 295], (25, 2)), 0.02)
+    windows = [(0, 0, 400, 300), (0, 0, 50, 40), (350, 260, 50, 40), (123, 77, 101, 64), (7, 150, 300, 3)]
+    full, *crops = _render_rgb([cam] + [cam.cropped(*win) for win in windows], P)
+    assert (full != full[0, 0]).any(axis=2).sum() > 1000  # the discs are drawn
+    for (x0, y0, w, h), img in zip(windows, crops):
+        assert np.array_equal(img, full[y0 : y0 + h, x0 : x0 + w]), (x0, y0, w, h)
+
+
 # ---------------------------------------------------------------------- calibration
 def test_fit_recovers_exact_camera():
     rng = np.random.default_rng(0)

@@ -58,10 +58,10 @@ def test_module_constants_are_the_stored_values():
     assert K.MIN_PAD_OVERLAP == height.values["min_pad_overlap"] / 1000
     assert W.HOME_Q is measured.load("home_q").values["home_q"]
     # the numbers the book's chapter 5 was computed with, bit for bit
-    assert K.TIP_CLEARANCE_MIN == 0.00022 and K.MIN_PAD_OVERLAP == 0.00156
+    assert K.TIP_CLEARANCE_MIN == 0.00022 and K.MIN_PAD_OVERLAP == 0.00206
     assert K.DEFAULT_CAPTURE_RELATIVE_YAW_DEG == 8.14
     np.testing.assert_array_equal(K.DEFAULT_CAPTURE_DIRECTIONS_DEG, np.arange(0.0, 360.0, 5.0))
-    assert K.DEFAULT_CAPTURE_RADIUS_MM[[0, 33, 48, 71]].tolist() == [16.64, 32.27, 11.48, 16.95]
+    assert K.DEFAULT_CAPTURE_RADIUS_MM[[0, 33, 48, 71]].tolist() == [16.64, 31.95, 11.48, 16.95]
     assert W.HOME_Q.tolist() == [0.2233, -1.2527, -1.7865, -1.6752, 1.5735, 0.3653]
 
 
@@ -220,7 +220,7 @@ def test_diff_names_each_changed_entry():
     lines = measured.diff(old, new, {"radius": [f"{d:g} deg" for d in new.values["direction"]]})
     assert lines == [
         "radius: 1 of 72 entries differ, max |difference| 0.16 mm",
-        "    [165 deg] 32.27 -> 32.11 (difference -0.16)",
+        "    [165 deg] 31.95 -> 32.11 (difference 0.16)",
         "relative_yaw: 8.14 -> 8.2 deg (difference 0.06)",
     ]
     assert measured.diff(old, old) == []

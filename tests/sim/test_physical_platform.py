@@ -1,8 +1,8 @@
 """Tests for gmm_grasp.sim.physical_platform: the Platform interface with pybullet trials, against
 the fast platform (gmm_grasp.sim.platform.FastPlatform).
 
-Rendering and detecting a block costs ~0.2 s, a physical trial ~0.05 s; the module shares one
-plain platform and keeps the perturbed ones small.
+Observing a block (a rendered window around it and the detector) costs ~10 ms, a physical trial
+~0.035 s; the module shares one plain platform and keeps the perturbed ones small.
 """
 
 from __future__ import annotations
@@ -87,6 +87,24 @@ def test_plain_platforms_agree_around_the_trained_area(layout, plain):
     assert np.linalg.norm(ph_seen - fa_seen, axis=1).max() < 1.0
     both = ph.success & fa.success
     assert np.linalg.norm(ph.tool_pixel[both] - fa.tool_pixel[both], axis=1).max() < 1.0
+
+
+def test_observing_a_window_finds_the_centre_of_the_full_frame(layout, plain):
+    """observe_blocks renders and searches only the window around each block: the centres it
+    reports (in full-image pixels) are those found in the full frame (to 1e-9 px: the window is
+    the full frame's crop, bit for bit); a block out of view is NaN, as a full frame would give."""
+    from gmm_grasp.perception.vision import BlockNotFoundError, detect_block_center
+
+    xy = np.r_[plain.place_blocks(AROUND[::4], None), [[0.65, 0.40]]]  # the last one out of view
+    seen = plain.observe_blocks(xy, np.random.default_rng(0))
+    for p_xy, uv in zip(xy, seen):
+        plain.world.place_cube(p_xy)
+        try:
+            full = detect_block_center(plain.world.render(composite=False))
+        except BlockNotFoundError:
+            full = (np.nan, np.nan)
+        np.testing.assert_allclose(uv, full, atol=1e-9)
+    assert np.isnan(seen[-1]).all() and np.isfinite(seen[:-1]).all()
 
 
 # ----------------------------------------------------------------- perturbations reach the trial

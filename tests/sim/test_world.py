@@ -129,6 +129,96 @@ def test_composited_render_equals_the_full_render(world):
     assert rgba[3] == 1.0
 
 
+def _arm_in_view(world):
+    """Demonstration 4's pose with the gripper around an off-centre, turned block, all in view."""
+    q = DEMOS.joints[3]
+    world.place_cube(world.layout.tcp_position(q)[:2] + [0.005, 0.0], yaw=0.4)
+    world.set_visual_state(q, 0.01, np.r_[world.block_pose()[0], world.block_pose()[1]])
+
+
+def test_window_render_is_the_crop_of_the_full_frame(world):
+    """render(window=...) through camera.cropped(...) gives the crop of the full frame: windows
+    anywhere in the image, with the arm at home (hidden while rendering: it cannot appear) bit for
+    bit; with the arm and gripper in view (rendered) up to a rare pixel on an edge of the arm's
+    meshes (measured: 1 pixel in 1 of these 11 windows, none in 180 other random ones).
+    TinyRenderer rasterises in float32 window coordinates, and the window's principal point
+    rounds them differently by ~1e-5 px: a pixel centre that close to a triangle's edge may fall
+    on the other side. The robot's colours are restored after hiding it."""
+    rng = np.random.default_rng(5)
+    w, h = world.camera.image_size
+    for scene in ("home", "arm in view"):
+        if scene == "home":
+            world.place_cube([0.31, -0.12], yaw=0.7)
+        else:
+            _arm_in_view(world)
+        full = world.render(composite=False)
+        windows = [world.block_window(), (0, 0, 37, 21), (w - 50, h - 30, 50, 30)]
+        for _ in range(8):
+            ww, hh = (int(v) for v in rng.integers(16, 300, 2))
+            windows.append((int(rng.integers(0, w - ww)), int(rng.integers(0, h - hh)), ww, hh))
+        for x0, y0, ww, hh in windows:
+            img = world.render(window=(x0, y0, ww, hh))
+            assert img.shape == (hh, ww, 3) and img.dtype == np.uint8
+            differ = int((img != full[y0 : y0 + hh, x0 : x0 + ww]).any(axis=2).sum())
+            assert differ <= (0 if scene == "home" else 2), (scene, (x0, y0, ww, hh), differ)
+        # the block's window shows the gripper when the arm is in view, nothing of the robot at home
+        assert world._robot_may_appear(world.block_window()) == (scene == "arm in view")
+        assert np.array_equal(world.render(composite=False), full)  # nothing left hidden
+    with pytest.raises(ValueError, match="inside"):
+        world.render(window=(w - 10, 0, 11, 5))
+    with pytest.raises(ValueError, match="inside"):
+        world.render(window=(0, 0, 0, 5))
+    with pytest.raises(ValueError, match="whole pixels"):
+        world.render(window=(0.5, 0, 10, 5))
+
+
+def test_block_window_holds_the_whole_block_with_its_margin(world):
+    """block_window(): every pixel of the block in the full frame lies inside the window, at least
+    the margin away from its edges; the detector finds the same centre in the window (shifted by
+    the window's corner) as in the full frame; a block out of view has no window."""
+    from gmm_grasp.perception.vision import block_mask, detect_block_center
+
+    for xy, yaw in (([0.33, -0.10], 0.0), ([0.28, -0.16], 0.5), ([0.40, 0.03], 1.2)):
+        world.place_cube(xy, yaw=yaw)
+        full = world.render()
+        rows, cols = np.nonzero(block_mask(full))
+        x0, y0, w, h = world.block_window(margin_px=12)
+        assert cols.min() - x0 >= 12 and x0 + w - 1 - cols.max() >= 12
+        assert rows.min() - y0 >= 12 and y0 + h - 1 - rows.max() >= 12
+        assert w * h < 0.02 * full.shape[0] * full.shape[1]  # a small part of the frame
+        seen = np.add(detect_block_center(world.render(window=(x0, y0, w, h))), (x0, y0))
+        np.testing.assert_allclose(seen, detect_block_center(full), atol=1e-9)
+    world.place_cube([0.65, 0.40])  # the table's far corner, out of view
+    assert world.block_window() is None
+    with pytest.raises(ValueError):
+        world.block_window(-1)
+
+
+def test_vertical_moves_are_planned_in_closed_form():
+    """The descent's and the lift's joint references (_vertical_line, closed form) are what
+    tcp_shifted finds iteratively (to its tolerance), keep the TCP on the vertical line and the
+    tool orientation to rounding, and end exactly on the commanded grasp pose."""
+    from gmm_grasp.data import load_table2
+
+    layout = Layout.from_demonstrations()
+    z = np.linspace(0.0, max(W.PREGRASP_HEIGHT, W.LIFT_HEIGHT), 41)
+    shifts = np.zeros((len(z), 3))
+    shifts[:, 2] = z
+    for q in np.r_[DEMOS.joints, load_table2().joints]:
+        qs = W._vertical_line(q, z, layout.tcp_offset)
+        ref = tcp_shifted(
+            np.broadcast_to(q, (len(z), 6)), shifts, layout.tcp_offset, iterations=12, tol=1e-12
+        )
+        np.testing.assert_allclose(qs, ref, atol=1e-9)
+        np.testing.assert_allclose(layout.tcp_position(qs), layout.tcp_position(q) + shifts, atol=1e-12)
+        np.testing.assert_allclose(
+            ur3_fk(qs)[:, :3, :3], np.broadcast_to(ur3_fk(q)[:3, :3], (len(z), 3, 3)), atol=1e-12
+        )
+        assert qs[0].tobytes() == q.tobytes()
+        plan = W._plan(q, layout.tcp_offset, 1 / 240)
+        assert plan.descend[-1].tobytes() == q.tobytes()
+
+
 def test_gripper_geometry_matches_the_documented_numbers(world):
     """Rays from the TCP outwards hit each pad's face at the open/closed radius, only within
     the pad's height, and the TCP is layout.tcp_offset from the flange."""
@@ -222,10 +312,14 @@ def test_trial_moves_physically_and_records_phases(world):
     assert starts == sorted(starts) and tr.phases["hold"][1] == pytest.approx(tr.t[-1])
     assert r.sim_time_s == pytest.approx(tr.t[-1])
     # no teleporting: joint speeds stay within the limits used (plus tracking slack); the approach
-    # is stepped FREE_STEP_FACTOR times coarser, the rest at the world's time step
+    # is stepped FREE_STEP_FACTOR times coarser, the hold HOLD_STEP_FACTOR times, the rest at the
+    # world's time step
     dt = np.diff(tr.t)
-    np.testing.assert_allclose(dt[tr.t[1:] > tr.phases["descend"][0] + 1e-9], world.time_step)
-    approach = tr.t[1:] <= tr.phases["approach"][1] + 1e-9
+    after = tr.t[1:]
+    fine = (after > tr.phases["descend"][0] + 1e-9) & (after <= tr.phases["hold"][0] + 1e-9)
+    np.testing.assert_allclose(dt[fine], world.time_step)
+    np.testing.assert_allclose(dt[after > tr.phases["hold"][0] + 1e-9], W.HOLD_STEP_FACTOR * world.time_step)
+    approach = after <= tr.phases["approach"][1] + 1e-9
     np.testing.assert_allclose(dt[approach][1:], W.FREE_STEP_FACTOR * world.time_step)
     dq = np.abs(np.diff(tr.arm_q, axis=0)) / dt[:, None]
     assert np.all(dq.max(axis=0) < 1.25 * W.ARM_MAX_SPEED)
@@ -260,6 +354,34 @@ def test_fingers_move_together_and_close_fully_on_nothing(world):
     # the travel is limited by the gripper motor's speed
     v = np.diff(g[:, 0]) / world.time_step
     assert v.max() < 1.05 * G.GRIPPER_SPEED
+
+
+def test_the_fingers_squeeze_the_block_with_the_motors_force(world):
+    """A held block is squeezed with about the motor's force (GRIPPER_FORCE, shared by the
+    fingers in contact through the gears): the normal forces of the fingers on the block add up
+    to it within 30 %, at the end of the close and at the end of the hold."""
+    q = DEMOS.joints[9]
+    sums = []
+    close = W._TrialRun.close
+
+    def recorded(self):
+        touched = close(self)
+        sums.append(
+            sum(pt[9] for pt in p.getContactPoints(world.robot, world.block, physicsClientId=world.client))
+        )
+        return touched
+
+    W._TrialRun.close = recorded
+    try:
+        _place_under(world, q)
+        r = world.grasp(q)
+    finally:
+        W._TrialRun.close = close
+    assert r.success
+    sums.append(
+        sum(pt[9] for pt in p.getContactPoints(world.robot, world.block, physicsClientId=world.client))
+    )
+    np.testing.assert_allclose(sums, G.GRIPPER_FORCE, rtol=0.3)
 
 
 def test_one_motor_drives_three_fingers(world):
@@ -298,8 +420,8 @@ def _fingers_touch_block(world) -> bool:
 
 
 def test_lifted_but_not_held_is_slipped_not_success(world):
-    """Pads barely overlapping the block's side (demonstration 10's pose raised 21.6-21.9 mm: the
-    fingertips 1.2-1.6 mm below the block's top, about MIN_PAD_OVERLAP): the block rises with the
+    """Pads barely overlapping the block's side (demonstration 10's pose raised 21.1-21.45 mm: the
+    fingertips 1.7-2.1 mm below the block's top, about MIN_PAD_OVERLAP): the block rises with the
     gripper, then slips out during the hold. Success is "lifted *and* held" at the end of the hold.
     Some of these trials end with the falling block still >= SUCCESS_LIFT up but touching no
     finger (lifted, not held): a "lifted or held" rule would call them successes. Others end with
@@ -308,7 +430,7 @@ def test_lifted_but_not_held_is_slipped_not_success(world):
     rows = []
     world.record = True
     try:
-        for dz in np.arange(21.60, 21.90, 0.025):
+        for dz in np.arange(21.10, 21.45, 0.025):
             _place_under(world, q0)
             r = world.grasp(tcp_shifted(q0, [0, 0, dz / 1000], world.layout.tcp_offset))
             z = r.trajectory.block_pose[:, 2]
@@ -475,14 +597,17 @@ def _varied_trial(w, k, off, dz):
 
 def test_phased_stepping_ends_every_trial_as_uniform_stepping(world):
     """The default "phased" stepping (fewer iterations, no contact queries and a coarser step where
-    nothing can touch the robot) against "uniform" (the former settings): same outcomes, same
-    grasp pose, same final block pose (to solver rounding)."""
+    nothing can touch the robot, a coarser hold) against "uniform" (every step a contact step at
+    the world's time step): same outcomes, same grasp pose (to 1e-7 rad; measured 3e-9), and the
+    same final block pose to 0.25 mm (measured 0.12 mm: the block settles in the grip during the
+    coarser hold) - except where it slipped out, whose final pose is chaotic (it differs by mm)."""
     with W.GraspWorld(stepping="uniform") as uniform:
         for k, off, dz in VARIED:
             a, b = _varied_trial(world, k, off, dz), _varied_trial(uniform, k, off, dz)
             assert (a.success, a.reason) == (b.success, b.reason), (k, off, dz)
-            np.testing.assert_allclose(a.reached_joints, b.reached_joints, atol=1e-6)
-            np.testing.assert_allclose(a.block_pose_final[0], b.block_pose_final[0], atol=1e-5)
+            np.testing.assert_allclose(a.reached_joints, b.reached_joints, atol=1e-7)
+            if a.reason != "slipped":
+                np.testing.assert_allclose(a.block_pose_final[0], b.block_pose_final[0], atol=2.5e-4)
     reasons = {_varied_trial(world, *v).reason for v in VARIED}
     assert reasons >= {None, "collision", "missed", "slipped"}
     with pytest.raises(ValueError, match="stepping"):
@@ -495,8 +620,8 @@ def test_steps_called_free_touch_nothing(world, monkeypatch):
     free_steps = []
     step = W._TrialRun.step
 
-    def checked(self, guard, contact=True):
-        q = step(self, guard, contact)
+    def checked(self, guard, contact=True, need_q=True):
+        q = step(self, guard, contact, need_q)
         if not contact:
             free_steps.append(len(p.getContactPoints(bodyA=self.w.robot, physicsClientId=self.c)))
         return q

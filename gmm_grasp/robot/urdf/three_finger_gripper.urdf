@@ -16,8 +16,9 @@
     0.173 m from the flange (Layout.tcp_offset; world.py adds a spacer for any difference).
 
   Single degree of freedom: pybullet has no mimic joints.  world.py drives finger_0_joint with
-  one position motor and couples finger_1_joint and finger_2_joint to it with two JOINT_GEAR
-  constraints (ratio: equal travel), like the scroll of a self-centring chuck.
+  one position motor (5 N, 0.1 m/s: the joints' effort and velocity limits below) and couples
+  finger_1_joint and finger_2_joint to it with two JOINT_GEAR constraints (ratio: equal travel),
+  like the scroll of a self-centring chuck.
 
   Geometry of each finger (in its joint frame: x radially outward, z along the tool axis)
   * bar: 8 mm (radial) x 14 mm (tangential) x 106 mm, from the palm's face (z = 0.075 from the
@@ -71,7 +72,7 @@
     <child link="finger_0"/>
     <origin xyz="0 0 0.075" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="0.026" effort="45.0" velocity="0.1"/>
+    <limit lower="0.0" upper="0.026" effort="5.0" velocity="0.1"/>
     <dynamics damping="0.0" friction="0.0"/>
   </joint>
   <link name="finger_0">
@@ -107,7 +108,7 @@
     <child link="finger_1"/>
     <origin xyz="0 0 0.075" rpy="0 0 2.0943951023931953"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="0.026" effort="45.0" velocity="0.1"/>
+    <limit lower="0.0" upper="0.026" effort="5.0" velocity="0.1"/>
     <dynamics damping="0.0" friction="0.0"/>
   </joint>
   <link name="finger_1">
@@ -143,7 +144,7 @@
     <child link="finger_2"/>
     <origin xyz="0 0 0.075" rpy="0 0 4.1887902047863905"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="0.0" upper="0.026" effort="45.0" velocity="0.1"/>
+    <limit lower="0.0" upper="0.026" effort="5.0" velocity="0.1"/>
     <dynamics damping="0.0" friction="0.0"/>
   </joint>
   <link name="finger_2">

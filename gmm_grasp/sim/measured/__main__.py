@@ -37,8 +37,8 @@ def _home_q() -> dict[str, Any]:
 
 #: name -> (what regenerating it costs, the function returning the fresh record)
 BUILDERS: dict[str, tuple[str, Callable[[], dict[str, Any]]]] = {
-    "capture_radius": ("576 physical trials, ~45 s", _capture_radius),
-    "height_tolerance": ("351 physical trials, ~40 s", _height_tolerance),
+    "capture_radius": ("576 physical trials, ~15 s", _capture_radius),
+    "height_tolerance": ("351 physical trials, ~13 s", _height_tolerance),
     "home_q": ("kinematics only, < 1 s", _home_q),
 }
 
