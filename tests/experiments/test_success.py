@@ -321,3 +321,16 @@ def test_deviation_ordering_of_a_seed_without_failures():
     out = deviation_ordering(pd.concat(pts, ignore_index=True), "any")
     assert out.n_failed.tolist() == [0] and not out.ordered.any()
     assert np.isnan(out.mean_delta_d_mm_original_perturbed.iloc[0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", ["physical", "kinematic"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_improved_model_beats_the_original_on_both_executors(layout, seed, executor):
+    """The paper's claim, on both executors and both platforms, for several seeds: after its
+    self-taught run the improved model grasps more of the same 30 test points than the original."""
+    result = run_experiment(seed, layout=layout, executor=executor, n_test=30)
+    successes = {(row.model, row.platform): row.successes for row in result.summary().itertuples()}
+    for platform in ("plain", "perturbed"):
+        assert successes[("improved", platform)] > successes[("original", platform)], (platform, successes)
+    assert result.run.n_new_samples > 0 and result.run.terminated
