@@ -82,6 +82,18 @@ def _draw_areas(
         ax.add_patch(Polygon(v, closed=True, label="new area" if label else None, **NEW_AREA_STYLE))
 
 
+def _scatter_outcomes(
+    ax, points: ArrayLike, ok: ArrayLike, *, size: float, grasped: str, missed: str
+) -> None:
+    """Test points on the pixel plane in Fig. 7's convention: hollow green = grasped, solid red =
+    missed (the legend names them; chapter 6's Figs. 10-12 use the paper's opposite convention)."""
+    p, ok = np.asarray(points, float), np.asarray(ok, bool)
+    ax.scatter(
+        p[ok, 0], p[ok, 1], s=size, facecolors="none", edgecolors="tab:green", linewidths=1.5, label=grasped
+    )
+    ax.scatter(p[~ok, 0], p[~ok, 1], s=size, color="tab:red", label=missed)
+
+
 def fig6_joint_angles(train: SampleSet, new: SampleSet | None = None) -> Figure:
     """Fig. 6: each demonstrated joint angle against the block's pixel coordinates.
 
@@ -369,16 +381,14 @@ def fig7_pixel_plane(
     ax = fig.subplots()
     _draw_areas(ax, new_area, trained_vertices)
     ax.scatter(train[:, 0], train[:, 1], marker="s", s=45, color="tab:blue", label="training sample")
-    ax.scatter(
-        test[ok, 0],
-        test[ok, 1],
-        s=40,
-        facecolors="none",
-        edgecolors="tab:green",
-        linewidths=1.5,
-        label=f"test point, grasped ({ok.sum()})",
+    _scatter_outcomes(
+        ax,
+        test,
+        ok,
+        size=40,
+        grasped=f"test point, grasped ({ok.sum()})",
+        missed=f"test point, missed ({(~ok).sum()})",
     )
-    ax.scatter(test[~ok, 0], test[~ok, 1], s=40, color="tab:red", label=f"test point, missed ({(~ok).sum()})")
     _finish_pixel_axes(ax, title or "Pixel plane: training samples and test points (cf. paper Fig. 7)")
     return fig
 
@@ -707,16 +717,14 @@ def new_area_tests(
             raise ValueError(f"success of {label!r} has {len(ok)} entries for {len(test)} test points")
         _draw_areas(ax, new_area_px, trained_vertices)
         ax.scatter(train[:, 0], train[:, 1], marker="s", s=30, color="tab:blue", label="training sample")
-        ax.scatter(
-            test[ok, 0],
-            test[ok, 1],
-            s=36,
-            facecolors="none",
-            edgecolors="tab:green",
-            linewidths=1.5,
-            label=f"grasped ({ok.sum()} of {len(ok)})",
+        _scatter_outcomes(
+            ax,
+            test,
+            ok,
+            size=36,
+            grasped=f"grasped ({ok.sum()} of {len(ok)})",
+            missed=f"missed ({(~ok).sum()})",
         )
-        ax.scatter(test[~ok, 0], test[~ok, 1], s=36, color="tab:red", label=f"missed ({(~ok).sum()})")
         _finish_pixel_axes(ax, label, legend_loc="lower left")
     return fig
 

@@ -47,7 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
-from gmm_grasp.sim.platform import Outcomes, observed_delta_d_mm
+from gmm_grasp.sim.platform import ErrorModel, Outcomes
 from gmm_grasp.sim.world import GraspWorld
 
 __all__ = ["PhysicalPlatform", "add_sensor_noise"]
@@ -70,7 +70,7 @@ def add_sensor_noise(image: ArrayLike, sigma: float, rng: np.random.Generator) -
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
-class PhysicalPlatform:
+class PhysicalPlatform(ErrorModel):
     """The pybullet world as a platform (module docstring), plain or perturbed.
 
     Parameters
@@ -102,10 +102,7 @@ class PhysicalPlatform:
         seed: int = 0,
         world: GraspWorld | None = None,
     ) -> None:
-        self.layout = layout
-        self.perturbation = Perturbation.none() if perturbation is None else perturbation
-        self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
-        self.true_camera = self.errors.true_camera(layout.camera)
+        super().__init__(layout, perturbation, errors=errors, seed=seed)
         self._owns_world = world is None
         if world is None:
             world = GraspWorld(layout=layout, camera=self.true_camera)
@@ -140,14 +137,6 @@ class PhysicalPlatform:
         )
 
     # ------------------------------------------------------------------ the platform
-    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
-        """Block positions (n, 2) m: the target pixels (n, 2) seen by the true camera on the
-        block-top plane, plus ``placement_noise_mm`` per axis."""
-        px = np.asarray(pixels, dtype=float).reshape(-1, 2)
-        xy = self.true_camera.backproject(px, self.layout.block_top_z)[:, :2]
-        sigma = self.perturbation.placement_noise_mm * 1e-3
-        return xy + rng.normal(0.0, sigma, xy.shape) if sigma > 0 else xy
-
     def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         """The detected block centres (n, 2) px: each block put down at ``block_xy`` (n, 2) m
         (yaw 0), rendered through the true camera, ``sensor_noise`` added, detected. NaN for a
@@ -179,19 +168,12 @@ class PhysicalPlatform:
         ``reached_joints`` / ``tool_pixel`` / ``delta_d_mm`` / ``true_delta_d_mm`` are NaN for a
         trial in which no motion was attempted (a non-finite joint vector, or one outside the
         joint limits with its execution error)."""
-        q = np.atleast_2d(np.asarray(joints, dtype=float))
-        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
-        px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
+        q, xy, px = self._trials(joints, block_xy, block_pixel)
         n = len(q)
-        if q.shape != (n, 6) or xy.shape != (n, 2) or px.shape != (n, 2):
-            raise ValueError(
-                f"joints (n, 6), block_xy (n, 2) and block_pixel (n, 2) must have one row per trial, "
-                f"got {q.shape}, {xy.shape}, {px.shape}"
-            )
-        sigma_q = self.perturbation.joint_noise_mrad * 1e-3
         error = np.broadcast_to(self.errors.joint_offset, (n, 6)).copy()
-        if sigma_q > 0:
-            error += rng.normal(0.0, sigma_q, (n, 6))
+        noise = self._joint_noise((n, 6), rng)
+        if noise is not None:
+            error += noise
         success = np.zeros(n, dtype=bool)
         reason = np.full(n, None, dtype=object)
         reached = np.full((n, 6), np.nan)
@@ -202,14 +184,8 @@ class PhysicalPlatform:
             r = self.world.grasp(q[i], joint_error=error[i])
             success[i], reason[i] = r.success, r.reason
             reached[i], tool_px[i], true_dd[i] = r.reached_joints, r.observed_pixel, r.delta_d_mm
-        sigma_px = self.perturbation.detection_noise_px
-        if sigma_px > 0:
-            tool_px = tool_px + rng.normal(0.0, sigma_px, tool_px.shape)
-        finite = np.all(np.isfinite(tool_px), axis=1) & np.all(np.isfinite(px), axis=1)
-        dd = np.full(n, np.nan)
-        dd[finite] = observed_delta_d_mm(
-            self.layout.camera, px[finite], tool_px[finite], self.layout.block_top_z
-        )
+        tool_px = self._observe(tool_px, rng)
+        dd = self._observed_delta_d(px, tool_px)
         return Outcomes(
             success=success,
             reason=reason,

@@ -33,7 +33,7 @@ from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 
-__all__ = ["FastPlatform", "Outcomes", "Platform", "observed_delta_d_mm"]
+__all__ = ["ErrorModel", "FastPlatform", "Outcomes", "Platform", "observed_delta_d_mm"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +122,82 @@ def observed_delta_d_mm(
     return np.linalg.norm(b[..., :2] - a[..., :2], axis=-1) * 1000.0
 
 
-class FastPlatform:
+class ErrorModel:
+    """What every platform shares: the cell, its constant errors, the true camera, where blocks land,
+    the joints' execution noise, the noise on observed pixels and Δd from observations.
+
+    Parameters
+    ----------
+    layout : Layout
+        The cell as calibrated from the demonstrations (its camera is the *calibrated* camera).
+    perturbation : Perturbation
+        Error magnitudes; ``Perturbation.none()`` (default) is the plain simulation.
+    errors : CellErrors, optional
+        The cell's constant errors; default: drawn from ``perturbation`` with ``seed``.
+    seed : int
+        Seeds the draw of ``errors`` only; per-trial noise comes from the ``rng`` of each call.
+
+    The subclasses draw their per-trial noise in the same order from the ``rng`` they are given
+    (placement in :meth:`place_blocks`; joint noise, then tool-pixel noise in ``execute``), so a
+    physical and a fast platform of the same seed see the same errors.
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        perturbation: Perturbation | None = None,
+        *,
+        errors: CellErrors | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.layout = layout
+        self.perturbation = Perturbation.none() if perturbation is None else perturbation
+        self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
+        self.true_camera = self.errors.true_camera(layout.camera)
+
+    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """Block positions (n, 2) m: the target pixels (n, 2) seen by the true camera on the
+        block-top plane, plus ``placement_noise_mm`` per axis."""
+        px = np.asarray(pixels, dtype=float).reshape(-1, 2)
+        xy = self.true_camera.backproject(px, self.layout.block_top_z)[:, :2]
+        sigma = self.perturbation.placement_noise_mm * 1e-3
+        return xy + rng.normal(0.0, sigma, xy.shape) if sigma > 0 else xy
+
+    @staticmethod
+    def _trials(joints: ArrayLike, block_xy: ArrayLike, block_pixel: ArrayLike):
+        """The inputs of ``execute`` as (n, 6), (n, 2), (n, 2) arrays, refused unless one row per trial."""
+        q = np.atleast_2d(np.asarray(joints, dtype=float))
+        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
+        px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
+        n = len(q)
+        if q.shape != (n, 6) or xy.shape != (n, 2) or px.shape != (n, 2):
+            raise ValueError(
+                f"joints (n, 6), block_xy (n, 2) and block_pixel (n, 2) must have one row per trial, "
+                f"got {q.shape}, {xy.shape}, {px.shape}"
+            )
+        return q, xy, px
+
+    def _joint_noise(self, shape: tuple[int, ...], rng: np.random.Generator) -> NDArray[np.float64] | None:
+        """Per-trial joint noise (rad) of ``joint_noise_mrad``, or None when there is none."""
+        sigma = self.perturbation.joint_noise_mrad * 1e-3
+        return rng.normal(0.0, sigma, shape) if sigma > 0 else None
+
+    def _observe(self, pixels: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
+        """``pixels`` (n, 2) as the robot sees them: plus ``detection_noise_px`` per axis."""
+        sigma = self.perturbation.detection_noise_px
+        return pixels + rng.normal(0.0, sigma, pixels.shape) if sigma > 0 else pixels
+
+    def _observed_delta_d(self, block_pixel: NDArray[np.float64], tool_pixel: NDArray[np.float64]):
+        """Eq. 22 (mm) from the observed pixels through the calibrated camera; NaN where either is."""
+        finite = np.all(np.isfinite(tool_pixel), axis=1) & np.all(np.isfinite(block_pixel), axis=1)
+        dd = np.full(len(block_pixel), np.nan)
+        dd[finite] = observed_delta_d_mm(
+            self.layout.camera, block_pixel[finite], tool_pixel[finite], self.layout.block_top_z
+        )
+        return dd
+
+
+class FastPlatform(ErrorModel):
     """The fast executor as a platform (module docstring), plain or perturbed.
 
     Parameters
@@ -158,10 +233,7 @@ class FastPlatform:
         seed: int = 0,
         executor: KinematicExecutor | None = None,
     ) -> None:
-        self.layout = layout
-        self.perturbation = Perturbation.none() if perturbation is None else perturbation
-        self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
-        self.true_camera = self.errors.true_camera(layout.camera)
+        super().__init__(layout, perturbation, errors=errors, seed=seed)
         self.executor = KinematicExecutor(layout) if executor is None else executor
 
     @property
@@ -171,37 +243,19 @@ class FastPlatform:
         p = self.perturbation
         return p.placement_noise_mm == 0 and p.detection_noise_px == 0 and p.joint_noise_mrad == 0
 
-    def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
-        px = np.asarray(pixels, dtype=float).reshape(-1, 2)
-        xy = self.true_camera.backproject(px, self.layout.block_top_z)[:, :2]
-        sigma = self.perturbation.placement_noise_mm * 1e-3
-        return xy + rng.normal(0.0, sigma, xy.shape) if sigma > 0 else xy
-
     def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         xy = np.asarray(block_xy, dtype=float).reshape(-1, 2)
         tops = np.c_[xy, np.full(len(xy), self.layout.block_top_z)]
         return self._observe(self.true_camera.project(tops), rng)
 
-    def _observe(self, pixels: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
-        sigma = self.perturbation.detection_noise_px
-        return pixels + rng.normal(0.0, sigma, pixels.shape) if sigma > 0 else pixels
-
     def execute(
         self, joints: ArrayLike, block_xy: ArrayLike, block_pixel: ArrayLike, rng: np.random.Generator
     ) -> Outcomes:
-        q = np.atleast_2d(np.asarray(joints, dtype=float))
-        xy = np.atleast_2d(np.asarray(block_xy, dtype=float))
-        px = np.atleast_2d(np.asarray(block_pixel, dtype=float))
-        n = len(q)
-        if q.shape != (n, 6) or xy.shape != (n, 2) or px.shape != (n, 2):
-            raise ValueError(
-                f"joints (n, 6), block_xy (n, 2) and block_pixel (n, 2) must have one row per trial, "
-                f"got {q.shape}, {xy.shape}, {px.shape}"
-            )
-        sigma_q = self.perturbation.joint_noise_mrad * 1e-3
+        q, xy, px = self._trials(joints, block_xy, block_pixel)
         reached = q + self.errors.joint_offset
-        if sigma_q > 0:
-            reached = reached + rng.normal(0.0, sigma_q, q.shape)
+        noise = self._joint_noise(q.shape, rng)
+        if noise is not None:
+            reached = reached + noise
         trials = self.executor.run(reached, xy)
         finite = np.all(np.isfinite(trials.tcp), axis=1)
         tops = np.c_[
@@ -209,10 +263,7 @@ class FastPlatform:
         ]
         tool_px = self._observe(self.true_camera.project(tops), rng)
         tool_px[~finite] = np.nan
-        dd = np.full(len(q), np.nan)
-        dd[finite] = observed_delta_d_mm(
-            self.layout.camera, px[finite], tool_px[finite], self.layout.block_top_z
-        )
+        dd = self._observed_delta_d(px, tool_px)
         return Outcomes(
             success=trials.success,
             reason=trials.reason,

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from browser import run_chromium
+from chapters import CAMERA_CHAPTERS
 
 from gmm_grasp.book.parameters import notebook_parameters
 from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, build_book, execute_book
@@ -164,14 +165,7 @@ def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
         assert data["notebook"] == stem
         recorded[stem] = data["results"]
     with_camera = {stem for stem, values in recorded.items() if "camera_focal_px" in values}
-    assert with_camera == {
-        "01_data",
-        "03_conditioning",
-        "04_expansion",
-        "05_simulation",
-        "06_success_rates",
-        "07_failure_deviation",
-    }
+    assert with_camera == CAMERA_CHAPTERS
     # ... which are exactly the chapters that declare the lens
     assert with_camera == {
         nb.stem for nb in book_notebooks(book) if "focal_length_mm" in notebook_parameters(nb)

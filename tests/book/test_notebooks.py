@@ -4,6 +4,7 @@ cell's assumptions declared with the defaults of their one definition (gmm_grasp
 import json
 
 import pytest
+from chapters import CAMERA_CHAPTERS
 
 from gmm_grasp.book.parameters import notebook_parameters, parameters_cell
 from gmm_grasp.book.pipeline import KERNEL_NAME, NOTEBOOK_DIR, book_notebooks
@@ -11,14 +12,6 @@ from gmm_grasp.cell import CellSetup
 
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 #: the chapters that calibrate a camera to Table 1 (and so depend on the lens)
-CAMERA_CHAPTERS = {
-    "01_data",
-    "03_conditioning",
-    "04_expansion",
-    "05_simulation",
-    "06_success_rates",
-    "07_failure_deviation",
-}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

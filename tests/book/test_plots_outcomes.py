@@ -11,27 +11,11 @@ from plot_checks import new_area_outlines
 from gmm_grasp.book import plots
 from gmm_grasp.book.reports import COMBO_KEYS, COMBO_LABELS, PAPER_RATES, failure_profile, sensitivity_curves
 from gmm_grasp.data import JOINT_NAMES, load_table1
-from gmm_grasp.experiments.monte_carlo import monte_carlo, perturbation_sweep
-from gmm_grasp.experiments.success import PAPER_METHODS, failed_points, failure_table, run_experiment
-from gmm_grasp.sim.layout import Layout
+from gmm_grasp.experiments.monte_carlo import perturbation_sweep
+from gmm_grasp.experiments.success import PAPER_METHODS, failed_points, failure_table
 from gmm_grasp.sim.perturbation import Perturbation
 
 TRAIN = load_table1()
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
-
-
-@pytest.fixture(scope="module")
-def draw(layout):
-    return run_experiment(0, layout=layout)
-
-
-@pytest.fixture(scope="module")
-def mc(layout):
-    return monte_carlo(range(12), layout=layout)
 
 
 def _render(fig: Figure) -> None:

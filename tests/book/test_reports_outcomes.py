@@ -11,16 +11,14 @@ import pytest
 
 from gmm_grasp.book import reports
 from gmm_grasp.book.results import to_plain
-from gmm_grasp.experiments.monte_carlo import monte_carlo, one_error_at_a_time, perturbation_sweep
+from gmm_grasp.experiments.monte_carlo import one_error_at_a_time, perturbation_sweep
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.experiments.success import (
     COMBINATIONS,
     deviation_ordering,
     failed_points,
     failure_table,
-    run_experiment,
 )
-from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
 
 #: the keys later tooling reads from results/06_success_rates.json
@@ -30,21 +28,6 @@ CONTRACT_06 = [
     "success_rate_improved_sim",
     "success_rate_improved_perturbed",
 ]
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
-
-
-@pytest.fixture(scope="module")
-def draw(layout):
-    return run_experiment(0, layout=layout)
-
-
-@pytest.fixture(scope="module")
-def mc(layout):
-    return monte_carlo(range(10), layout=layout)
 
 
 def _json_ready(values):
@@ -91,7 +74,7 @@ def test_monte_carlo_summary_is_nested_and_flat(mc):
     values = reports.monte_carlo_summary(mc.table, n_test=60)
     _json_ready(values)
     nested = values["monte_carlo"]
-    assert nested["n_seeds"] == 10 == values["mc_n_seeds"] and nested["n_test"] == 60
+    assert nested["n_seeds"] == len(mc.table) == values["mc_n_seeds"] and nested["n_test"] == 60
     for short in ("original", "original_perturbed", "improved_sim", "improved_perturbed"):
         stats = nested[f"success_rate_{short}"]
         assert {"mean", "p5", "p95"} <= set(stats) and stats["p5"] <= stats["mean"] <= stats["p95"]
