@@ -14,4 +14,5 @@ parts:
   - caption: Back matter
     chapters:
       - file: errata
+      - file: reproducing
       - file: bibliography

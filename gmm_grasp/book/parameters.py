@@ -101,6 +101,50 @@ class Parameter:
             return value
         raise ParameterError(f"{where}: unsupported type {kind!r}")
 
+    def coerce(self, value: Any) -> Any:
+        """Check a value that is already typed (read from a YAML parameter file) against this
+        parameter's annotation; return it as the declared type.
+
+        An integer is a valid ``float`` (``5`` → ``5.0``); nothing else is converted: a number for
+        a ``str`` parameter, a string for a number, or a boolean for a number are refused with a
+        one-line :class:`ParameterError`, because YAML's guess of a type is not the reader's intent.
+        """
+        where = f"parameter {self.name!r} ({self.annotation})"
+        if value is None:
+            if self.optional:
+                return None
+            raise ParameterError(f"{where}: null is not allowed")
+        kind = self.base_type
+        if kind in CONTAINER_TYPES:
+            if kind == "tuple" and isinstance(value, list):
+                value = tuple(value)
+            if not isinstance(value, CONTAINER_TYPES[kind]):
+                raise ParameterError(f"{where}: {value!r} is not a {kind}")
+            element = self.annotation.split("[", 1)[1].rstrip("]").strip() if "[" in self.annotation else ""
+            if element in ("float", "int") and not isinstance(value, dict):
+                items = [_scalar(element, item, where) for item in value]
+                value = tuple(items) if kind == "tuple" else items
+            return value
+        return _scalar(kind, value, where)
+
+
+def _scalar(kind: str, value: Any, where: str) -> Any:
+    """``value`` as a scalar of type ``kind`` (int accepted for float), or a ParameterError."""
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+        raise ParameterError(f"{where}: {value!r} is not a boolean (use true or false)")
+    if isinstance(value, bool):
+        raise ParameterError(f"{where}: {value!r} is a boolean, not a {kind}")
+    if kind == "int" and isinstance(value, int):
+        return value
+    if kind == "float" and isinstance(value, (int, float)):
+        return float(value)
+    if kind == "str" and isinstance(value, str):
+        return value
+    expected = {"int": "an integer", "float": "a number", "str": "a string (quote it)"}.get(kind, kind)
+    raise ParameterError(f"{where}: {value!r} is not {expected}")
+
 
 def _trailing_comments(source: str) -> dict[int, str]:
     """Map 1-based line numbers of ``source`` to the text of their trailing comment."""
@@ -164,7 +208,16 @@ def parameters_cell(notebook: dict, *, where: str) -> tuple[int, str]:
 def notebook_parameters(path: str | Path) -> dict[str, Parameter]:
     """The declared parameters of the notebook at ``path``."""
     path = Path(path)
-    notebook = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        notebook = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ParameterError(f"{path}, line {exc.lineno}: not a notebook (invalid JSON: {exc.msg})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(
+            f"{path}: cannot read the notebook ({getattr(exc, 'strerror', None) or exc})"
+        ) from None
+    if not isinstance(notebook, dict):
+        raise ParameterError(f"{path}: not a notebook (the JSON is not an object)")
     _, source = parameters_cell(notebook, where=str(path))
     return parse_parameters_source(source, where=f"{path} (parameters cell)")
 

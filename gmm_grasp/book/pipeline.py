@@ -2,42 +2,63 @@
 
 ::
 
-    gmm-grasp run NOTEBOOK [-p NAME VALUE]... [--output-dir DIR]
-    gmm-grasp book [-p NAME VALUE]...
+    gmm-grasp run NOTEBOOK [-p [CHAPTER.]NAME VALUE]... [--params FILE.yml] [--output-dir DIR]
+    gmm-grasp book [-p [CHAPTER.]NAME VALUE]... [--params FILE.yml] [--out DIR] [--force] [--jobs N]
     gmm-grasp params NOTEBOOK
+    gmm-grasp compare RUN_A [RUN_B]
 
 ``run`` executes one notebook (a path such as ``notebooks/01_data.ipynb`` or a stem such as
 ``01_data``) and writes ``DIR/<stem>.ipynb`` and ``DIR/results/<stem>.json``. ``book`` executes
-every notebook named in ``book/_toc.yml``, in order, into ``book/chapters/`` and ``results/``,
-then builds the HTML with Jupyter Book, which does not execute anything again (papermill is the
-only executor). Parameter names and values are checked against each notebook's declared
-``parameters`` cell before any kernel starts. Everything is first written to a staging folder and
-moved into place only when the whole step succeeded, so a failed run leaves nothing half-written.
+the notebooks named in ``book/_toc.yml`` into ``book/chapters/`` and ``results/`` (or, with
+``--out DIR``, into a complete separate build under ``DIR``), re-executing only the chapters
+whose inputs changed (:mod:`gmm_grasp.book.cache`), independent chapters in parallel, then builds
+the HTML with Jupyter Book, which executes nothing again. Parameters (:mod:`gmm_grasp.book.overrides`)
+are checked against each notebook's declared ``parameters`` cell before any kernel starts. Every
+chapter runs in a staging folder and its executed notebook and results JSON move into place
+together, under a lock, only when it succeeded (:mod:`gmm_grasp.book.staging`).
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
+import datetime as dt
+import json
+import logging
+import multiprocessing
 import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gmm_grasp.book.parameters import ParameterError, convert_overrides, notebook_parameters
+from gmm_grasp.book import overrides as ov
+from gmm_grasp.book import pages, provenance, staging
+from gmm_grasp.book.cache import (
+    DependencyError,
+    Fingerprint,
+    Manifest,
+    dependency_graph,
+    execution_order,
+    json_sha256,
+)
+from gmm_grasp.book.parameters import Parameter, ParameterError, notebook_parameters
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = provenance.REPO_ROOT
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 BOOK_DIR = REPO_ROOT / "book"
 RESULTS_DIR = REPO_ROOT / "results"
 #: The Jupyter kernel the Makefile registers inside .venv, so papermill always runs the
 #: notebooks with the project's interpreter, never a user-level "python3" kernel.
 KERNEL_NAME = "gmm-grasp"
+#: What a separate build (``--out``) copies of the book's sources.
+_NOT_SOURCES = ("_build", "chapters", ".staging-*", ".old-*", staging.LOCK_NAME, pages.REPRODUCING_PAGE)
+
+Log = Callable[[str], Any]
 
 
 class PipelineError(RuntimeError):
@@ -70,18 +91,30 @@ def kernel_name() -> str:
     return KERNEL_NAME
 
 
-def _execute(notebook: Path, parameters: dict[str, Any], staging: Path) -> None:
-    """Run ``notebook`` with papermill inside ``staging`` (its working directory)."""
+class _KnownParameters(logging.Filter):
+    """Papermill's own parameter inference cannot read annotations such as ``str | None`` and
+    warns "Passed unknown parameter" for them; the names were already checked against our
+    parser of the parameters cell, so the warning is noise."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith("Passed unknown parameter")
+
+
+def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> None:
+    """Run ``notebook`` with papermill inside ``staging_dir`` (its working directory)."""
     import papermill as pm
 
-    target = staging / notebook.name
+    logger = logging.getLogger("papermill")
+    if not any(isinstance(f, _KnownParameters) for f in logger.filters):
+        logger.addFilter(_KnownParameters())
+    target = staging_dir / notebook.name
     try:
         pm.execute_notebook(
             str(notebook),
             str(target),
             parameters=parameters,
             kernel_name=kernel_name(),
-            cwd=str(staging),
+            cwd=str(staging_dir),
             progress_bar=False,
             log_output=False,
             report_mode=False,
@@ -90,38 +123,154 @@ def _execute(notebook: Path, parameters: dict[str, Any], staging: Path) -> None:
         raise PipelineError(
             f"{notebook.name} failed in cell {exc.exec_count}: {exc.ename}: {exc.evalue}"
         ) from None
-    results = staging / "results" / f"{notebook.stem}.json"
+    results = staging_dir / "results" / f"{notebook.stem}.json"
     if not results.is_file():
         raise PipelineError(f"{notebook.name} ran but wrote no results/{notebook.stem}.json")
 
 
-def _staging_dir(near: Path) -> Path:
-    near.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=".staging-", dir=near))
+def _execute_timed(notebook: str, parameters: dict[str, Any], staging_dir: str) -> float:
+    """:func:`_execute` in a worker process (``--jobs``); returns the seconds it took."""
+    start = time.perf_counter()
+    with staging.sigterm_raises():
+        _execute(Path(notebook), parameters, Path(staging_dir))
+    return time.perf_counter() - start
+
+
+def _write_json(path: Path, data: Any, indent: int) -> None:
+    path.write_text(
+        json.dumps(data, indent=indent, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8"
+    )
+
+
+def _finish(
+    notebook: Path, declared: Mapping[str, Parameter], values: Mapping[str, Any], staging_dir: Path
+) -> tuple[Path, Path]:
+    """Complete a staged run: strip run-dependent metadata from the executed notebook, put the
+    parameters box under its title, and record the parameters and provenance in its results."""
+    from gmm_grasp.book.reproducible import normalise_notebook
+
+    staged_nb = staging_dir / notebook.name
+    staged_json = staging_dir / "results" / f"{notebook.stem}.json"
+    executed = normalise_notebook(json.loads(staged_nb.read_text(encoding="utf-8")))
+    pages.insert_parameter_box(executed, pages.parameter_box(notebook.stem, declared, values))
+    _write_json(staged_nb, executed, indent=1)
+    results = json.loads(staged_json.read_text(encoding="utf-8"))
+    results["parameters"] = dict(values)
+    results["provenance"] = provenance.provenance()
+    _write_json(staged_json, results, indent=2)
+    return staged_nb, staged_json
+
+
+def _effective(declared: Mapping[str, Parameter], overridden: Mapping[str, Any]) -> dict[str, Any]:
+    """Every declared parameter with the value it runs with."""
+    return {name: overridden.get(name, p.default) for name, p in declared.items()}
+
+
+def _move_pair(staged: tuple[Path, Path], notebook_to: Path, results_to: Path, lock_dir: Path) -> None:
+    """Move an executed notebook and its results JSON into place as one step under ``lock_dir``'s lock."""
+    notebook_to.parent.mkdir(parents=True, exist_ok=True)
+    results_to.parent.mkdir(parents=True, exist_ok=True)
+    with staging.exclusive(lock_dir):
+        os.replace(staged[1], results_to)
+        os.replace(staged[0], notebook_to)
+
+
+def _check_output_dir(output_dir: Path, notebook: Path) -> None:
+    """Refuse an output directory that would overwrite a source notebook, is a file, or is not writable."""
+    sources = {p.resolve() for p in NOTEBOOK_DIR.glob("*.ipynb")} | {notebook.resolve()}
+    if output_dir.exists() and not output_dir.is_dir():
+        raise PipelineError(f"output directory {output_dir} is a file")
+    if output_dir in {p.parent for p in sources} or (output_dir / notebook.name).resolve() in sources:
+        raise PipelineError(
+            f"output directory {output_dir} holds the source notebook {notebook.name}: the executed copy "
+            "would overwrite it (choose another --output-dir)"
+        )
+    existing = next((p for p in (output_dir, *output_dir.parents) if p.exists()), None)
+    if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
+        raise PipelineError(f"output directory {output_dir} is not writable ({existing} is not)")
+
+
+def _chapter_declarations(notebooks: Sequence[Path]) -> dict[str, dict[str, Parameter]]:
+    return {nb.stem: notebook_parameters(nb) for nb in notebooks}
+
+
+def _book_or_none(book_dir: Path, notebook_dir: Path) -> list[Path]:
+    try:
+        return book_notebooks(book_dir, notebook_dir)
+    except (OSError, PipelineError):
+        return []
 
 
 def run_notebook(
-    notebook: str | Path, overrides: dict[str, str] | None = None, output_dir: str | Path = "output"
+    notebook: str | Path,
+    overrides: dict[str, str] | None = None,
+    output_dir: str | Path = "output",
+    *,
+    params_file: str | Path | None = None,
+    cwd: Path | None = None,
 ) -> tuple[Path, Path]:
     """Execute one notebook; return the paths of the executed notebook and its results JSON.
 
-    ``overrides`` maps parameter names to their command-line text; they are checked and
-    converted against the notebook's declarations before anything runs.
+    ``overrides`` maps names (``acceptance_mm`` or ``06_success_rates.acceptance_mm``) to their
+    command-line text; ``params_file`` is a YAML parameter file. Both are checked and converted
+    against the notebook's declarations before anything runs; ``*_path`` values are resolved
+    against ``cwd`` (default: the current directory).
     """
+    cwd = Path.cwd() if cwd is None else Path(cwd)
     path = resolve_notebook(notebook)
-    params = convert_overrides(notebook_parameters(path), overrides or {}, where=path.name)
-    output_dir = Path(output_dir).resolve()
-    staging = _staging_dir(output_dir)
+    declared = notebook_parameters(path)
+    values = _run_parameters(path, declared, overrides or {}, params_file, cwd)
+    output_dir = (cwd / output_dir).resolve()
+    _check_output_dir(output_dir, path)
     try:
-        _execute(path, params, staging)
-        (output_dir / "results").mkdir(exist_ok=True)
-        out_nb = output_dir / path.name
-        out_json = output_dir / "results" / f"{path.stem}.json"
-        os.replace(staging / "results" / f"{path.stem}.json", out_json)
-        os.replace(staging / path.name, out_nb)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        output_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PipelineError(f"cannot create output directory {output_dir}: {exc.strerror}") from None
+    staging.sweep_stale(output_dir)
+    with staging.sigterm_raises():
+        stage = staging.staging_dir(output_dir)
+        try:
+            _execute(path, values, stage)
+            staged = _finish(path, declared, _effective(declared, values), stage)
+            out_nb = output_dir / path.name
+            out_json = output_dir / "results" / f"{path.stem}.json"
+            _move_pair(staged, out_nb, out_json, output_dir)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
     return out_nb, out_json
+
+
+def _run_parameters(
+    path: Path,
+    declared: dict[str, Parameter],
+    overrides: dict[str, str],
+    params_file: str | Path | None,
+    cwd: Path,
+) -> dict[str, Any]:
+    """The overridden parameters of a single run: the file may scope other book chapters (it is
+    checked against them), the command line may name only this notebook's parameters."""
+    stem = path.stem
+    values: dict[str, Any] = {}
+    if params_file is not None:
+        book = {nb.stem: nb for nb in _book_or_none(BOOK_DIR, NOTEBOOK_DIR)}
+        chapters = {**_chapter_declarations([nb for s, nb in book.items() if s != stem]), stem: declared}
+        values = ov.resolve(chapters, ov.file_settings(cwd / params_file))[stem]
+    settings = []
+    for s in ov.cli_settings(_pairs(overrides), cwd):
+        if s.chapter is not None and s.chapter != stem:
+            raise ParameterError(f"{s.source}: scoped to chapter {s.chapter}, but this run executes {stem}")
+        settings.append(ov.Setting(stem, s.name, s.value, s.source, s.base_dir, True))
+    try:
+        values.update(ov.resolve({stem: declared}, settings)[stem])
+    except ParameterError as exc:
+        raise ParameterError(f"{path.name}: {exc}") from None
+    return values
+
+
+def _pairs(overrides: Mapping[str, str] | Sequence[Sequence[str]]) -> list[tuple[str, str]]:
+    if isinstance(overrides, Mapping):
+        return list(overrides.items())
+    return [tuple(p) for p in overrides]
 
 
 def book_notebooks(book_dir: Path = BOOK_DIR, notebook_dir: Path = NOTEBOOK_DIR) -> list[Path]:
@@ -156,99 +305,323 @@ def book_notebooks(book_dir: Path = BOOK_DIR, notebook_dir: Path = NOTEBOOK_DIR)
     return notebooks
 
 
+@dataclass(frozen=True)
+class BookLayout:
+    """Where a build lives: the book's sources with ``chapters/`` and ``_build/`` inside
+    ``book_dir``, the results JSONs in ``results_dir``."""
+
+    book_dir: Path
+    results_dir: Path
+
+    @classmethod
+    def at(cls, out: str | Path) -> BookLayout:
+        """A separate build under ``out`` (``out/book``, ``out/results``); the repo root is the default book."""
+        out = Path(out).resolve()
+        if out == REPO_ROOT:
+            return cls(BOOK_DIR, RESULTS_DIR)
+        for inside in (BOOK_DIR, NOTEBOOK_DIR, RESULTS_DIR, REPO_ROOT / "gmm_grasp"):
+            if out == inside or inside in out.parents:
+                raise PipelineError(f"--out {out} is inside {inside}: choose a directory of its own")
+        if out.exists() and not out.is_dir():
+            raise PipelineError(f"--out {out} is a file")
+        return cls(out / "book", out / "results")
+
+    @property
+    def chapters_dir(self) -> Path:
+        return self.book_dir / "chapters"
+
+    @property
+    def html_dir(self) -> Path:
+        return self.book_dir / "_build" / "html"
+
+    @property
+    def manifest(self) -> Path:
+        return self.book_dir / "_build" / "state" / "manifest.json"
+
+
+def copy_book_sources(layout: BookLayout, source: Path = BOOK_DIR) -> None:
+    """Bring a separate build's book sources up to date with ``source`` (files that differ are replaced)."""
+    if layout.book_dir == source:
+        return
+    ignore = shutil.ignore_patterns(*_NOT_SOURCES)
+    try:
+        shutil.copytree(source, layout.book_dir, ignore=ignore, dirs_exist_ok=True)
+    except (OSError, shutil.Error) as exc:
+        raise PipelineError(f"cannot copy the book's sources to {layout.book_dir}: {exc}") from None
+
+
+@dataclass
+class _Chapter:
+    notebook: Path
+    declared: dict[str, Parameter]
+    values: dict[str, Any]  # every declared parameter as run
+
+    @property
+    def stem(self) -> str:
+        return self.notebook.stem
+
+
+class _Inline(cf.Executor):
+    """Runs each task at submission (``--jobs 1``): same scheduling code, no worker processes."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future: cf.Future = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+
+def _pool(jobs: int) -> cf.Executor:
+    if jobs <= 1:
+        return _Inline()
+    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+
+def _kill_pool(pool: cf.Executor) -> None:
+    """Stop a process pool now (SIGTERM, or a failed chapter): the workers' kernels go with them."""
+    if isinstance(pool, cf.ProcessPoolExecutor):
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _data_hash(values: Mapping[str, Any]) -> str:
+    files = {
+        k: provenance.sha256_file(Path(v))
+        for k, v in sorted(values.items())
+        if k.endswith(ov.PATH_SUFFIX) and isinstance(v, str)
+    }
+    return json_sha256({"shipped": provenance.data_sha256(), "files": files})
+
+
+def execute_book(
+    overrides: dict[str, str] | Sequence[Sequence[str]] | None = None,
+    *,
+    params_file: str | Path | None = None,
+    book_dir: Path = BOOK_DIR,
+    results_dir: Path = RESULTS_DIR,
+    notebook_dir: Path = NOTEBOOK_DIR,
+    force: bool = False,
+    jobs: int = 1,
+    cwd: Path | None = None,
+    log: Log = print,
+) -> dict[str, float]:
+    """Execute the TOC's notebooks whose inputs changed; return the seconds each executed one took.
+
+    A book-wide override reaches every chapter that declares the parameter, a scoped one
+    (``CHAPTER.NAME``) its chapter. A chapter runs after the chapters it reads
+    (:func:`~gmm_grasp.book.cache.dependency_graph`), at most ``jobs`` at a time; it is skipped when
+    its fingerprint equals the manifest's and its outputs are intact (``force`` runs everything).
+    Each chapter's executed notebook (``<book_dir>/chapters/``) and results JSON (``results_dir``)
+    move into place together when it succeeds; a failure stops the build after the running
+    chapters finish, and leaves the failed chapter's previous outputs as they were.
+    """
+    cwd = Path.cwd() if cwd is None else Path(cwd)
+    layout = BookLayout(Path(book_dir).resolve(), Path(results_dir).resolve())
+    notebooks = book_notebooks(layout.book_dir, notebook_dir)
+    declared = _chapter_declarations(notebooks)
+    settings = (ov.file_settings(cwd / params_file) if params_file is not None else []) + ov.cli_settings(
+        _pairs(overrides or {}), cwd
+    )
+    overridden = ov.resolve(declared, settings)
+    chapters = {
+        nb.stem: _Chapter(nb, declared[nb.stem], _effective(declared[nb.stem], overridden[nb.stem]))
+        for nb in notebooks
+    }
+    graph = dependency_graph(notebooks)
+    order = execution_order(list(chapters), graph)
+    for d in (layout.book_dir, layout.chapters_dir, layout.results_dir):
+        staging.sweep_stale(d)
+    manifest = Manifest(layout.manifest)
+    library, lock = provenance.library_sha256(), provenance.lock_sha256()
+    timing: dict[str, float] = {}
+    done: set[str] = set()
+    failed: list[str] = []
+    running: dict[cf.Future, tuple[_Chapter, Fingerprint, Path]] = {}
+    pending = list(order)
+
+    def fingerprint(ch: _Chapter) -> Fingerprint:
+        reads = {s: provenance.sha256_file(layout.results_dir / f"{s}.json") for s in graph[ch.stem]}
+        return Fingerprint(
+            provenance.sha256_file(ch.notebook) or "", ch.values, library, lock, _data_hash(ch.values), reads
+        )
+
+    def commit(future: cf.Future, ch: _Chapter, fp: Fingerprint, stage: Path) -> None:
+        try:
+            seconds = future.result()
+            staged = _finish(ch.notebook, ch.declared, ch.values, stage)
+            out_nb, out_json = layout.chapters_dir / ch.notebook.name, layout.results_dir / f"{ch.stem}.json"
+            _move_pair(staged, out_nb, out_json, layout.results_dir)
+            manifest.record(ch.stem, fp, out_nb, out_json, seconds)
+            timing[ch.stem] = seconds
+            done.add(ch.stem)
+            log(f"  {ch.notebook.name}: {seconds:.1f} s")
+        except (PipelineError, OSError, ValueError) as exc:
+            failed.append(f"{ch.notebook.name}: {exc}" if ch.notebook.name not in str(exc) else str(exc))
+            log(f"  {ch.notebook.name}: FAILED")
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+    pool = _pool(jobs)
+    try:
+        with staging.sigterm_raises():
+            while (pending and not failed) or running:
+                for stem in list(pending):
+                    if failed or len(running) >= max(jobs, 1):
+                        break
+                    if not set(graph[stem]) <= done:
+                        continue
+                    pending.remove(stem)
+                    ch = chapters[stem]
+                    fp = fingerprint(ch)
+                    out_nb, out_json = (
+                        layout.chapters_dir / ch.notebook.name,
+                        layout.results_dir / f"{stem}.json",
+                    )
+                    why = ["--force"] if force else manifest.stale(stem, fp, out_nb, out_json)
+                    if not why:
+                        done.add(stem)
+                        log(f"{ch.notebook.name}: from the cache (nothing it depends on changed)")
+                        continue
+                    log(f"executing {ch.notebook.name} ({'; '.join(why)}) ...")
+                    stage = staging.staging_dir(layout.book_dir)
+                    future = pool.submit(_execute_timed, str(ch.notebook), overridden[stem], str(stage))
+                    running[future] = (ch, fp, stage)
+                if not running:
+                    if pending and not failed:  # nothing can start: a dependency never finished
+                        raise PipelineError(f"cannot schedule {', '.join(pending)}")
+                    break
+                finished, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)
+                for future in finished:
+                    commit(future, *running.pop(future))
+    except BaseException:
+        _kill_pool(pool)
+        for _, _, stage in running.values():
+            shutil.rmtree(stage, ignore_errors=True)
+        raise
+    else:
+        pool.shutdown(wait=True)
+    if failed:
+        skipped = [s for s in pending]
+        tail = f" (not run: {', '.join(skipped)})" if skipped else ""
+        raise PipelineError("; ".join(failed) + tail)
+    return timing
+
+
 @dataclass
 class BookTiming:
-    """Seconds spent per notebook and on the Sphinx build."""
+    """Seconds spent per executed notebook and on the Sphinx build (0 when the HTML was current)."""
 
     notebooks: dict[str, float]
     build: float
 
 
-def _book_parameters(notebooks: list[Path], overrides: dict[str, str]) -> dict[Path, dict[str, Any]]:
-    """Per-notebook converted overrides; a name no chapter declares is refused."""
-    declared = {nb: notebook_parameters(nb) for nb in notebooks}
-    unknown = sorted(set(overrides) - set().union(*[set(d) for d in declared.values()]))
-    if unknown:
-        raise ParameterError(f"no chapter declares parameter(s) {', '.join(unknown)}")
-    return {
-        nb: convert_overrides(decl, {k: v for k, v in overrides.items() if k in decl}, where=nb.name)
-        for nb, decl in declared.items()
-    }
+def _html_fingerprint(layout: BookLayout, manifest: Manifest) -> str:
+    """Hash of what the HTML is made of: the book's sources and the executed chapters."""
+    skip = {"_build", "chapters", pages.REPRODUCING_PAGE, staging.LOCK_NAME}
+    files = [
+        p
+        for p in layout.book_dir.rglob("*")
+        if p.is_file()
+        and not (set(p.relative_to(layout.book_dir).parts) & skip)
+        and not any(part.startswith(staging.PREFIXES) for part in p.parts)
+    ]
+    return json_sha256(
+        {
+            "sources": provenance.sha256_tree(layout.book_dir, files),
+            "chapters": {k: v.notebook_sha256 for k, v in sorted(manifest.chapters.items())},
+            "lock": provenance.lock_sha256(),
+        }
+    )
 
 
-def _replace_dir(new: Path, old: Path) -> None:
-    """Swap directory ``new`` into place at ``old`` (same filesystem)."""
-    trash = old.with_name(f".old-{old.name}-{os.getpid()}")
-    if old.exists():
-        os.replace(old, trash)
-    os.replace(new, old)
-    shutil.rmtree(trash, ignore_errors=True)
-
-
-def execute_book(
-    overrides: dict[str, str] | None = None,
-    *,
-    book_dir: Path = BOOK_DIR,
-    results_dir: Path = RESULTS_DIR,
-    notebook_dir: Path = NOTEBOOK_DIR,
-    log=print,
-) -> dict[str, float]:
-    """Execute every TOC notebook with papermill; return the seconds each took, by stem.
-
-    A book-wide override reaches every chapter that declares the parameter (a name no chapter
-    declares is refused). Executed notebooks go to ``<book_dir>/chapters/`` and their results
-    JSONs to ``results_dir``; both are replaced only after every notebook succeeded. A TOC
-    entry ``chapters/<stem>`` is executed from ``<notebook_dir>/<stem>.ipynb``.
-    """
-    book_dir = Path(book_dir).resolve()
-    results_dir = Path(results_dir).resolve()
-    notebooks = book_notebooks(book_dir, notebook_dir)
-    params = _book_parameters(notebooks, overrides or {})
-    staging = _staging_dir(book_dir)
-    timing: dict[str, float] = {}
-    try:
-        for nb in notebooks:
-            start = time.perf_counter()
-            log(f"executing {nb.name} ...")
-            _execute(nb, params[nb], staging)
-            timing[nb.stem] = time.perf_counter() - start
-            log(f"  {nb.name}: {timing[nb.stem]:.1f} s")
-        chapters = staging / "chapters"
-        chapters.mkdir()
-        for nb in notebooks:
-            os.replace(staging / nb.name, chapters / nb.name)
-        _replace_dir(chapters, book_dir / "chapters")
-        results_dir.mkdir(parents=True, exist_ok=True)
-        for json_file in (staging / "results").glob("*.json"):
-            os.replace(json_file, results_dir / json_file.name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    return timing
+def _write_reproducing_page(
+    layout: BookLayout, manifest: Manifest, executed: Mapping[str, float], command: str
+) -> None:
+    runs = []
+    for nb in book_notebooks(layout.book_dir):
+        path = layout.results_dir / f"{nb.stem}.json"
+        data = json.loads(path.read_text(encoding="utf-8"))
+        chapter = json.loads((layout.chapters_dir / nb.name).read_text(encoding="utf-8"))
+        title = next(
+            (
+                line[2:].strip()
+                for c in chapter["cells"]
+                if c["cell_type"] == "markdown"
+                for line in "".join(c["source"]).splitlines()
+                if line.startswith("# ")
+            ),
+            nb.stem,
+        )
+        defaults = {k: p.default for k, p in notebook_parameters(nb).items()}
+        entry = manifest.chapters.get(nb.stem)
+        runs.append(
+            pages.ChapterRun(
+                nb.stem,
+                title,
+                data.get("parameters", {}),
+                defaults,
+                executed.get(nb.stem, entry.seconds if entry else 0.0),
+                nb.stem not in executed,
+            )
+        )
+    text = pages.reproducing_page(
+        runs,
+        provenance=provenance.provenance(),
+        machine=provenance.machine(),
+        build_date=dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        command=command,
+    )
+    (layout.book_dir / pages.REPRODUCING_PAGE).write_text(text + "\n", encoding="utf-8")
 
 
 def build_book(
-    overrides: dict[str, str] | None = None,
+    overrides: dict[str, str] | Sequence[Sequence[str]] | None = None,
     *,
+    params_file: str | Path | None = None,
     book_dir: Path = BOOK_DIR,
     results_dir: Path = RESULTS_DIR,
-    log=print,
+    force: bool = False,
+    jobs: int = 1,
+    cwd: Path | None = None,
+    command: str = "gmm-grasp book",
+    log: Log = print,
 ) -> BookTiming:
-    """Execute every TOC notebook (:func:`execute_book`), then build ``<book_dir>/_build/html``
-    with Jupyter Book, which executes nothing again."""
-    book_dir = Path(book_dir).resolve()
-    timing = execute_book(overrides, book_dir=book_dir, results_dir=results_dir, log=log)
+    """Execute what changed (:func:`execute_book`), then build ``<book_dir>/_build/html`` with
+    Jupyter Book — unless the HTML is already built from exactly these sources and chapters."""
+    layout = BookLayout(Path(book_dir).resolve(), Path(results_dir).resolve())
+    timing = execute_book(
+        overrides,
+        params_file=params_file,
+        book_dir=layout.book_dir,
+        results_dir=layout.results_dir,
+        force=force,
+        jobs=jobs,
+        cwd=cwd,
+        log=log,
+    )
+    manifest = Manifest(layout.manifest)
+    fingerprint = _html_fingerprint(layout, manifest)
+    if not force and manifest.html == fingerprint and (layout.html_dir / "index.html").is_file():
+        log(f"HTML: up to date ({layout.html_dir / 'index.html'})")
+        return BookTiming(timing, 0.0)
     start = time.perf_counter()
     log("building the HTML with Jupyter Book ...")
-    _sphinx_build(book_dir)
+    _write_reproducing_page(layout, manifest, timing, command)
+    _sphinx_build(layout.book_dir)
+    manifest.html = fingerprint
+    manifest.save()
     build = time.perf_counter() - start
-    log(f"  build: {build:.1f} s -> {book_dir / '_build' / 'html' / 'index.html'}")
+    log(f"  build: {build:.1f} s -> {layout.html_dir / 'index.html'}")
     return BookTiming(timing, build)
 
 
 def _sphinx_build(book_dir: Path) -> None:
     """Run ``jupyter-book build`` into a staging folder; swap the HTML in on success."""
     jb = Path(sys.executable).with_name("jupyter-book")
-    staging = _staging_dir(book_dir)
+    stage = staging.staging_dir(book_dir)
     try:
         cmd = [
             str(jb),
@@ -257,7 +630,7 @@ def _sphinx_build(book_dir: Path) -> None:
             "--builder",
             "html",
             "--path-output",
-            str(staging),
+            str(stage),
             "-W",
             "--keep-going",
             "--all",
@@ -267,57 +640,97 @@ def _sphinx_build(book_dir: Path) -> None:
             tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-40:])
             raise PipelineError(f"jupyter-book build failed (exit {proc.returncode}):\n{tail}")
         (book_dir / "_build").mkdir(exist_ok=True)
-        _replace_dir(staging / "_build" / "html", book_dir / "_build" / "html")
+        staging.replace_dir(stage / "_build" / "html", book_dir / "_build" / "html")
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        shutil.rmtree(stage, ignore_errors=True)
 
 
-def _parse_overrides(pairs: Sequence[Sequence[str]] | None) -> dict[str, str]:
-    overrides: dict[str, str] = {}
-    for name, value in pairs or []:
-        if name in overrides:
-            raise ParameterError(f"parameter {name!r} given twice")
-        overrides[name] = value
-    return overrides
-
-
-def main(argv: Sequence[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gmm-grasp", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    param_help = "override a parameter of the notebook's 'parameters' cell (repeatable)"
+    param_help = (
+        "override a parameter (repeatable); CHAPTER.NAME scopes it to one chapter; wins over --params"
+    )
+    file_help = "YAML file of parameters: top-level names for every chapter, CHAPTER: mappings for one"
 
     run_p = sub.add_parser("run", help="execute one notebook with papermill")
     run_p.add_argument("notebook", help="path (notebooks/01_data.ipynb) or stem (01_data)")
     run_p.add_argument(
         "-p", "--parameter", nargs=2, action="append", metavar=("NAME", "VALUE"), help=param_help
     )
+    run_p.add_argument("--params", metavar="FILE.yml", help=file_help)
     run_p.add_argument(
         "--output-dir", default="output", help="where <stem>.ipynb and results/ go (default: output)"
     )
 
-    book_p = sub.add_parser("book", help="execute every chapter and build the HTML book")
+    book_p = sub.add_parser("book", help="execute the chapters that changed and build the HTML book")
     book_p.add_argument(
         "-p", "--parameter", nargs=2, action="append", metavar=("NAME", "VALUE"), help=param_help
+    )
+    book_p.add_argument("--params", metavar="FILE.yml", help=file_help)
+    book_p.add_argument(
+        "--out", metavar="DIR", help="build a complete separate book under DIR (DIR/book, DIR/results)"
+    )
+    book_p.add_argument("--force", action="store_true", help="re-execute every chapter and rebuild the HTML")
+    book_p.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="chapters executed in parallel (default: cores)"
     )
 
     params_p = sub.add_parser("params", help="list a notebook's parameters")
     params_p.add_argument("notebook")
 
-    args = parser.parse_args(argv)
+    from gmm_grasp.book.compare import add_compare_arguments
+
+    add_compare_arguments(
+        sub.add_parser("compare", help="what differs between two runs or builds: parameters, moved numbers")
+    )
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from gmm_grasp.book.compare import CompareError
+
+    args = _parser().parse_args(argv)
     try:
         if args.command == "run":
-            nb, js = run_notebook(args.notebook, _parse_overrides(args.parameter), args.output_dir)
+            nb, js = run_notebook(
+                args.notebook, _pairs(args.parameter or []), args.output_dir, params_file=args.params
+            )
             print(f"wrote {nb}\nwrote {js}")
         elif args.command == "book":
-            timing = build_book(_parse_overrides(args.parameter))
-            total = sum(timing.notebooks.values()) + timing.build
-            print(f"book built in {total:.1f} s")
+            if args.jobs < 1:
+                raise ParameterError(f"--jobs {args.jobs}: must be at least 1")
+            layout = BookLayout.at(args.out) if args.out else BookLayout(BOOK_DIR, RESULTS_DIR)
+            copy_book_sources(layout)
+            start = time.perf_counter()
+            timing = build_book(
+                _pairs(args.parameter or []),
+                params_file=args.params,
+                book_dir=layout.book_dir,
+                results_dir=layout.results_dir,
+                force=args.force,
+                jobs=args.jobs,
+                command="gmm-grasp " + " ".join(sys.argv[1:] if argv is None else argv),
+            )
+            ran = ", ".join(timing.notebooks) or "none"
+            print(f"book built in {time.perf_counter() - start:.1f} s (executed: {ran})")
+        elif args.command == "compare":
+            from gmm_grasp.book.compare import run_compare
+
+            return run_compare(args)  # 0: identical, 1: they differ (as diff does)
         else:
             for p in notebook_parameters(resolve_notebook(args.notebook)).values():
                 print(f"{p.name}: {p.annotation} = {p.default!r}  # {p.doc}")
-    except (ParameterError, PipelineError) as exc:
+    except (ParameterError, PipelineError, DependencyError, CompareError) as exc:
         print(f"gmm-grasp: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"gmm-grasp: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except staging.Terminated:
+        print("gmm-grasp: terminated by SIGTERM; staging folders removed", file=sys.stderr)
+        return 128 + 15
     return 0
 
 

@@ -1,29 +1,37 @@
-"""Tests for gmm_grasp.book.pipeline: the CLI checks parameters first and writes atomically."""
+"""Tests for gmm_grasp.book.pipeline: parameters are checked first, chapters run only when their
+inputs changed, in parallel where they can, and every output appears whole or not at all."""
 
 import json
+import os
+import re
+import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import nbformat
 import pytest
 
-from gmm_grasp.book import pipeline
+from gmm_grasp.book import pipeline, staging
 from gmm_grasp.book.pipeline import PipelineError, book_notebooks, main, resolve_notebook
 
 CLI = [str(Path(sys.executable).with_name("gmm-grasp"))]
 
 
-def _notebook(path: Path, body: str, params: str = "x: int = 1  # a number") -> Path:
+def _notebook(path: Path, body: str, params: str = "x: int = 1  # a number", metadata=None) -> Path:
     nb = nbformat.v4.new_notebook()
     nb.metadata["kernelspec"] = {
         "name": "gmm-grasp",
         "display_name": "Python (gmm-grasp)",
         "language": "python",
     }
+    nb.metadata.update(metadata or {})
+    title = nbformat.v4.new_markdown_cell(f"# {path.stem.upper()}\n\nIntro text.")
     cell = nbformat.v4.new_code_cell(params)
     cell.metadata["tags"] = ["parameters"]
-    nb.cells = [cell, nbformat.v4.new_code_cell(body)]
+    nb.cells = [title, cell, nbformat.v4.new_code_cell(body)]
     nbformat.write(nb, path)
     return path
 
@@ -33,6 +41,10 @@ RECORD = (
     "res = Results('{stem}', glue=False)\n"
     "res.record('x_squared', x * x)\n"
 )
+
+
+def _results(path: Path) -> dict:
+    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def test_resolve_notebook_by_stem_and_path():
@@ -50,22 +62,35 @@ def test_book_notebooks_follow_the_toc():
     assert all(nb.parent == pipeline.NOTEBOOK_DIR for nb in notebooks)
 
 
-def test_run_executes_and_writes_notebook_and_results(tmp_path):
-    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+def test_run_writes_notebook_results_parameters_and_provenance(tmp_path):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"), params="x: int = 1  # a\ny: int = 2  # b")
     out = tmp_path / "out"
     assert main(["run", str(nb), "-p", "x", "7", "--output-dir", str(out)]) == 0
-    assert json.loads((out / "results" / "sq.json").read_text())["results"] == {"x_squared": 49}
+    data = _results(out / "results" / "sq.json")
+    assert data["results"] == {"x_squared": 49}
+    assert data["parameters"] == {"x": 7, "y": 2}  # every parameter, as run
+    assert set(data["provenance"]) == {"git_commit", "lock_sha256"}
+    assert data["provenance"]["lock_sha256"] == pipeline.provenance.lock_sha256()
     executed = nbformat.read(out / "sq.ipynb", as_version=4)
     assert any("injected-parameters" in c.metadata.get("tags", []) for c in executed.cells)
-    assert sorted(p.name for p in out.iterdir()) == ["results", "sq.ipynb"]  # no staging left
+    # the parameters box sits right under the title, x highlighted as changed, y not
+    assert executed.cells[0].source == "# SQ"
+    box = executed.cells[1].source
+    assert 'class="gmm-parameters"' in box
+    classes = dict((name, cls) for cls, name in re.findall(r'<span class="([^"]+)"[^>]*><code>(\w+) = ', box))
+    assert classes == {"x": "gmm-param gmm-param-changed", "y": "gmm-param"}
+    assert "y = 2" in box
+    assert executed.cells[2].source == "Intro text."
+    assert sorted(p.name for p in out.iterdir()) == [".gmm-grasp.lock", "results", "sq.ipynb"]  # no staging
 
 
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["-p", "y", "1"], "unknown parameter(s) y (known: x)"),
-        (["-p", "x", "one"], "parameter 'x' (int): 'one' is not an integer"),
+        (["-p", "y", "1"], "sq.ipynb: -p y: chapter sq has no parameter 'y' (known: x)"),
+        (["-p", "x", "one"], "-p x: parameter 'x' (int): 'one' is not an integer"),
         (["-p", "x", "1", "-p", "x", "2"], "given twice"),
+        (["-p", "other.x", "1"], "-p other.x: scoped to chapter other, but this run executes sq"),
     ],
 )
 def test_bad_parameters_are_refused_before_anything_runs(tmp_path, capsys, args, message):
@@ -77,6 +102,26 @@ def test_bad_parameters_are_refused_before_anything_runs(tmp_path, capsys, args,
     assert not out.exists()
 
 
+def test_run_takes_a_parameter_file_and_the_command_line_wins(tmp_path):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    (tmp_path / "p.yml").write_text("x: 3\n")
+    out = tmp_path / "out"
+    pipeline.run_notebook(nb, {}, out, params_file="p.yml", cwd=tmp_path)
+    assert _results(out / "results" / "sq.json")["results"] == {"x_squared": 9}
+    pipeline.run_notebook(nb, {"x": "4"}, out, params_file="p.yml", cwd=tmp_path)
+    assert _results(out / "results" / "sq.json")["results"] == {"x_squared": 16}
+
+
+def test_a_parameter_file_error_names_the_file_and_line(tmp_path, capsys):
+    nb = _notebook(tmp_path / "sq.ipynb", "raise SystemExit('must not run')")
+    (tmp_path / "p.yml").write_text("# comment\nx: three\n")
+    assert (
+        main(["run", str(nb), "--params", str(tmp_path / "p.yml"), "--output-dir", str(tmp_path / "o")]) == 2
+    )
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'p.yml'}, line 2: parameter 'x' (int): 'three' is not an integer" in err
+
+
 def test_failed_run_leaves_no_outputs(tmp_path, capsys):
     nb = _notebook(tmp_path / "bad.ipynb", RECORD.format(stem="bad") + "raise RuntimeError('boom')\n")
     out = tmp_path / "out"
@@ -84,7 +129,7 @@ def test_failed_run_leaves_no_outputs(tmp_path, capsys):
     assert main(["run", str(nb), "--output-dir", str(out)]) == 2
     err = capsys.readouterr().err
     assert "bad.ipynb failed in cell" in err and "RuntimeError: boom" in err
-    assert list(out.iterdir()) == []
+    assert [p.name for p in out.iterdir()] == []
 
 
 def test_notebook_without_results_is_a_failure(tmp_path):
@@ -100,49 +145,286 @@ def test_notebook_recording_under_another_stem_is_a_failure(tmp_path):
         pipeline.run_notebook(nb, {}, tmp_path / "out")
 
 
+# --- hardening: each defect found by trying bad input on purpose --------------------------------
+
+
+def test_an_output_dir_holding_the_source_notebook_is_refused(tmp_path, capsys):
+    """`gmm-grasp run 03_conditioning -p tolerance_mm 5 --output-dir notebooks` used to overwrite
+    the source notebook with the executed copy."""
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    before = nb.read_bytes()
+    assert main(["run", str(nb), "-p", "x", "5", "--output-dir", str(tmp_path)]) == 2
+    assert "holds the source notebook sq.ipynb" in capsys.readouterr().err
+    assert main(["run", "01_data", "--output-dir", str(pipeline.NOTEBOOK_DIR)]) == 2
+    assert "holds the source notebook 01_data.ipynb" in capsys.readouterr().err
+    assert nb.read_bytes() == before
+    assert not list(tmp_path.glob(".staging-*"))
+
+
+def _wait_for(predicate, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_sigterm_removes_the_staging_folder(tmp_path):
+    nb = _notebook(tmp_path / "slow.ipynb", "import time\ntime.sleep(60)\n" + RECORD.format(stem="slow"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [*CLI, "run", str(nb), "--output-dir", str(out)], stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert _wait_for(lambda: any(out.glob(".staging-*/slow.ipynb")), 90)  # papermill is writing
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143, err
+    assert "terminated by SIGTERM" in err
+    assert not list(out.glob(".staging-*")) and not (out / "slow.ipynb").exists()
+
+
+def test_a_staging_folder_left_by_sigkill_is_swept_by_the_next_run(tmp_path):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    out = tmp_path / "out"
+    out.mkdir()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # a pid that no longer exists
+    left = out / f".staging-{dead.pid}-abc123"
+    left.mkdir()
+    (left / "sq.ipynb").write_text("partial")
+    alive = out / f".staging-{os.getppid()}-def456"  # a running process's folder is not touched
+    alive.mkdir()
+    pipeline.run_notebook(nb, {}, out)
+    assert not left.exists() and alive.exists()
+
+
+def test_path_parameters_resolve_against_the_callers_directory(tmp_path):
+    """`-p table1_path data/table1.csv` used to resolve against the hidden staging folder, and
+    papermill warned "Passed unknown parameter" for it."""
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "t.csv").write_text("42\n")
+    body = (
+        "from gmm_grasp.book.results import Results\n"
+        "Results('p', glue=False).record('value', int(open(table1_path).read()))\n"
+    )
+    nb = _notebook(tmp_path / "p.ipynb", body, params="table1_path: str | None = None  # a CSV")
+    proc = subprocess.run(
+        [*CLI, "run", str(nb), "-p", "table1_path", "data/t.csv", "--output-dir", "out"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = _results(tmp_path / "out" / "results" / "p.json")
+    assert data["results"] == {"value": 42}
+    assert data["parameters"]["table1_path"] == str((tmp_path / "data" / "t.csv").resolve())
+    assert "Passed unknown parameter" not in proc.stderr
+
+
+@pytest.mark.parametrize("case", ["file", "bad_json"])
+def test_bad_paths_give_one_line_errors(tmp_path, case):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    out = tmp_path / "out"
+    if case == "file":
+        out.write_text("not a directory")
+        expected = f"output directory {out} is a file"
+    else:
+        nb.write_text('{"cells": [')
+        expected = f"{nb}, line 1: not a notebook (invalid JSON"
+    proc = subprocess.run(
+        [*CLI, "run", str(nb), "--output-dir", str(out)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("gmm-grasp: error: ") and expected in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_an_unwritable_output_dir_gives_a_one_line_error(tmp_path, capsys):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):
+            pytest.skip("running with privileges that ignore file modes")
+        assert main(["run", str(nb), "--output-dir", str(locked / "out")]) == 2
+        assert "is not writable" in capsys.readouterr().err
+    finally:
+        locked.chmod(0o700)
+
+
+def test_the_notebook_and_its_results_move_together_under_the_lock(tmp_path):
+    """A second writer (or a reader taking the lock) never sees a pair from two different runs."""
+    out = tmp_path / "out"
+    stage = tmp_path / "stage"
+    (stage / "results").mkdir(parents=True)
+    nb, js = stage / "a.ipynb", stage / "results" / "a.json"
+    nb.write_text("new notebook")
+    js.write_text("new results")
+    moved = threading.Event()
+    with staging.exclusive(out):
+        worker = threading.Thread(
+            target=lambda: (
+                pipeline._move_pair((nb, js), out / "a.ipynb", out / "results" / "a.json", out),
+                moved.set(),
+            )
+        )
+        worker.start()
+        time.sleep(0.5)
+        assert not moved.is_set() and not (out / "a.ipynb").exists()  # waits for the lock
+    worker.join(10)
+    assert moved.is_set()
+    assert (out / "a.ipynb").read_text() == "new notebook"
+    assert (out / "results" / "a.json").read_text() == "new results"
+
+
+def test_two_concurrent_runs_into_one_directory_leave_a_matching_pair(tmp_path):
+    nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
+    out = tmp_path / "out"
+    procs = [
+        subprocess.Popen(
+            [*CLI, "run", str(nb), "-p", "x", str(x), "--output-dir", str(out)], stderr=subprocess.PIPE
+        )
+        for x in (3, 4)
+    ]
+    for proc in procs:
+        proc.wait(timeout=300)
+        assert proc.returncode == 0, proc.stderr.read()
+    x = _results(out / "results" / "sq.json")["parameters"]["x"]
+    executed = nbformat.read(out / "sq.ipynb", as_version=4)
+    injected = next(c for c in executed.cells if "injected-parameters" in c.metadata.get("tags", []))
+    assert f"x = {x}" in injected.source
+    assert not list(out.glob(".staging-*"))
+
+
+# --- the book: scopes, cache, parallel chapters --------------------------------------------------
+
+
 def _toc(book: Path, stems: list[str]) -> Path:
-    book.mkdir()
+    book.mkdir(exist_ok=True)
     chapters = "".join(f"  - file: chapters/{stem}\n" for stem in stems)
     (book / "_toc.yml").write_text(f"format: jb-book\nroot: intro\nchapters:\n{chapters}", encoding="utf-8")
     return book
 
 
-def test_execute_book_gives_an_override_to_every_chapter_that_declares_it(tmp_path):
-    """A book-wide parameter reaches each chapter declaring it; the others keep their defaults,
-    and each chapter's results go to results/<its stem>.json."""
+def _tiny_book(tmp_path: Path) -> tuple[Path, Path, Path]:
+    """Chapters a, b (reads a's results), c; b and c declare x, a declares x and y."""
     src = tmp_path / "notebooks"
     src.mkdir()
     body = "from gmm_grasp.book.results import Results\nres = Results('{stem}', glue=False)\nres.record('x', x)\n"
-    _notebook(src / "a.ipynb", body.format(stem="a"), params="x: int = 1  # shared")
+    _notebook(
+        src / "a.ipynb",
+        body.format(stem="a") + "res.record('y', y)\n",
+        params="x: int = 1  # s\ny: int = 5  # a",
+    )
     _notebook(
         src / "b.ipynb",
-        body.format(stem="b") + "res.record('y', y)\n",
-        params="x: int = 1  # shared\ny: int = 5  # b only",
+        body.format(stem="b"),
+        params="x: int = 1  # s",
+        metadata={"gmm_grasp": {"reads": ["a"]}},
     )
-    _notebook(
-        src / "c.ipynb",
-        "from gmm_grasp.book.results import Results\nResults('c', glue=False).record('z', z)\n",
-        params="z: int = 0  # c only",
-    )
-    book = _toc(tmp_path / "book", ["a", "b", "c"])
-    results = tmp_path / "results"
+    _notebook(src / "c.ipynb", body.format(stem="c"), params="x: int = 1  # s")
+    return src, _toc(tmp_path / "book", ["a", "b", "c"]), tmp_path / "results"
+
+
+def _execute(src, book, results, *overrides, **kw):
+    lines = []
     timing = pipeline.execute_book(
-        {"x": "7", "y": "9"}, book_dir=book, results_dir=results, notebook_dir=src, log=lambda *a: None
+        list(overrides), book_dir=book, results_dir=results, notebook_dir=src, log=lines.append, **kw
     )
+    return timing, "\n".join(lines)
+
+
+def test_execute_book_gives_an_override_to_every_chapter_that_declares_it(tmp_path):
+    src, book, results = _tiny_book(tmp_path)
+    timing, _ = _execute(src, book, results, ("x", "7"), ("a.y", "9"), ("c.x", "2"))
     assert list(timing) == ["a", "b", "c"]
-    assert sorted(p.name for p in results.iterdir()) == ["a.json", "b.json", "c.json"]
-    values = {stem: json.loads((results / f"{stem}.json").read_text()) for stem in "abc"}
+    assert sorted(p.name for p in results.glob("*.json")) == ["a.json", "b.json", "c.json"]
+    values = {stem: _results(results / f"{stem}.json") for stem in "abc"}
     assert {stem: v["notebook"] for stem, v in values.items()} == {"a": "a", "b": "b", "c": "c"}
-    assert values["a"]["results"] == {"x": 7}
-    assert values["b"]["results"] == {"x": 7, "y": 9}
-    assert values["c"]["results"] == {"z": 0}
+    assert values["a"]["results"] == {"x": 7, "y": 9}
+    assert values["b"]["results"] == {"x": 7}
+    assert values["c"]["results"] == {"x": 2}  # the scoped value wins over the book-wide one
     assert sorted(p.name for p in (book / "chapters").iterdir()) == ["a.ipynb", "b.ipynb", "c.ipynb"]
+    assert not list(book.glob(".staging-*"))
+
+
+def test_only_what_changed_runs_again_and_the_build_says_why(tmp_path):
+    src, book, results = _tiny_book(tmp_path)
+    timing, _ = _execute(src, book, results)
+    assert list(timing) == ["a", "b", "c"]
+    timing, log = _execute(src, book, results)
+    assert timing == {} and log.count("from the cache") == 3
+    # a's parameter: a runs, and b, which reads a's results; c does not
+    timing, log = _execute(src, book, results, ("a.y", "6"))
+    assert sorted(timing) == ["a", "b"]
+    assert "executing a.ipynb (parameters changed: y 5 → 6)" in log
+    assert "executing b.ipynb (it reads a, whose results changed)" in log
+    assert "c.ipynb: from the cache" in log
+    # the same parameters again: nothing
+    assert _execute(src, book, results, ("a.y", "6"))[0] == {}
+    # a result edited by hand is noticed
+    path = results / "c.json"
+    path.write_text(path.read_text().replace('"x": 1', '"x": 99'))
+    timing, log = _execute(src, book, results, ("a.y", "6"))
+    assert list(timing) == ["c"] and "missing or was modified" in log
+    assert _results(path)["results"] == {"x": 1}
+    # a source notebook edited
+    nb = src / "c.ipynb"
+    nb.write_text(nb.read_text().replace("Intro text.", "Other intro."))
+    assert list(_execute(src, book, results, ("a.y", "6"))[0]) == ["c"]
+    # --force
+    timing, log = _execute(src, book, results, ("a.y", "6"), force=True)
+    assert sorted(timing) == ["a", "b", "c"] and log.count("(--force)") == 3
+
+
+def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
+    src = tmp_path / "notebooks"
+    src.mkdir()
+    body = (
+        "import time\nstart = time.time()\ntime.sleep(3)\n"
+        "from gmm_grasp.book.results import Results\n"
+        "Results('{stem}', glue=False).record_many({{'start': start, 'end': time.time()}})\n"
+    )
+    for stem in "pqr":
+        meta = {"gmm_grasp": {"reads": ["p"]}} if stem == "r" else None
+        _notebook(src / f"{stem}.ipynb", body.format(stem=stem), metadata=meta)
+    book = _toc(tmp_path / "book", ["p", "q", "r"])
+    results = tmp_path / "results"
+    timing, _ = _execute(src, book, results, jobs=2)
+    assert sorted(timing) == ["p", "q", "r"]
+    span = {s: _results(results / f"{s}.json")["results"] for s in "pqr"}
+    assert span["p"]["start"] < span["q"]["end"] and span["q"]["start"] < span["p"]["end"]  # overlapped
+    assert span["r"]["start"] >= span["p"]["end"]  # r reads p: it waited
+
+
+def test_a_failing_chapter_stops_the_book_and_keeps_the_others(tmp_path):
+    src, book, results = _tiny_book(tmp_path)
+    _execute(src, book, results)
+    before = (results / "a.json").read_bytes()
+    nb = src / "a.ipynb"
+    nb.write_text(nb.read_text().replace("res.record('y', y)", "raise ValueError('broken')"))
+    with pytest.raises(PipelineError, match=r"a.ipynb failed in cell .*ValueError: broken.*not run: b"):
+        _execute(src, book, results, ("x", "2"))
+    assert (results / "a.json").read_bytes() == before  # the failed chapter's outputs are untouched
     assert not list(book.glob(".staging-*"))
 
 
 def test_book_refuses_a_parameter_no_chapter_declares(capsys):
     assert main(["book", "-p", "no_such_parameter", "1"]) == 2
-    assert "no chapter declares parameter(s) no_such_parameter" in capsys.readouterr().err
+    assert (
+        "-p no_such_parameter: no chapter declares parameter 'no_such_parameter'" in capsys.readouterr().err
+    )
+
+
+def test_book_refuses_an_out_dir_inside_the_sources(capsys):
+    assert main(["book", "--out", str(pipeline.BOOK_DIR / "x")]) == 2
+    assert "is inside" in capsys.readouterr().err
 
 
 def test_params_lists_declarations(capsys):

@@ -1,0 +1,215 @@
+"""Which chapters must run again: dependencies between chapters and the build's cache manifest.
+
+A chapter is re-executed only when one of its inputs changed since it last ran into the same
+build: its source notebook, its parameters, the library's source, the lock, the shipped data (or
+a file a ``*_path`` parameter names), or the results of a chapter it reads. Each input is hashed
+(:class:`Fingerprint`); the build keeps the fingerprints of the chapters it executed in a
+manifest (``<book>/_build/state/manifest.json``), together with the hashes of the executed
+notebook and the results JSON, so an output removed or edited by hand also counts as changed.
+
+A chapter *reads* another when its notebook glues the other's numbers
+(``{glue:text}`01_data.ipynb::key```), opens the other's ``results/<stem>.json``, or declares it
+in its metadata (``"gmm_grasp": {"reads": ["01_data"]}``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gmm_grasp.book.provenance import sha256_bytes, sha256_file
+
+_REFERENCE = re.compile(r"(?:\b(\w+)\.ipynb::|results/(\w+)\.json)")
+
+
+class DependencyError(ValueError):
+    """The chapters' dependencies are inconsistent (a cycle, or an unknown chapter declared)."""
+
+
+def chapter_reads(notebook: Path, stems: Sequence[str]) -> list[str]:
+    """The chapters among ``stems`` that ``notebook`` reads (discovered or declared), sorted."""
+    text = notebook.read_text(encoding="utf-8")
+    found = {a or b for a, b in _REFERENCE.findall(text)}
+    declared = json.loads(text).get("metadata", {}).get("gmm_grasp", {}).get("reads", [])
+    unknown = sorted(set(declared) - set(stems))
+    if unknown:
+        raise DependencyError(f"{notebook.name}: declares it reads unknown chapter(s) {', '.join(unknown)}")
+    found |= set(declared)
+    return sorted(found & set(stems) - {notebook.stem})
+
+
+def dependency_graph(notebooks: Sequence[Path]) -> dict[str, list[str]]:
+    """``{stem: [stems it reads]}`` for the book's notebooks; a cycle is refused."""
+    stems = [nb.stem for nb in notebooks]
+    graph = {nb.stem: chapter_reads(nb, stems) for nb in notebooks}
+    execution_order(stems, graph)  # raises on a cycle
+    return graph
+
+
+def execution_order(stems: Sequence[str], graph: Mapping[str, Sequence[str]]) -> list[str]:
+    """``stems`` in reading order, except that every chapter comes after the chapters it reads."""
+    order: list[str] = []
+    state: dict[str, str] = {}
+
+    def visit(stem: str, path: tuple[str, ...]) -> None:
+        if state.get(stem) == "done":
+            return
+        if state.get(stem) == "visiting":
+            cycle = " -> ".join((*path[path.index(stem) :], stem))
+            raise DependencyError(f"the chapters read each other in a cycle: {cycle}")
+        state[stem] = "visiting"
+        for dep in graph.get(stem, ()):
+            visit(dep, (*path, stem))
+        state[stem] = "done"
+        order.append(stem)
+
+    for stem in stems:
+        visit(stem, ())
+    return order
+
+
+@dataclass(frozen=True)
+class Fingerprint:
+    """The hashes of everything a chapter's execution depends on.
+
+    ``parameters`` keeps the values themselves (every declared parameter, as run), so that a
+    change can be reported by name; ``reads`` maps each chapter read to its results' hash.
+    """
+
+    notebook: str
+    parameters: dict[str, Any]
+    library: str
+    lock: str | None
+    data: str
+    reads: dict[str, str | None] = field(default_factory=dict)
+
+    def changes(self, before: Fingerprint | None) -> list[str]:
+        """Why this chapter must run again, given what it ran with ``before``; empty: it need not."""
+        if before is None:
+            return ["never executed into this build"]
+        why = []
+        if self.notebook != before.notebook:
+            why.append("its notebook changed")
+        changed = sorted(set(self.parameters) | set(before.parameters))
+        moved = [
+            f"{name} {_show(before.parameters.get(name))} → {_show(self.parameters.get(name))}"
+            for name in changed
+            if self.parameters.get(name, _MISSING) != before.parameters.get(name, _MISSING)
+        ]
+        if moved:
+            why.append("parameters changed: " + ", ".join(moved))
+        if self.library != before.library:
+            why.append("the library's source changed")
+        if self.lock != before.lock:
+            why.append("environment.lock changed")
+        if self.data != before.data:
+            why.append("its input data changed")
+        for stem in sorted(set(self.reads) | set(before.reads)):
+            if self.reads.get(stem) != before.reads.get(stem):
+                why.append(f"it reads {stem}, whose results changed")
+        return why
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Fingerprint:
+        return cls(**data)
+
+
+_MISSING = object()
+
+
+def _show(value: Any) -> str:
+    return "unset" if value is None else json.dumps(value, ensure_ascii=False)
+
+
+@dataclass
+class Entry:
+    """What the manifest remembers of one executed chapter."""
+
+    fingerprint: Fingerprint
+    notebook_sha256: str
+    results_sha256: str
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "fingerprint": self.fingerprint.to_json(),
+            "notebook_sha256": self.notebook_sha256,
+            "results_sha256": self.results_sha256,
+            "seconds": self.seconds,
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Entry:
+        return cls(
+            Fingerprint.from_json(data["fingerprint"]),
+            data["notebook_sha256"],
+            data["results_sha256"],
+            float(data["seconds"]),
+        )
+
+
+class Manifest:
+    """The cache state of one build directory: an :class:`Entry` per executed chapter and the
+    fingerprint of the last HTML build. Unreadable or foreign manifests count as empty (the
+    build then simply runs everything)."""
+
+    VERSION = 1
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.chapters: dict[str, Entry] = {}
+        self.html: str | None = None
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+            if data.get("version") == self.VERSION:
+                self.chapters = {k: Entry.from_json(v) for k, v in data["chapters"].items()}
+                self.html = data.get("html")
+        except (OSError, ValueError, KeyError, TypeError):
+            self.chapters, self.html = {}, None
+
+    def stale(self, stem: str, fingerprint: Fingerprint, notebook: Path, results: Path) -> list[str]:
+        """Why ``stem`` must run again (empty: its outputs are current)."""
+        entry = self.chapters.get(stem)
+        why = fingerprint.changes(entry.fingerprint if entry else None)
+        if entry is not None and not why:
+            if sha256_file(notebook) != entry.notebook_sha256 or sha256_file(results) != entry.results_sha256:
+                why.append("its executed notebook or results file is missing or was modified")
+        return why
+
+    def record(
+        self, stem: str, fingerprint: Fingerprint, notebook: Path, results: Path, seconds: float
+    ) -> None:
+        self.chapters[stem] = Entry(
+            fingerprint, sha256_file(notebook) or "", sha256_file(results) or "", round(seconds, 3)
+        )
+        self.save()
+
+    def forget(self, stem: str) -> None:
+        if self.chapters.pop(stem, None) is not None:
+            self.save()
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        data = {
+            "version": self.VERSION,
+            "chapters": {k: v.to_json() for k, v in sorted(self.chapters.items())},
+            "html": self.html,
+        }
+        tmp.write_text(
+            json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8"
+        )
+        os.replace(tmp, self.path)
+
+
+def json_sha256(value: Any) -> str:
+    """Hash of a JSON-serialisable value, independent of key order."""
+    return sha256_bytes(json.dumps(value, sort_keys=True, ensure_ascii=False).encode())

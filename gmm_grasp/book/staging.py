@@ -1,0 +1,120 @@
+"""Writing a run's outputs safely: staging folders, their clean-up, one writer at a time.
+
+Every run executes into a hidden staging folder next to its destination and moves the outputs
+into place only when the step succeeded. The folder's name carries the process id
+(``.staging-<pid>-<random>``), so a later run can tell the folders of a killed process (SIGKILL
+leaves them behind) from those of a run still in progress, and sweep only the former. SIGTERM (a
+``timeout``, a cancelled CI job) is turned into an exception, so the ``finally`` clauses that
+remove staging folders run. Moving a chapter's notebook and results JSON into place happens under
+an exclusive lock on the destination, so two runs into the same directory cannot interleave
+their pairs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import shutil
+import signal
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+PREFIXES = (".staging-", ".old-")
+#: A staging folder without a readable pid is swept only once it is this old (seconds).
+LEGACY_AGE_S = 3600.0
+LOCK_NAME = ".gmm-grasp.lock"
+
+
+class Terminated(SystemExit):
+    """Raised in the main thread when the process receives SIGTERM."""
+
+    def __init__(self) -> None:
+        super().__init__(128 + signal.SIGTERM)
+
+
+def staging_dir(near: Path) -> Path:
+    """A new staging folder inside ``near`` (created, with its parents)."""
+    near.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f".staging-{os.getpid()}-", dir=near))
+
+
+def _owner_pid(name: str) -> int | None:
+    for prefix in PREFIXES:
+        if name.startswith(prefix):
+            head = name[len(prefix) :].split("-", 1)[0]
+            return int(head) if head.isdigit() else None
+    return None
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def sweep_stale(directory: Path) -> list[Path]:
+    """Remove the staging folders in ``directory`` left by processes that no longer exist;
+    return what was removed."""
+    removed = []
+    if not directory.is_dir():
+        return removed
+    for path in directory.iterdir():
+        if not path.name.startswith(PREFIXES) or not path.is_dir():
+            continue
+        pid = _owner_pid(path.name)
+        if pid is not None:
+            stale = not _alive(pid)
+        else:
+            stale = time.time() - path.stat().st_mtime > LEGACY_AGE_S
+        if stale:
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+@contextlib.contextmanager
+def exclusive(directory: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``directory`` (through ``directory/.gmm-grasp.lock``)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    with open(directory / LOCK_NAME, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def replace_dir(new: Path, old: Path) -> None:
+    """Swap directory ``new`` into place at ``old`` (same filesystem)."""
+    trash = old.with_name(f".old-{os.getpid()}-{old.name}")
+    if old.exists():
+        os.replace(old, trash)
+    os.replace(new, old)
+    shutil.rmtree(trash, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` (in the main thread only)."""
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

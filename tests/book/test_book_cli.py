@@ -1,0 +1,93 @@
+"""`gmm-grasp book` on the real book, from the command line: a separate build (--out) that is
+cached, re-executes exactly the chapters a parameter reaches, shows its parameters on every page
+and on the reproducing page, and compares with another build."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gmm_grasp.book.cache import dependency_graph
+from gmm_grasp.book.pipeline import RESULTS_DIR, book_notebooks
+
+pytestmark = pytest.mark.slow
+
+CLI = [str(Path(sys.executable).with_name("gmm-grasp"))]
+
+
+def _book(*args, cwd):
+    start = time.perf_counter()
+    proc = subprocess.run([*CLI, "book", *args], capture_output=True, text=True, cwd=cwd, timeout=1800)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc.stdout, time.perf_counter() - start
+
+
+def _executed(stdout: str) -> set[str]:
+    return set(re.findall(r"^executing (\w+)\.ipynb", stdout, flags=re.M))
+
+
+def _snapshot(directory: Path) -> dict[str, int]:
+    return {p.name: p.stat().st_mtime_ns for p in directory.glob("*.json")} if directory.is_dir() else {}
+
+
+@pytest.fixture(scope="module")
+def build(built_book, tmp_path_factory):
+    """A copy of the session's build (``DIR/book``, ``DIR/results``), used as a ``--out`` build."""
+    html, _, _ = built_book
+    out = tmp_path_factory.mktemp("cli") / "build"
+    shutil.copytree(html.parents[2], out, symlinks=True)
+    return out
+
+
+def test_a_warm_build_runs_nothing_and_is_fast(build, tmp_path):
+    default_results = _snapshot(RESULTS_DIR)
+    stdout, seconds = _book("--out", str(build), cwd=tmp_path)
+    assert _executed(stdout) == set()
+    assert stdout.count("from the cache") == len(book_notebooks())
+    assert "HTML: up to date" in stdout
+    assert seconds < 10.0, stdout
+    assert _snapshot(RESULTS_DIR) == default_results  # the default book is not touched
+
+
+def test_one_chapters_parameter_reruns_it_and_its_readers_only(build, tmp_path):
+    default_results = _snapshot(RESULTS_DIR)
+    before = json.loads((build / "results" / "03_conditioning.json").read_text())
+    stdout, _ = _book("--out", str(build), "-p", "01_data.fit_focal", "true", cwd=tmp_path)
+    graph = dependency_graph(book_notebooks())
+    readers = {stem for stem, reads in graph.items() if "01_data" in reads}
+    assert readers == {"03_conditioning", "04_expansion"}
+    assert _executed(stdout) == {"01_data"} | readers, stdout
+    assert "executing 01_data.ipynb (parameters changed: fit_focal false → true)" in stdout
+    assert "executing 03_conditioning.ipynb (it reads 01_data, whose results changed)" in stdout
+    r1 = json.loads((build / "results" / "01_data.json").read_text())
+    assert r1["parameters"]["fit_focal"] is True and r1["provenance"]["lock_sha256"]
+    assert (
+        json.loads((build / "results" / "03_conditioning.json").read_text())["parameters"]
+        == before["parameters"]
+    )
+    assert _snapshot(RESULTS_DIR) == default_results
+    # the chapter's page shows the box with fit_focal highlighted, the other chapters' boxes none
+    html = build / "book" / "_build" / "html"
+    page = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
+    changed = re.findall(r'<span class="gmm-param gmm-param-changed"[^>]*><code>(\w+) = ([^<]*)</code>', page)
+    assert changed == [("fit_focal", "true")]
+    assert "gmm-param-changed" not in (html / "chapters" / "02_em.html").read_text(encoding="utf-8")
+    reproducing = (html / "reproducing.html").read_text(encoding="utf-8")
+    assert "fit_focal = true" in reproducing and "Reproducing this book" in reproducing
+    for nb in book_notebooks():
+        assert nb.stem in reproducing
+
+
+def test_compare_lists_the_parameter_and_the_moved_numbers(build, built_book, tmp_path):
+    _, results, _ = built_book
+    proc = subprocess.run(
+        [*CLI, "compare", str(results.parent), str(build)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode in (0, 1), proc.stderr
+    assert "01_data" in proc.stdout and "fit_focal" in proc.stdout
+    assert "02_em: identical" in proc.stdout
