@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-from-lock
 KERNEL := gmm-grasp
 UV_VERSION := 0.13.15
 
-.PHONY: all install book test test-fast lint format bench lock clean distclean
+.PHONY: all install book lab test test-fast lint format bench lock clean distclean
 
 all: book
 
@@ -27,6 +27,11 @@ install: $(STAMP)
 
 book: $(STAMP)
 	$(BIN)/gmm-grasp book
+
+# JupyterLab on copies of the chapters in lab/ (kernel gmm-grasp, 127.0.0.1, no network), so a
+# class can work through them; `make lab CHAPTER=02_em` opens that chapter. See gmm_grasp/book/lab.py.
+lab: $(STAMP)
+	$(BIN)/python -m gmm_grasp.book.lab $(CHAPTER)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
