@@ -51,8 +51,9 @@ def parameter_box(stem: str, declared: Mapping[str, Parameter], values: Mapping[
         f'<p class="gmm-parameters-howto">Re-run this chapter with other values: '
         f"<code>gmm-grasp run {html.escape(stem)} -p NAME VALUE</code> (list them with "
         f"<code>gmm-grasp params {html.escape(stem)}</code>); work through it interactively with "
-        f"<code>make lab</code>; the download button at the top of the page gives this executed "
-        f"notebook.</p>\n"
+        f"<code>make lab CHAPTER={html.escape(stem)}</code> (a copy in JupyterLab, writing "
+        f"<code>lab/results/{html.escape(stem)}.json</code>, the book untouched); the download button "
+        f"at the top of the page gives this executed notebook.</p>\n"
         f"</div>"
     )
 

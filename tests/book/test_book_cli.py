@@ -91,3 +91,18 @@ def test_compare_lists_the_parameter_and_the_moved_numbers(build, built_book, tm
     assert proc.returncode in (0, 1), proc.stderr
     assert "01_data" in proc.stdout and "fit_focal" in proc.stdout
     assert "02_em: identical" in proc.stdout
+
+
+def test_every_chapter_page_offers_its_executed_notebook_for_download(built_book):
+    """The theme's download button links the executed notebook (with outputs and parameters)."""
+    html, _, _ = built_book
+    for nb in book_notebooks():
+        page = html / "chapters" / f"{nb.stem}.html"
+        links = re.findall(r'href="([^"]+\.ipynb)"', page.read_text(encoding="utf-8"))
+        assert links, nb.stem
+        target = (page.parent / links[0]).resolve()
+        executed = json.loads(target.read_text(encoding="utf-8"))
+        assert any(c.get("outputs") for c in executed["cells"] if c["cell_type"] == "code"), nb.stem
+        assert any("gmm-grasp-parameters" in c["metadata"].get("tags", []) for c in executed["cells"]), (
+            nb.stem
+        )
