@@ -28,6 +28,7 @@ import logging
 import multiprocessing
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -129,11 +130,24 @@ def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> N
 
 
 def _execute_timed(notebook: str, parameters: dict[str, Any], staging_dir: str) -> float:
-    """:func:`_execute` in a worker process (``--jobs``); returns the seconds it took."""
+    """:func:`_execute`, timed; returns the seconds it took."""
     start = time.perf_counter()
-    with staging.sigterm_raises():
-        _execute(Path(notebook), parameters, Path(staging_dir))
+    _execute(Path(notebook), parameters, Path(staging_dir))
     return time.perf_counter() - start
+
+
+def _worker_init() -> None:
+    """Each ``--jobs`` worker leads a process group of its own with its kernels, and on SIGTERM
+    (sent by the main process when the build is stopped) takes that group down with it: an
+    exception raised inside papermill's event loop does not reliably stop the kernel."""
+    os.setpgrp()
+
+    def stop(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        os.killpg(os.getpgrp(), signal.SIGTERM)
+        os._exit(128 + signal.SIGTERM)
+
+    signal.signal(signal.SIGTERM, stop)
 
 
 def _write_json(path: Path, data: Any, indent: int) -> None:
@@ -376,15 +390,24 @@ class _Inline(cf.Executor):
 def _pool(jobs: int) -> cf.Executor:
     if jobs <= 1:
         return _Inline()
-    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    return cf.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
+    )
 
 
-def _kill_pool(pool: cf.Executor) -> None:
-    """Stop a process pool now (SIGTERM, or a failed chapter): the workers' kernels go with them."""
-    if isinstance(pool, cf.ProcessPoolExecutor):
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+def _kill_pool(pool: cf.Executor, grace_s: float = 10.0) -> None:
+    """Stop a process pool now (SIGTERM, Ctrl-C, an error): the workers' kernels go with them."""
+    if not isinstance(pool, cf.ProcessPoolExecutor):
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
+        proc.terminate()
+    deadline = time.monotonic() + grace_s
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _data_hash(values: Mapping[str, Any]) -> str:

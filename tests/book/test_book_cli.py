@@ -106,3 +106,19 @@ def test_every_chapter_page_offers_its_executed_notebook_for_download(built_book
         assert any("gmm-grasp-parameters" in c["metadata"].get("tags", []) for c in executed["cells"]), (
             nb.stem
         )
+
+
+@pytest.mark.parametrize("chapter", [nb.stem for nb in book_notebooks()])
+def test_exercises_quote_recorded_keys(built_book, chapter):
+    """Every snake_case key an exercise or solution quotes is a result or a parameter of its chapter."""
+    from gmm_grasp.book.parameters import notebook_parameters
+    from gmm_grasp.book.pipeline import NOTEBOOK_DIR
+
+    _, results, _ = built_book
+    recorded = json.loads((results / f"{chapter}.json").read_text(encoding="utf-8"))["results"]
+    path = NOTEBOOK_DIR / f"{chapter}.ipynb"
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    text = "".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
+    tail = text[text.index("{exercise}") :]
+    quoted = set(re.findall(r"`([a-z][a-z0-9]*(?:_[a-z0-9]+)+)`", tail))
+    assert quoted - set(recorded) - set(notebook_parameters(path)) == set()

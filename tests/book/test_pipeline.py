@@ -451,3 +451,36 @@ def test_cli_runs_the_data_chapter(tmp_path):
     assert 150 < results["flange_height_mean_mm"] < 230
     assert results["camera_rms_mm"] < 2.0
     assert len(results["table2_check_mm"]) == 6
+
+
+def test_sigterm_stops_a_parallel_book_with_its_workers_and_kernels(tmp_path):
+    src = tmp_path / "notebooks"
+    src.mkdir()
+    body = "import os, time\nopen(f'{os.getpid()}.pid', 'w').close()\ntime.sleep(120)\n"
+    for stem in "pq":
+        _notebook(src / f"{stem}.ipynb", body)
+    book = _toc(tmp_path / "book", ["p", "q"])
+    script = (
+        "import sys\nfrom pathlib import Path\nfrom gmm_grasp.book import pipeline, staging\n"
+        f"try:\n    pipeline.execute_book(book_dir=Path({str(book)!r}), results_dir=Path({str(tmp_path / 'r')!r}),"
+        f" notebook_dir=Path({str(src)!r}), jobs=2, log=lambda *a: None)\n"
+        "except staging.Terminated:\n    sys.exit(143)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        assert _wait_for(lambda: len(list(book.glob(".staging-*/*.pid"))) == 2, 120)  # both kernels run
+        kernels = [int(p.stem) for p in book.glob(".staging-*/*.pid")]
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 143
+    finally:
+        proc.kill()
+    assert not list(book.glob(".staging-*"))
+
+    def gone(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"  # a zombie has stopped
+
+    assert _wait_for(lambda: all(gone(pid) for pid in kernels), 30), kernels
