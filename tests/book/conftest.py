@@ -1,8 +1,12 @@
 """Fixtures shared by the tests of the chapters' figures and reports: one fast experiment and a
-small Monte Carlo, computed once per session."""
+small Monte Carlo, computed once per session; and one build of the whole book for every test that
+inspects the HTML (``test_build``, ``test_browser``, ``test_links``)."""
+
+import shutil
 
 import pytest
 
+from gmm_grasp.book.pipeline import BOOK_DIR, build_book
 from gmm_grasp.experiments.monte_carlo import monte_carlo
 from gmm_grasp.experiments.success import run_experiment
 from gmm_grasp.sim.layout import Layout
@@ -23,3 +27,17 @@ def draw(layout):
 def mc(layout):
     """The whole experiment over seeds 0-11 (fast platforms)."""
     return monte_carlo(range(12), layout=layout)
+
+
+@pytest.fixture(scope="session")
+def built_book(tmp_path_factory):
+    """The book built once per session into a copy: ``(html_dir, results_dir, timing)``.
+
+    The copy leaves out ``_build`` and the executed ``chapters`` of the working tree, so the
+    build executes every notebook itself (a few minutes) and never touches ``book/``.
+    """
+    root = tmp_path_factory.mktemp("book")
+    book = root / "book"
+    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+    timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
+    return book / "_build" / "html", root / "results", timing

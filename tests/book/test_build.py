@@ -12,7 +12,7 @@ from browser import run_chromium
 from chapters import CAMERA_CHAPTERS
 
 from gmm_grasp.book.parameters import notebook_parameters
-from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, build_book, execute_book
+from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, execute_book
 from gmm_grasp.cell import CellSetup
 
 pytestmark = pytest.mark.slow
@@ -46,12 +46,7 @@ def _copy_book(root: Path) -> Path:
     return book
 
 
-@pytest.fixture(scope="module")
-def built_book(tmp_path_factory):
-    root = tmp_path_factory.mktemp("book")
-    book = _copy_book(root)
-    timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
-    return book / "_build" / "html", root / "results", timing
+# built_book: the session's one build of the book (tests/book/conftest.py)
 
 
 def test_index_and_chapter_exist(built_book):

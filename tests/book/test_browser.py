@@ -1,0 +1,421 @@
+"""Every page of the built book in a real browser (headless Chromium over the DevTools protocol).
+
+The pages are found the way a reader finds them: from ``index.html`` through the sidebar, which
+must list exactly the pages of ``book/_toc.yml``; Sphinx's ``search.html`` and ``genindex.html``
+are checked too, since every page links them (the search button, ``<link rel="index">``). The
+pages are opened from disk (``file://``, as a reader opens a downloaded build) in one browser
+whose name lookups all fail (even 127.0.0.1's, so no loopback server either), so nothing can come
+from the network. Each page gets its own tab; the checks: no console error, exception or failed
+load; every image decoded; every formula typeset by the local MathJax; every embedded 3-D view
+drawing with WebGL; no error output of a cell; the sidebar listing every chapter under its title;
+no request for anything outside the build. One full-page screenshot per page is saved under
+``<build>/screenshots/`` and a summary under ``<build>/browser_report.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote, urlsplit
+
+import pytest
+import yaml
+from browser import WEBGL_FLAGS, DevTools, DevToolsError
+
+pytestmark = pytest.mark.slow
+
+#: Sphinx's own pages, linked from every page but not in the toc.
+SPHINX_PAGES = ("search.html", "genindex.html")
+VIEWPORT = (1280, 900)
+PAGE_TIMEOUT = 120  # s per step (load, probe, screenshot); chapter 5 carries 4 MB of meshes
+
+
+# ----------------------------------------------------------------------------- the pages
+
+
+class _PageLinks(HTMLParser):
+    """The ``href`` of the links inside the primary sidebar (``nav.bd-docs-nav``), a meta refresh
+    target and the page's ``<h1>`` text (without the headerlink's pilcrow)."""
+
+    def __init__(self):
+        super().__init__()
+        self.nav_links, self.refresh, self.h1 = [], None, None
+        self._nav_depth = 0  # > 0 while inside the sidebar <nav>
+        self._h1 = None  # the text parts of the first <h1> while it is open
+        self._in_headerlink = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        classes = (a.get("class") or "").split()
+        if tag == "nav" and ("bd-docs-nav" in classes or self._nav_depth):
+            self._nav_depth += 1
+        if tag == "a" and self._nav_depth and a.get("href"):
+            self.nav_links.append(a["href"])
+        if tag == "meta" and (a.get("http-equiv") or "").lower() == "refresh":
+            m = re.search(r"url=(.+)", a.get("content") or "", re.IGNORECASE)
+            self.refresh = m.group(1).strip() if m else None
+        if tag == "h1" and self.h1 is None and self._h1 is None:
+            self._h1 = []
+        if tag == "a" and self._h1 is not None and "headerlink" in classes:
+            self._in_headerlink = True
+
+    def handle_endtag(self, tag):
+        if tag == "nav" and self._nav_depth:
+            self._nav_depth -= 1
+        if tag == "a":
+            self._in_headerlink = False
+        if tag == "h1" and self._h1 is not None:
+            self.h1, self._h1 = _squash("".join(self._h1)), None
+
+    def handle_data(self, data):
+        if self._h1 is not None and not self._in_headerlink:
+            self._h1.append(data)
+
+
+def _squash(text: str) -> str:
+    return re.sub(r"\s+", " ", text).strip()
+
+
+def _parse_page(path: Path) -> _PageLinks:
+    p = _PageLinks()
+    p.feed(path.read_text(encoding="utf-8"))
+    return p
+
+
+def toc_pages(book_dir: Path) -> list[str]:
+    """The HTML path (relative to the html dir) of every page in ``book_dir/_toc.yml``, in order."""
+    toc_file = book_dir / "_toc.yml"
+    if not toc_file.is_file():
+        raise FileNotFoundError(f"{toc_file}: no table of contents next to the built HTML")
+    toc = yaml.safe_load(toc_file.read_text(encoding="utf-8"))
+    files = [toc["root"]]
+
+    def walk(entries):
+        for entry in entries or ():
+            if "glob" in entry:
+                raise ValueError(f"{toc_file}: 'glob' entries are not supported by this test: {entry}")
+            if "file" in entry:
+                files.append(entry["file"])
+            for key in ("parts", "chapters", "sections"):
+                walk(entry.get(key))
+
+    walk(toc.get("parts"))
+    walk(toc.get("chapters"))
+    return [re.sub(r"\.(md|ipynb|rst)$", "", f) + ".html" for f in files]
+
+
+def discover_pages(html_dir: Path) -> tuple[list[str], str]:
+    """The pages reachable from ``index.html`` through the sidebar, breadth first (relative paths),
+    and the page ``index.html`` redirects to."""
+    html_dir = html_dir.resolve()
+    index = _parse_page(html_dir / "index.html")
+    start = index.refresh or "index.html"
+    seen, queue = [], [start]
+    while queue:
+        rel = queue.pop(0)
+        if rel in seen:
+            continue
+        path = html_dir / rel
+        if not path.is_file():
+            raise FileNotFoundError(f"the sidebar links {rel}, which was not built")
+        seen.append(rel)
+        for href in _parse_page(path).nav_links:
+            parts = urlsplit(href)
+            if parts.scheme or parts.netloc or not parts.path:
+                continue  # external links and "#" (the page itself)
+            target = (path.parent / unquote(parts.path)).resolve()
+            if target.suffix == ".html" and target.is_relative_to(html_dir):
+                queue.append(target.relative_to(html_dir).as_posix())
+    return seen, start
+
+
+# ----------------------------------------------------------------------------- in the browser
+
+# Runs in each tab after its load event; resolves to a JSON summary of what the page shows.
+_PROBE = r"""
+(async () => {
+  const sleep = ms => new Promise(r => setTimeout(r, ms));
+  const deadline = Date.now() + %(timeout_ms)d;
+  // resolves to a boolean: returning ok()'s value itself would await it if it is a promise
+  const until = async (ok) => { while (!ok() && Date.now() < deadline) await sleep(50); return !!ok(); };
+  const text = el => (el.textContent || '').replace(/\s+/g, ' ').trim();
+
+  // images: lazy ones would wait for a scroll that never comes; the question is whether they load
+  const imgs = [...document.images];
+  imgs.forEach(img => { if (img.loading === 'lazy') img.loading = 'eager'; });
+  await until(() => imgs.every(img => img.complete));
+  const images = imgs.map(img => ({src: img.currentSrc || img.src, complete: img.complete,
+                                    naturalWidth: img.naturalWidth}));
+
+  // math: wait for the local MathJax to load and finish its first typesetting pass
+  const maths = [...document.querySelectorAll('.math')];
+  let mathjax = null;
+  if (maths.length) {
+    const started = await until(() => window.MathJax && MathJax.startup && MathJax.startup.promise);
+    if (started) { await MathJax.startup.promise; mathjax = MathJax.version || 'unknown'; }
+  }
+  const untypeset = maths.filter(m => !m.querySelector('mjx-container')).map(m => text(m).slice(0, 80));
+  // TeX MathJax could not read: a syntax error becomes an <merror>; an undefined macro (the
+  // noundefined package of the tex-chtml bundle) becomes red <mtext> holding the macro's name
+  const merrors = [];
+  if (mathjax)
+    for (const item of MathJax.startup.document.math)
+      item.root.walkTree(node => {
+        if (node.isKind('merror') ||
+            (node.isKind('mtext') && node.attributes.get('mathcolor') === 'red'))
+          merrors.push(String(item.math).slice(0, 120));
+      });
+
+  // embedded 3-D views: a canvas in each iframe whose WebGL context exists and is alive
+  const frames = [];
+  for (const f of document.querySelectorAll('iframe')) {
+    let doc = null;
+    try { doc = f.contentDocument; } catch (e) { doc = null; }
+    const info = {accessible: !!doc, canvases: 0, webgl: [], rect: null};
+    if (doc) {
+      await until(() => doc.querySelector('canvas'));
+      for (const c of doc.querySelectorAll('canvas')) {
+        info.canvases++;
+        // the page's renderer made the context already; getContext returns that same one
+        const gl = c.getContext('webgl2') || c.getContext('webgl');
+        if (!gl) { info.webgl.push(null); continue; }
+        const dbg = gl.getExtension('WEBGL_debug_renderer_info');
+        info.webgl.push({version: gl.getParameter(gl.VERSION), lost: gl.isContextLost(),
+                         buffer: [gl.drawingBufferWidth, gl.drawingBufferHeight],
+                         renderer: dbg ? gl.getParameter(dbg.UNMASKED_RENDERER_WEBGL) : null});
+      }
+    }
+    const r = f.getBoundingClientRect();
+    info.rect = [r.left + scrollX, r.top + scrollY, r.width, r.height];
+    frames.push(info);
+  }
+
+  // cell outputs that are errors (myst-nb: "output traceback"/"output error"; ANSI red; tracebacks)
+  const errorOutputs = [];
+  for (const sel of ['.output.traceback', '.output.error', '.output.stderr', '.ansi-red-fg'])
+    for (const el of document.querySelectorAll(sel)) errorOutputs.push(sel + ': ' + text(el).slice(0, 200));
+  for (const el of document.querySelectorAll('.cell_output'))
+    if (/Traceback \(most recent call last\)|^\w+Error:/m.test(el.textContent))
+      errorOutputs.push('traceback text: ' + text(el).slice(0, 200));
+
+  // the primary sidebar: every link, its text and whether it is displayed
+  const nav = [...document.querySelectorAll('nav.bd-docs-nav a')].map(a => ({
+    href: a.href, text: text(a), shown: a.getClientRects().length > 0}));
+
+  const h1 = document.querySelector('h1');
+  let title = null;
+  if (h1) { const c = h1.cloneNode(true); c.querySelectorAll('.headerlink').forEach(x => x.remove());
+            title = text(c); }
+  return {url: location.href, title, images, n_math: maths.length, mathjax, untypeset, merrors,
+          n_mjx: document.querySelectorAll('mjx-container').length, frames, errorOutputs, nav};
+})()
+"""
+
+
+def _event_message(ev: dict) -> tuple[str, str] | None:
+    """(level, message) of a console, exception or log event; None for other events."""
+    method, p = ev["method"], ev["params"]
+    if method == "Runtime.consoleAPICalled":
+        level = {"assert": "error", "warn": "warning"}.get(p["type"], p["type"])
+        args = " ".join(str(a.get("value", a.get("description", ""))) for a in p.get("args", []))
+        frame = (p.get("stackTrace") or {}).get("callFrames") or [{}]
+        where = f" ({frame[0].get('url', '')}:{frame[0].get('lineNumber', '')})" if frame[0] else ""
+        return level, f"console.{p['type']}: {args}{where}"
+    if method == "Runtime.exceptionThrown":
+        d = p["exceptionDetails"]
+        desc = (d.get("exception") or {}).get("description") or d.get("text", "")
+        return "error", f"uncaught exception at {d.get('url', '')}:{d.get('lineNumber')}: {desc}"
+    if method == "Log.entryAdded":
+        e = p["entry"]
+        return e["level"], f"{e['source']}: {e['text']} {e.get('url', '')}".strip()
+    return None
+
+
+def check_pages(html_dir: Path, pages: list[str], profile: Path, shots_dir: Path) -> dict:
+    """Load each page in its own tab of one headless Chromium; return ``{page: report}``."""
+    reports = {}
+    with DevTools(profile, WEBGL_FLAGS, timeout=PAGE_TIMEOUT) as browser:
+        for page in pages:
+            start = time.perf_counter()
+            tab = browser.new_tab(*VIEWPORT)
+            browser.send("Network.enable", session=tab)
+            try:
+                browser.navigate(tab, (html_dir.resolve() / page).as_uri())
+                report = browser.evaluate(tab, _PROBE % {"timeout_ms": PAGE_TIMEOUT * 500})
+                shot = shots_dir / (page.removesuffix(".html") + ".png")
+                browser.screenshot(tab, shot)
+                report["screenshot"] = str(shot)
+            except DevToolsError as exc:
+                report = {"failure": str(exc)}
+            report["messages"] = [m for ev in browser.events(tab) if (m := _event_message(ev))]
+            report["requests"] = sorted(
+                {
+                    ev["params"]["request"]["url"][:120]
+                    for ev in browser.events(tab)
+                    if ev["method"] == "Network.requestWillBeSent"
+                }
+            )
+            report["seconds"] = round(time.perf_counter() - start, 2)
+            browser.close_tab(tab)
+            reports[page] = report
+    return reports
+
+
+# ----------------------------------------------------------------------------- the tests
+
+
+@pytest.fixture(scope="module")
+def pages(built_book):
+    html, _, _ = built_book
+    found, root = discover_pages(html)
+    return {"html": html, "toc": toc_pages(html.parent.parent), "found": found, "root": root}
+
+
+@pytest.fixture(scope="module")
+def visited(built_book, pages, tmp_path_factory):
+    html = pages["html"]
+    checked = pages["found"] + [p for p in SPHINX_PAGES if (html / p).is_file()]
+    start = time.perf_counter()
+    reports = check_pages(
+        html, checked, tmp_path_factory.mktemp("chromium") / "profile", html.parent / "screenshots"
+    )
+    seconds = time.perf_counter() - start
+    summary = {"pages_checked": len(reports), "seconds": round(seconds, 1), "pages": reports}
+    (html.parent / "browser_report.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+    print(
+        f"\nbrowser: {len(reports)} pages checked in {seconds:.1f} s -> {html.parent / 'browser_report.json'}"
+    )
+    for page, rep in reports.items():
+        if "failure" in rep:
+            pytest.fail(f"{page}: the browser could not check it: {rep['failure']}")
+    return reports
+
+
+def _failures(visited: dict, check) -> list[str]:
+    return [f"{page}: {problem}" for page, rep in visited.items() for problem in check(page, rep)]
+
+
+def test_the_sidebar_reaches_exactly_the_toc_pages(pages):
+    """Discovery from index.html through the sidebar finds the toc's pages, no more, no fewer."""
+    assert pages["root"] == pages["toc"][0], "index.html must redirect to the toc's root"
+    assert sorted(pages["found"]) == sorted(pages["toc"])
+    assert len(pages["found"]) >= 9  # intro, seven chapters, errata, bibliography
+
+
+def test_every_page_was_checked(visited, pages):
+    """Each toc page (and Sphinx's search and index) was loaded in a tab and has its title."""
+    assert list(visited) == pages["found"] + [p for p in SPHINX_PAGES if (pages["html"] / p).is_file()]
+    untitled = [page for page in pages["found"] if not visited[page]["title"]]
+    assert untitled == [], "pages without an <h1>"
+
+
+def test_no_console_errors_or_failed_loads(visited):
+    problems = _failures(visited, lambda page, rep: [m for level, m in rep["messages"] if level == "error"])
+    assert problems == [], "\n".join(problems)
+
+
+def test_nothing_is_requested_beyond_the_book(visited, pages):
+    local = (pages["html"].resolve().as_uri() + "/", "data:", "blob:", "about:")
+    problems = _failures(visited, lambda page, rep: [u for u in rep["requests"] if not u.startswith(local)])
+    assert problems == [], "\n".join(problems)
+
+
+def test_every_image_loads(visited):
+    def check(page, rep):
+        return [f"image not loaded: {i['src'][:120]}" for i in rep["images"] if not i["naturalWidth"] > 0]
+
+    problems = _failures(visited, check)
+    assert problems == [], "\n".join(problems)
+    # the chapters' figures were among them (a check over no image at all would pass trivially)
+    assert sum(len(r["images"]) for r in visited.values()) >= 30
+
+
+def test_every_formula_is_typeset_by_the_local_mathjax(visited):
+    def check(page, rep):
+        out = []
+        if rep["n_math"] and rep["mathjax"] is None:
+            out.append(f"{rep['n_math']} formulas but MathJax never started")
+        out += [f"not typeset: {t}" for t in rep["untypeset"]]
+        out += [f"MathJax error: {t}" for t in rep["merrors"]]
+        if rep["n_mjx"] < rep["n_math"]:
+            out.append(f"{rep['n_math']} .math elements, {rep['n_mjx']} mjx-container")
+        return out
+
+    problems = _failures(visited, check)
+    assert problems == [], "\n".join(problems)
+    assert sum(r["n_math"] for r in visited.values()) > 50  # the chapters are full of math
+
+
+def test_every_embedded_3d_view_draws_with_webgl(visited):
+    def check(page, rep):
+        out = []
+        for k, f in enumerate(rep["frames"]):
+            gls = [g for g in f["webgl"] if g and not g["lost"] and min(g["buffer"]) > 0]
+            if not f["accessible"]:
+                out.append(f"iframe {k}: its document is not reachable")
+            elif not gls:
+                out.append(f"iframe {k}: {f['canvases']} canvases, no live WebGL context: {f['webgl']}")
+        return out
+
+    problems = _failures(visited, check)
+    assert problems == [], "\n".join(problems)
+    # WEBGL_FLAGS opt in to SwiftShader: Chromium did not have to fall back to it (a deprecated path)
+    fallback = _failures(
+        visited, lambda page, rep: [m for _, m in rep["messages"] if "fallback to software" in m]
+    )
+    assert fallback == [], "\n".join(fallback)
+    views = {page: len(rep["frames"]) for page, rep in visited.items() if rep["frames"]}
+    assert views.get("chapters/05_simulation.html", 0) >= 1, views  # chapter 5's meshcat scene
+
+
+def test_the_3d_view_is_not_blank_in_the_screenshot(visited):
+    """The WebGL canvas painted the scene: the middle of each 3-D view in the page's screenshot is
+    mostly not the white of the page (where WebGL fails, the iframe stays white)."""
+    import numpy as np
+    from PIL import Image
+
+    rep = visited["chapters/05_simulation.html"]
+    with Image.open(rep["screenshot"]) as shot:
+        img = np.asarray(shot.convert("RGB"))
+    for x, y, w, h in (f["rect"] for f in rep["frames"]):
+        # the middle half only: the full-page capture may shift the layout by a few pixels
+        mid = img[int(y + h / 4) : int(y + 3 * h / 4), int(x + w / 4) : int(x + 3 * w / 4)]
+        assert mid.size, f"the 3-D view at {x, y} lies outside the screenshot {img.shape}"
+        white = (mid.min(axis=2) > 240).mean()
+        assert white < 0.5, f"the 3-D view at {x, y} is {white:.0%} white"
+
+
+def test_no_cell_output_is_an_error(visited):
+    problems = _failures(visited, lambda page, rep: rep["errorOutputs"])
+    assert problems == [], "\n".join(problems)
+
+
+def test_the_sidebar_lists_every_toc_page_under_its_title(visited, pages):
+    titles = {page: visited[page]["title"] for page in pages["toc"]}
+    base = visited[pages["toc"][0]]["url"].rsplit("/", 1)[0] + "/"
+
+    def check(page, rep):
+        # the root's own entry links "#": compare the links without their fragments
+        shown = {a["href"].split("#")[0]: a for a in rep["nav"] if a["shown"]}
+        out = []
+        for target, title in titles.items():
+            a = shown.get(base + target)
+            if a is None:
+                out.append(f"the sidebar does not show {target}")
+            elif a["text"] != title:
+                out.append(f"the sidebar calls {target} {a['text']!r}, its title is {title!r}")
+        return out
+
+    assert all(titles.values()), titles
+    problems = _failures(visited, check)
+    assert problems == [], "\n".join(problems)
+
+
+def test_one_screenshot_per_page(visited, pages):
+    shots = pages["html"].parent / "screenshots"
+    for page in visited:
+        path = shots / (page.removesuffix(".html") + ".png")
+        assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", page
