@@ -35,6 +35,8 @@ launch_buttons:
   thebe: false
 
 sphinx:
+  local_extensions:
+    unique_scripts: _ext   # Sphinx < 8.2 repeats inline scripts (a SyntaxError in every page)
   extra_extensions:
     - sphinx-mathjax-offline   # serves MathJax 3 from _static/mathjax: math renders offline
     - sphinx_exercise
@@ -43,3 +45,5 @@ sphinx:
     html_show_sourcelink: false
     nb_output_stderr: remove
     myst_heading_anchors: 3
+    html_context:
+      default_mode: light   # pydata-sphinx-theme logs a console error for a first visit otherwise
