@@ -38,6 +38,14 @@ is ~10 MB of HTML (0.85 MB of it the viewer). ``mesh_substitute`` lets a caller 
 e.g. for the binary collision STLs next to them (:func:`ros_collision_stl`: 1.9 MB of meshes,
 ~3.5 MB per scene; in a headless-chromium screenshot the two looked the same).
 
+Reproducible HTML
+-----------------
+meshcat names every object, geometry and material by a ``uuid.uuid1()`` (clock and MAC
+address); here each gets a UUID-5 of its scene path instead (``_set_object``), so building the
+same scene twice gives byte-identical HTML (the book's builds are compared byte for byte, see
+:mod:`gmm_grasp.book.reproducible`). Objects set on a visualizer directly with
+``vis[path].set_object(...)`` keep meshcat's random ids.
+
 Processes
 ---------
 ``meshcat.Visualizer()`` starts a zmq/tornado server subprocess on 127.0.0.1 (the scene tree
@@ -52,6 +60,7 @@ import contextlib
 import html as _html
 import io
 import re
+import uuid
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -180,6 +189,42 @@ def ros_collision_stl(mesh_file: Path) -> Path | None:
 
 # --------------------------------------------------------------------------- geometry
 
+#: Namespace of the scene ids :func:`_set_object` derives from scene paths.
+_ID_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "gmm-grasp:viz3d")
+
+
+def _scene_id(path: str, role: str) -> str:
+    return str(uuid.uuid5(_ID_NAMESPACE, f"{path}#{role}"))
+
+
+def _set_object(node: meshcat.Visualizer, geometry_or_object, material=None) -> None:
+    """``node.set_object(...)`` with ids derived from the node's scene path.
+
+    meshcat gives every object, geometry, material, texture and image a ``uuid.uuid1()`` (time
+    and MAC address), so the same scene would give a different static HTML on every build. Here
+    they are UUID-5s of ``<path>#<role>``: unique within a scene (one object per path) and the
+    same on every build. The ids are set just before sending, which serialises them at once, so
+    a material shared by several nodes (a capsule's caps) is sent with each node's own id.
+    """
+    if isinstance(geometry_or_object, mg.Object):
+        if material is not None:
+            raise ValueError("give either an Object or a geometry and a material")
+        obj = geometry_or_object
+    else:
+        material = mg.MeshPhongMaterial() if material is None else material
+        cls = mg.Points if isinstance(material, mg.PointsMaterial) else mg.Mesh
+        obj = cls(geometry_or_object, material)
+    path = node.path.lower()
+    elements = {"object": obj, "geometry": obj.geometry, "material": obj.material}
+    texture = getattr(obj.material, "map", None)
+    if texture is not None:
+        elements["texture"] = texture
+        if getattr(texture, "image", None) is not None:
+            elements["image"] = texture.image
+    for role, element in elements.items():
+        element.uuid = _scene_id(path, role)
+    node.set_object(obj)
+
 
 def _color(rgba) -> tuple[int, float]:
     r, g, b, a = (float(np.clip(c, 0.0, 1.0)) for c in rgba)
@@ -233,23 +278,23 @@ def _set_visual(node: meshcat.Visualizer, shape: tuple, substitute) -> bool:
                 stacklevel=3,
             )
             return False
-        node.set_object(geometry, material)
+        _set_object(node, geometry, material)
         node.set_transform(local @ np.diag([*map(float, dims[:3]), 1.0]))
     elif geom_type == p.GEOM_BOX:
-        node.set_object(mg.Box([float(d) for d in dims[:3]]), material)  # full edge lengths
+        _set_object(node, mg.Box([float(d) for d in dims[:3]]), material)  # full edge lengths
         node.set_transform(local)
     elif geom_type == p.GEOM_SPHERE:
-        node.set_object(mg.Sphere(float(dims[0])), material)
+        _set_object(node, mg.Sphere(float(dims[0])), material)
         node.set_transform(local)
     elif geom_type in (p.GEOM_CYLINDER, p.GEOM_CAPSULE):
         length, radius = float(dims[0]), float(dims[1])  # pybullet: (length, radius), axis z
-        node.set_object(mg.Cylinder(length, radius), material)
+        _set_object(node, mg.Cylinder(length, radius), material)
         node.set_transform(local @ _RX90)
         if geom_type == p.GEOM_CAPSULE:
             for k, y in (("cap_0", -length / 2), ("cap_1", length / 2)):
                 T = np.eye(4)
                 T[1, 3] = y  # along the cylinder axis in the rotated (three.js) frame
-                node[k].set_object(mg.Sphere(radius), material)
+                _set_object(node[k], mg.Sphere(radius), material)
                 node[k].set_transform(T)
     else:
         warnings.warn(
@@ -369,17 +414,18 @@ def add_camera_frustum(
     segs = [pt for k in range(4) for pt in (c, corners[k])]
     segs += [pt for k in range(4) for pt in (corners[k], corners[(k + 1) % 4])]
     node = vis[path.strip("/") or "camera"]
-    node["lines"].set_object(
+    _set_object(
+        node["lines"],
         mg.LineSegments(
             mg.PointsGeometry(np.asarray(segs, dtype=np.float32).T), mg.LineBasicMaterial(color=color)
-        )
+        ),
     )
     T = np.eye(4)
     T[:3, 3] = c
-    node["centre"].set_object(mg.Sphere(0.01), mg.MeshPhongMaterial(color=color))
+    _set_object(node["centre"], mg.Sphere(0.01), mg.MeshPhongMaterial(color=color))
     node["centre"].set_transform(T)
     T[:3, :3] = np.asarray(camera.rotation).T  # camera -> world
-    node["axes"].set_object(mg.triad(0.05))
+    _set_object(node["axes"], mg.triad(0.05))
     node["axes"].set_transform(T)
 
 

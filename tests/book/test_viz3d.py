@@ -17,6 +17,7 @@ import os
 import re
 import shutil
 import subprocess
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,17 @@ _CMD = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]
 def commands(html: str) -> list[dict]:
     """Decode the scene commands embedded in meshcat's static HTML."""
     return [umsgpack.unpackb(base64.b64decode(b)) for b in _CMD.findall(html)]
+
+
+def scene_ids(cmds: list[dict]) -> list[tuple[str, str, str]]:
+    """(path, kind, id) of every object, geometry, material, texture and image set in the scene."""
+    out = []
+    for c in cmds:
+        if c["type"] == "set_object":
+            out.append((c["path"], "object", c["object"]["object"]["uuid"]))
+            for kind in ("geometries", "materials", "textures", "images"):
+                out += [(c["path"], kind, e["uuid"]) for e in c["object"].get(kind, [])]
+    return out
 
 
 def by_path(cmds: list[dict], kind: str) -> dict[str, dict]:
@@ -186,6 +198,31 @@ def test_static_html_refuses_external_urls(ref):
         viz3d.static_html(Stub())
 
 
+def test_the_same_scene_gives_the_same_html(scene, world):
+    """A second build of the scene gives byte-identical HTML (meshcat's own ids are uuid1s, from the
+    clock): every id is a UUID-5 of its scene path, unique, and the one its object refers to."""
+    c = world["client"]
+    ra.set_arm_joints(world["robot"], Q, c)
+    with viz3d.visualizer() as vis:
+        viz3d.scene_from_pybullet(c, world["bodies"], vis=vis)
+        viz3d.add_camera_frustum(vis, world["camera"], depth=0.4)
+        viz3d.set_camera_position(vis, [0.9, -0.9, 0.7])
+        again = viz3d.static_html(vis)
+    if again != scene["html"]:  # (not `assert ==`: pytest's diff of two 4 MB strings takes minutes)
+        i = next(i for i, (x, y) in enumerate(zip(again, scene["html"])) if x != y)
+        pytest.fail(
+            f"the HTML differs at {i}: {again[i - 60 : i + 20]!r} vs {scene['html'][i - 60 : i + 20]!r}"
+        )
+    ids = scene_ids(scene["cmds"])
+    assert len(ids) >= 3 * (len(MESH_LINKS) + 2 + 3)  # arm meshes, table, block, frustum parts
+    assert len({i for _, _, i in ids}) == len(ids)
+    assert {uuid.UUID(i).version for _, _, i in ids} == {5}
+    for cmd in by_path(scene["cmds"], "set_object").values():
+        obj = cmd["object"]
+        assert obj["object"]["geometry"] == obj["geometries"][0]["uuid"]
+        assert obj["object"]["material"] == obj["materials"][0]["uuid"]
+
+
 def test_scene_has_every_visual_of_every_body(scene, world):
     objs = by_path(scene["cmds"], "set_object")
     for link, stem in MESH_LINKS.items():
@@ -280,6 +317,8 @@ def test_primitive_shapes_local_frames_and_mesh_scale(world):
             cmds = commands(viz3d.static_html(vis))
     finally:
         p.removeBody(body, physicsClientId=c)
+    ids = [i for _, _, i in scene_ids(cmds)]
+    assert len(set(ids)) == len(ids) == 3 * 7  # the capsule's caps share its material, not its id
     objs, tfs = by_path(cmds, "set_object"), by_path(cmds, "set_transform")
     root = "/meshcat/probe/link0"  # pybullet names a createMultiBody root "link0"
     # the link frame is basePosition, not the (offset) centre of mass pybullet reports
