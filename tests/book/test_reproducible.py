@@ -24,6 +24,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from gmm_grasp.book import plots
+from gmm_grasp.book.pages import REPRODUCING_PAGE
 from gmm_grasp.book.pipeline import BOOK_DIR, KERNEL_NAME, build_book
 from gmm_grasp.book.reports import joint_deviation_table
 from gmm_grasp.book.reproducible import (
@@ -366,8 +367,9 @@ def _without_provenance(data: bytes) -> bytes:
 @pytest.mark.slow
 def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monkeypatch):
     """A second build of the book (default parameters, into a copy) gives byte-identical results
-    JSONs, executed notebooks (the pipeline normalises them) and figure files; a failure lists every
-    difference: file, chapter cell and output, MIME type, first differing bytes.
+    JSONs, executed notebooks (the pipeline normalises them), figure files and HTML pages (but the
+    "Reproducing this book" page, which has the build's timings); a failure lists every difference:
+    file, chapter cell and output, MIME type, first differing bytes.
 
     The session's build runs as the tests run it, this one as ``gmm-grasp book`` does: without
     PYTEST_CURRENT_TEST, so its kernels capture file descriptors 1 and 2 (C libraries' output).
@@ -391,5 +393,8 @@ def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monke
     problems += more
     n_images, more = _compare_files(html / "_images", copy_dir / "_build" / "html" / "_images", "*")
     problems += more
+    # every page but the reproducing page, which lists this build's timings
+    n_pages, more = _compare_files(html, copy_dir / "_build" / "html", "**/*.html")
+    problems += [line for line in more if not line.startswith(f"{Path(REPRODUCING_PAGE).stem}.html:")]
     assert problems == [], "\n".join(problems)
-    assert n_results == n_notebooks == 7 and n_images >= 30
+    assert n_results == n_notebooks == 7 and n_images >= 30 and n_pages > 7
