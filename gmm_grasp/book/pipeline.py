@@ -180,11 +180,32 @@ def _effective(declared: Mapping[str, Parameter], overridden: Mapping[str, Any])
     return {name: overridden.get(name, p.default) for name, p in declared.items()}
 
 
+def companions(results_json: Path) -> list[Path]:
+    """The further tables a chapter wrote beside its results JSON: ``results/<stem>.<name>.<ext>``
+    (e.g. a sweep's tidy table, ``08_beyond.sensitivity.csv``); they travel with the JSON."""
+    stem = results_json.name.removesuffix(".json")
+    if not results_json.parent.is_dir():
+        return []
+    return sorted(
+        p
+        for p in results_json.parent.iterdir()
+        if p.is_file() and p.name.startswith(f"{stem}.") and p != results_json
+    )
+
+
 def _move_pair(staged: tuple[Path, Path], notebook_to: Path, results_to: Path, lock_dir: Path) -> None:
-    """Move an executed notebook and its results JSON into place as one step under ``lock_dir``'s lock."""
+    """Move an executed notebook, its results JSON and the JSON's companion tables into place as
+    one step under ``lock_dir``'s lock; companions of an earlier run that this run did not write
+    are removed, so the files beside a JSON are always that JSON's."""
     notebook_to.parent.mkdir(parents=True, exist_ok=True)
     results_to.parent.mkdir(parents=True, exist_ok=True)
     with staging.exclusive(lock_dir):
+        new = companions(staged[1])
+        for old in companions(results_to):
+            if old.name not in {p.name for p in new}:
+                old.unlink()
+        for path in new:
+            os.replace(path, results_to.parent / path.name)
         os.replace(staged[1], results_to)
         os.replace(staged[0], notebook_to)
 

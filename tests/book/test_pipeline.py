@@ -484,3 +484,19 @@ def test_sigterm_stops_a_parallel_book_with_its_workers_and_kernels(tmp_path):
         return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"  # a zombie has stopped
 
     assert _wait_for(lambda: all(gone(pid) for pid in kernels), 30), kernels
+
+
+def test_tables_written_beside_the_results_travel_with_them(tmp_path):
+    body = (
+        RECORD.format(stem="t")
+        + "from pathlib import Path\n"
+        + "Path('results/t.sweep.csv').write_text(f'x\\n{x}\\n')\n"
+        + "if x == 1:\n    Path('results/t.extra.csv').write_text('only the first run')\n"
+    )
+    nb = _notebook(tmp_path / "t.ipynb", body)
+    out = tmp_path / "out"
+    pipeline.run_notebook(nb, {}, out)
+    assert sorted(p.name for p in (out / "results").iterdir()) == ["t.extra.csv", "t.json", "t.sweep.csv"]
+    pipeline.run_notebook(nb, {"x": "2"}, out)
+    assert sorted(p.name for p in (out / "results").iterdir()) == ["t.json", "t.sweep.csv"]  # no stale table
+    assert (out / "results" / "t.sweep.csv").read_text() == "x\n2\n"
