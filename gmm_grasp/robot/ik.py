@@ -1,0 +1,225 @@
+"""UR3 inverse kinematics: the analytic solutions of ``ur-analytic-ik``, vectorized, one branch chosen.
+
+The package ``ur_analytic_ik`` (C++ with Python bindings) solves the UR family's inverse
+kinematics in closed form: up to eight joint vectors ("branches": shoulder left/right, elbow
+up/down, wrist flipped or not) that put the tool flange at a given pose. This module wraps it for
+the project's conventions and picks, pose by pose, the branch the demonstrations use.
+
+Frames and units
+----------------
+Exactly those of :func:`gmm_grasp.robot.kinematics.ur3_fk`: poses are homogeneous transforms
+``(..., 4, 4)`` from the **UR controller's base frame** to the **tool flange** ("tool0"),
+translations in metres; joints in rad, controller order (base, shoulder, elbow, wrist 1, wrist 2,
+wrist 3). The package's ``ur3`` model is the same standard Denavit-Hartenberg chain with the same
+published parameters (its ``dh_parameters.hh``: d1 = 0.1519, a2 = -0.24365, a3 = -0.21325,
+d4 = 0.11235, d5 = 0.08535, d6 = 0.0819, alpha = (pi/2, 0, 0, pi/2, -pi/2, 0)), so there is **no
+constant transform** between the two: ``ur_analytic_ik.ur3.forward_kinematics(*q)`` equals
+``ur3_fk(q)`` to rounding (3e-16 on 2000 random configurations; the test-suite checks 1e-9).
+
+Choosing the branch
+-------------------
+The package returns its solutions with every angle in [-pi, pi]. A joint vector and the same one
+with a joint turned by 2 pi put the flange at the same pose; which *representative* the robot is
+commanded matters (the other one makes the arm swing round). :func:`ur3_ik` returns, for each
+pose, the solution closest to a reference configuration (default :data:`DEMONSTRATION_REFERENCE`,
+the mean of Table 1's joints): each solution is first moved, joint by joint, to its representative
+``q + 2 pi k`` nearest the reference among those inside the URDF's joint limits
+(:data:`~gmm_grasp.robot.kinematics.UR3_JOINT_LOWER` / ``UPPER``: +-2 pi, the elbow +-pi), and
+the solution with the smallest Euclidean distance ``|q_rep - reference|`` wins. For every joint
+whose limits span more than 2 pi this is the wrapped distance; the elbow cannot turn round, so
+its difference is the plain one.
+
+Why not the package's own ``inverse_kinematics_closest``: in version 0.1.0.post3 it starts its
+search with the *unwrapped Euclidean* distance of the first solution and then compares *wrapped
+L1* distances against it, so the first solution is kept whenever its L2 distance undercuts the
+best solution's L1 one; on 2000 random poses with references 0.5 rad away it returned a solution
+that is not the closest (even by its own L1 measure) for 140 of them. It also ignores joint limits
+(it may return an elbow beyond +-pi). The selection here is done in numpy from all branches
+(:func:`ur3_ik_all`), and the test-suite checks it against brute force.
+
+Unreachable poses (out of reach, or a rotation no branch attains) give NaN rows; ``np.isfinite(q)
+.all(axis=-1)`` is the mask. So does an *exact* wrist singularity (wrist 2 = 0 or +-pi, where only
+wrist 1 + wrist 3 is determined): the package returns no solution there, while 1e-9 rad away it
+solves again. A top-down grasp has wrist 2 ~ pi/2, far from it. The package checks each solution's forward kinematics against the
+pose element by element to 1e-9 and drops those that miss, which is why a pose's rotation must be
+orthonormal to that precision (checked here, with a clear error, rather than returning NaN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ur_analytic_ik
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.robot.kinematics import N_JOINTS, UR3_JOINT_LOWER, UR3_JOINT_UPPER
+
+__all__ = ["DEMONSTRATION_REFERENCE", "MAX_SOLUTIONS", "ORTHONORMAL_TOL", "ur3_ik", "ur3_ik_all"]
+
+#: The most analytic solutions a UR pose has (2 shoulder x 2 wrist x 2 elbow).
+MAX_SOLUTIONS = 8
+
+#: Default reference configuration of :func:`ur3_ik`, rad: the mean of the paper's Table 1 joint
+#: angles, rounded to 1 mrad (base, shoulder, elbow, wrist 1, wrist 2, wrist 3). Every
+#: demonstration is on this branch (shoulder "left", elbow "up" - negative, wrist 2 ~ +pi/2).
+#: Written out rather than read from the data so that the robot layer does not depend on the
+#: tables; the test-suite checks it against ``load_table1().joints.mean(axis=0)``.
+DEMONSTRATION_REFERENCE = np.array([-0.001, -1.821, -1.897, -0.997, 1.573, 0.141])
+DEMONSTRATION_REFERENCE.flags.writeable = False
+
+#: How far from orthonormal (max |RᵀR − I|) a pose's rotation may be. The package verifies its
+#: solutions to 1e-9 per element, so a rotation off by more would silently lose every solution.
+ORTHONORMAL_TOL = 1e-9
+
+_TWO_PI = 2.0 * np.pi
+
+
+def _validated_poses(poses: ArrayLike, name: str = "poses") -> NDArray[np.float64]:
+    try:
+        T = np.asarray(poses, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric homogeneous transforms, got {poses!r}") from exc
+    if T.ndim < 2 or T.shape[-2:] != (4, 4):
+        raise ValueError(f"{name} must have shape (..., 4, 4) (homogeneous transforms), got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise ValueError(f"{name} must be finite; got {int(np.sum(~np.isfinite(T)))} NaN/infinite entries")
+    bottom = T[..., 3, :]
+    if not np.allclose(bottom, [0.0, 0.0, 0.0, 1.0], rtol=0.0, atol=1e-12):
+        raise ValueError(f"{name}: the last row of a homogeneous transform must be [0, 0, 0, 1]")
+    R = T[..., :3, :3]
+    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    det = np.linalg.det(R)
+    if np.any(err > ORTHONORMAL_TOL) or np.any(det < 0):
+        worst = float(err.max())
+        raise ValueError(
+            f"{name}: every rotation block must be a proper rotation, orthonormal to {ORTHONORMAL_TOL:g} "
+            f"(max |RᵀR − I| = {worst:.3g}, min det = {float(det.min()):.3g}); the analytic solver "
+            "checks its solutions to 1e-9 and would drop them all"
+        )
+    return T
+
+
+def _validated_reference(reference: ArrayLike | None) -> NDArray[np.float64]:
+    if reference is None:
+        return np.asarray(DEMONSTRATION_REFERENCE, dtype=float)
+    try:
+        ref = np.asarray(reference, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"reference must be 6 numeric joint angles (rad), got {reference!r}") from exc
+    if ref.ndim == 0 or ref.shape[-1] != N_JOINTS:
+        raise ValueError(
+            f"reference must have shape (..., {N_JOINTS}) joint angles in rad, got shape {ref.shape}"
+        )
+    if not np.all(np.isfinite(ref)):
+        raise ValueError("reference must be finite")
+    return ref
+
+
+def ur3_ik_all(pose: ArrayLike) -> NDArray[np.float64]:
+    """Every analytic inverse-kinematics solution of one flange pose.
+
+    Parameters
+    ----------
+    pose : array_like, shape (4, 4)
+        Base -> tool flange transform in the UR controller's base frame (metres), the frame of
+        :func:`gmm_grasp.robot.kinematics.ur3_fk`.
+
+    Returns
+    -------
+    ndarray, shape (n_solutions, 6)
+        Joint vectors (rad, controller order), each angle in [-pi, pi], in the package's order;
+        ``n_solutions`` is 0 (unreachable) to :data:`MAX_SOLUTIONS`. Duplicates (to 1e-12) are
+        removed by the package, so a pose at a singularity has fewer.
+
+    Raises
+    ------
+    ValueError
+        If ``pose`` is not one finite (4, 4) homogeneous transform with an orthonormal rotation.
+    """
+    T = _validated_poses(pose, "pose")
+    if T.shape != (4, 4):
+        raise ValueError(f"pose must be a single (4, 4) transform, got shape {T.shape}; use ur3_ik for many")
+    sols = ur_analytic_ik.ur3.inverse_kinematics(np.ascontiguousarray(T))
+    return np.array(sols, dtype=float).reshape(-1, N_JOINTS)
+
+
+def _solutions(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, 8, 6) every pose's solutions (N, 4, 4), NaN-padded."""
+    out = np.full((len(T), MAX_SOLUTIONS, N_JOINTS), np.nan)
+    solve = ur_analytic_ik.ur3.inverse_kinematics
+    for i in range(len(T)):
+        sols = solve(np.ascontiguousarray(T[i]))
+        if sols:
+            out[i, : len(sols)] = np.array(sols)
+    return out
+
+
+def _representatives(q: NDArray[np.float64], ref: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``q + 2 pi k`` per joint, k in -2..2, nearest ``ref`` among those inside the joint limits
+    (NaN where none is: only NaN input, as every solution lies in [-pi, pi])."""
+    k = np.arange(-2, 3)
+    cand = q[..., None] + _TWO_PI * k  # (..., 6, 5)
+    lo, hi = UR3_JOINT_LOWER[:, None], UR3_JOINT_UPPER[:, None]
+    with np.errstate(invalid="ignore"):
+        inside = (cand >= lo - 1e-12) & (cand <= hi + 1e-12)
+        dist = np.where(inside, np.abs(cand - ref[..., None]), np.inf)
+    best = np.argmin(dist, axis=-1)
+    rep = np.take_along_axis(cand, best[..., None], axis=-1)[..., 0]
+    return np.where(np.isfinite(q), rep, np.nan)
+
+
+def ur3_ik(poses: ArrayLike, reference: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Joint vectors that put the UR3's tool flange at ``poses``, on the branch nearest ``reference``.
+
+    Parameters
+    ----------
+    poses : array_like, shape (..., 4, 4)
+        Base -> tool flange transforms in the UR controller's base frame (metres): the frame that
+        :func:`gmm_grasp.robot.kinematics.ur3_fk` returns, so ``ur3_fk(ur3_ik(T)) == T``. To place
+        a tool point ``tcp_offset`` m along the flange's z axis, pass the flange pose
+        ``T_tcp @ Tz(-tcp_offset)``.
+    reference : array_like, shape (6,) or (..., 6), optional
+        Reference configuration(s), rad, broadcast against the poses' leading shape. Default
+        :data:`DEMONSTRATION_REFERENCE` (Table 1's mean joints: the demonstrations' branch).
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        Joint angles in rad (controller order), for each pose the analytic solution nearest
+        ``reference`` (module docstring: each joint's representative within the URDF limits
+        nearest the reference, then the smallest Euclidean distance); NaN rows where the pose is
+        unreachable — ``np.isfinite(q).all(axis=-1)`` is the reachability mask.
+
+    Raises
+    ------
+    ValueError
+        If ``poses`` is not (..., 4, 4), has NaN/infinite entries, a last row other than
+        [0, 0, 0, 1] or a rotation that is not orthonormal to :data:`ORTHONORMAL_TOL`; or if
+        ``reference`` is not (..., 6) finite.
+
+    Examples
+    --------
+    >>> from gmm_grasp.robot.kinematics import ur3_fk
+    >>> q = [0.06, -1.86, -1.85, -1.0, 1.57, 0.2]
+    >>> bool(np.allclose(ur3_ik(ur3_fk(q)), q))
+    True
+    """
+    T = _validated_poses(poses)
+    lead = T.shape[:-2]
+    ref = _validated_reference(reference)
+    try:
+        ref = np.broadcast_to(ref, lead + (N_JOINTS,))
+    except ValueError:
+        raise ValueError(
+            f"reference of shape {ref.shape} does not broadcast to the poses' leading shape {lead} + (6,)"
+        ) from None
+    flat = T.reshape(-1, 4, 4)
+    refs = ref.reshape(-1, N_JOINTS)
+    sols = _solutions(flat)  # (N, 8, 6)
+    rep = _representatives(sols, refs[:, None, :])
+    with np.errstate(invalid="ignore"):
+        dist = np.sqrt(np.sum((rep - refs[:, None, :]) ** 2, axis=-1))  # (N, 8), NaN for padding
+    dist = np.where(np.isfinite(dist), dist, np.inf)
+    best = np.argmin(dist, axis=1)
+    q = rep[np.arange(len(rep)), best]
+    q[~np.isfinite(dist[np.arange(len(rep)), best])] = np.nan
+    return q.reshape(lead + (N_JOINTS,))
