@@ -77,7 +77,10 @@ def test_one_chapters_parameter_reruns_it_and_its_readers_only(build, tmp_path):
     changed = re.findall(r'<span class="gmm-param gmm-param-changed"[^>]*><code>(\w+) = ([^<]*)</code>', page)
     assert changed == [("fit_focal", "true")]
     assert "gmm-param-changed" not in (html / "chapters" / "02_em.html").read_text(encoding="utf-8")
-    reproducing = (html / "reproducing.html").read_text(encoding="utf-8")
+    # Sphinx wraps each word of inline code in its own span: compare the page's text
+    reproducing = re.sub(
+        r"\s+", " ", re.sub(r"<[^>]+>", "", (html / "reproducing.html").read_text(encoding="utf-8"))
+    )
     assert "fit_focal = true" in reproducing and "Reproducing this book" in reproducing
     for nb in book_notebooks():
         assert nb.stem in reproducing

@@ -124,7 +124,15 @@ def test_a_browser_opens_only_where_a_display_exists(environ, platform, expected
 
 
 def test_make_lab_runs_the_lab_module():
-    out = subprocess.run(["make", "-n", "lab"], cwd=REPO_ROOT, capture_output=True, text=True, check=True)
+    # under `make test` the environment carries MAKEFLAGS/MAKELEVEL: the nested make then prints
+    # "Entering/Leaving directory" lines unless told not to
+    out = subprocess.run(
+        ["make", "--no-print-directory", "-n", "lab"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert out.stdout.strip().splitlines()[-1].startswith(".venv/bin/python -m gmm_grasp.book.lab")
 
 
