@@ -11,6 +11,7 @@ parts:
       - file: chapters/05_simulation
       - file: chapters/06_success_rates
       - file: chapters/07_failure_deviation
+      - file: chapters/08_beyond
   - caption: Back matter
     chapters:
       - file: errata

@@ -10,5 +10,6 @@ CAMERA_CHAPTERS = frozenset(
         "05_simulation",
         "06_success_rates",
         "07_failure_deviation",
+        "08_beyond",
     }
 )

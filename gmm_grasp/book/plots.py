@@ -898,7 +898,9 @@ def sweep_panels(
     termination (top) and the success rate in the new area (bottom), with the spread across seeds.
 
     Each sweep is a mapping with ``x`` (values), ``xlabel``, ``samples`` = (median, low, high),
-    ``success`` = (mean, low, high) in %, and optionally ``baseline`` (the original model's mean
+    ``success`` = (mean, low, high) in %, and optionally ``band_label`` (what low-high is; default
+    "5–95 % of seeds"), ``samples_label`` (default "median"), ``success_label`` (the curve's model,
+    default "improved"), ``baseline`` (the original model's mean
     success, %), ``markers`` (label -> x, drawn as vertical lines: the default, the paper's
     reading), ``samples_refs`` / ``success_refs`` (label -> y, horizontal lines: the paper's
     numbers) and ``log_x``. The success panels share one scale; ``success_ylim`` fixes it (e.g. to
@@ -911,12 +913,14 @@ def sweep_panels(
     for c, sw in enumerate(sweeps):
         x = np.asarray(sw["x"], float)
         ax_n, ax_s = axes[0, c], axes[1, c]
+        band = sw.get("band_label", "5–95 % of seeds")
+        what = sw.get("success_label", "improved")
         med, lo, hi = (np.asarray(a, float) for a in sw["samples"])
-        ax_n.fill_between(x, lo, hi, color="tab:green", alpha=0.2, label="5–95 % of seeds")
-        ax_n.plot(x, med, marker="o", color="tab:green", label="median")
+        ax_n.fill_between(x, lo, hi, color="tab:green", alpha=0.2, label=band)
+        ax_n.plot(x, med, marker="o", color="tab:green", label=sw.get("samples_label", "median"))
         mean, slo, shi = (np.asarray(a, float) for a in sw["success"])
-        ax_s.fill_between(x, slo, shi, color="tab:green", alpha=0.2, label="improved, 5–95 % of seeds")
-        ax_s.plot(x, mean, marker="o", color="tab:green", label="improved, mean")
+        ax_s.fill_between(x, slo, shi, color="tab:green", alpha=0.2, label=f"{what}, {band}")
+        ax_s.plot(x, mean, marker="o", color="tab:green", label=f"{what}, mean")
         if sw.get("baseline") is not None:
             ax_s.plot(
                 x, np.asarray(sw["baseline"], float), color="0.4", linestyle="-.", label="original, mean"
@@ -1296,4 +1300,45 @@ def failure_rate_maps(
         _draw_areas(ax, new_area_vertices, trained_vertices)
         _finish_pixel_axes(ax, f"{label}: {f.mean():.1%} failed", legend_loc="lower left", grid=False)
     fig.colorbar(mesh, ax=list(axes), label="failure rate (%)", shrink=0.9)
+    return fig
+
+
+MODEL_COLORS = {
+    "improved": "tab:green",
+    "gpr": "tab:blue",
+    "gmr": "tab:orange",
+    "knn": "tab:purple",
+    "oracle": "0.3",
+}
+
+
+def sample_efficiency(
+    curves: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
+    *,
+    labels: Mapping[str, str] | None = None,
+    paper: tuple[int, float] | None = None,
+) -> Figure:
+    """Success in the new area against the number of self-taught samples, one line per model
+    (model -> (k, mean, low, high), success in %) with its band across seeds; ``paper`` = (the
+    paper's sample count, its success in %) is drawn as a point."""
+    if not curves:
+        raise ValueError("curves must name at least one model")
+    fig = Figure(figsize=(8.0, 4.6), layout="constrained")
+    ax = fig.subplots()
+    for model, (k, mean, lo, hi) in curves.items():
+        k, mean, lo, hi = (np.asarray(a, float) for a in (k, mean, lo, hi))
+        if not (k.shape == mean.shape == lo.shape == hi.shape):
+            raise ValueError(f"model {model!r}: k, mean, low and high must have the same shape")
+        color = MODEL_COLORS.get(model)
+        label = (labels or {}).get(model, model)
+        ax.fill_between(k, lo, hi, color=color, alpha=0.15, linewidth=0)
+        ax.plot(k, mean, marker="o", markersize=3, color=color, label=f"{label}: mean, 5–95 % of seeds")
+    if paper is not None:
+        ax.plot(*paper, marker="*", markersize=14, color="tab:red", linestyle="none",
+                label=f"the paper: {paper[0]} samples, {paper[1]:g} % (V-REP)")  # fmt: skip
+    ax.set_xlabel("self-taught samples added to Table 1's 12 demonstrations")
+    ax.set_ylabel("grasp success in the new area (%)")
+    ax.set_ylim(0, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small", loc="lower right")
     return fig

@@ -613,8 +613,16 @@ def _rates(t: dict[str, NDArray], acceptance_mm: float) -> dict[str, NDArray]:
         }
 
 
-def _summary(table: pd.DataFrame, by: list[str], n_test: int, confidence: float, pct: tuple[float, float]):
-    """Mean, percentiles over seeds and a pooled Wilson interval of the success rate per group."""
+def summarize_rates(
+    table: pd.DataFrame,
+    by: list[str],
+    n_test: int,
+    confidence: float = 0.95,
+    pct: tuple[float, float] = (5.0, 95.0),
+) -> pd.DataFrame:
+    """Mean, percentiles over seeds and a pooled Wilson interval of the success rate per group
+    (e.g. ``by=["model", "platform"]``) of a table with ``success_rate``, ``within_rate``,
+    ``mean_delta_d_mm`` and ``n_samples`` per seed; seeds with a NaN rate are left out."""
     lo, hi = pct
     rows = []
     for key, g in table.groupby(by, sort=False):
@@ -674,7 +682,7 @@ class BaselineResult:
     ) -> pd.DataFrame:
         """Per (model, platform): seeds, mean success and its percentiles over seeds, the Wilson
         interval of all seeds' test trials pooled, mean Δd-within rate, mean Δd, mean samples."""
-        return _summary(self.table, ["model", "platform"], self.n_test, confidence, percentiles)
+        return summarize_rates(self.table, ["model", "platform"], self.n_test, confidence, percentiles)
 
 
 def baseline_experiment(
@@ -806,7 +814,7 @@ class SampleEfficiencyResult:
         self, confidence: float = 0.95, percentiles: tuple[float, float] = (5.0, 95.0)
     ) -> pd.DataFrame:
         """Per (model, platform, k): as :meth:`BaselineResult.summary`, over the seeds that had k samples."""
-        return _summary(self.table, ["model", "platform", "k"], self.n_test, confidence, percentiles)
+        return summarize_rates(self.table, ["model", "platform", "k"], self.n_test, confidence, percentiles)
 
 
 def _no_termination(config: ExperimentConfig, max_tries: int) -> ExperimentConfig:
@@ -993,3 +1001,56 @@ def sample_efficiency(
         config=config,
         elapsed_s=time.perf_counter() - t0,
     )
+
+
+# --------------------------------------------------------------------------- as sweep tasks (Dask)
+#: The self-taught sample counts of the sample-efficiency curve, chapter 8's default grid: every
+#: count up to the paper's six, then coarser to 30.
+SAMPLE_COUNTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
+
+
+def _task_setup(params: Mapping[str, Any]) -> tuple[ExperimentConfig, Layout, Any]:
+    """The config, the cell and the one model a task's parameters name."""
+    from gmm_grasp.experiments.sweep import cell
+
+    layout, _ = cell(params.get("focal_length_mm"), params.get("pixel_pitch_um"))
+    acceptance = params.get("acceptance_mm")
+    config = ExperimentConfig(acceptance_mm=None if acceptance is None else float(acceptance))
+    name = params["model"]
+    models = default_models(config, layout)
+    if name not in models:
+        raise ValueError(f"unknown model {name!r}; known: {', '.join(models)}")
+    return config, layout, {name: models[name]}
+
+
+def baseline_task(task) -> list[dict[str, Any]]:
+    """A sweep task (:mod:`gmm_grasp.experiments.sweep`): one model of :func:`default_models`
+    (``task.params["model"]``) on chapter 6's test for the task's seeds, both platforms.
+
+    Optional parameters ``focal_length_mm``, ``pixel_pitch_um`` (the cell's lens) and
+    ``acceptance_mm``. One row per seed and platform: the columns of
+    :attr:`BaselineResult.table`."""
+    config, layout, model = _task_setup(task.params)
+    result = baseline_experiment(task.seeds, config, layout=layout, models=model, keep_points=False)
+    return result.table.drop(columns=["model"]).to_dict("records")
+
+
+baseline_task.row_keys = ("platform",)
+
+
+def sample_efficiency_task(task) -> list[dict[str, Any]]:
+    """A sweep task: one model's success against the number of self-taught samples
+    (:func:`sample_efficiency`, the counts ``task.params["counts"]``, space-separated; default
+    :data:`SAMPLE_COUNTS`) for the task's seeds, on the plain platform. Optional parameters as
+    :func:`baseline_task`. One row per seed and count: the columns of
+    :attr:`SampleEfficiencyResult.table`."""
+    config, layout, model = _task_setup(task.params)
+    counts = [int(k) for k in str(task.params.get("counts", " ".join(map(str, SAMPLE_COUNTS)))).split()]
+    with warnings.catch_warnings():
+        # a seed that collected fewer than k samples is reported by its NaN rows (``available``)
+        warnings.simplefilter("ignore", UserWarning)
+        result = sample_efficiency(task.seeds, counts, model, config, layout=layout)
+    return result.table.drop(columns=["model", "platform"]).to_dict("records")
+
+
+sample_efficiency_task.row_keys = ("k",)

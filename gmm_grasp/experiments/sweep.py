@@ -73,6 +73,8 @@ __all__ = [
     "SweepSize",
     "SweepTable",
     "Task",
+    "cell",
+    "client",
     "demo_subset",
     "estimate_run_time",
     "grid",
@@ -261,14 +263,19 @@ class _Outcome:
     seconds: float = math.nan
 
 
-def _check_rows(task: Task, rows: Any) -> list[dict[str, Any]]:
-    """The task function's rows, validated and put in the order of ``task.seeds``."""
+def _check_rows(task: Task, rows: Any, keys: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """The task function's rows, validated and put in the order of ``task.seeds``.
+
+    By default a task returns one row per seed. A task function with a ``row_keys`` attribute
+    (e.g. ``("platform",)``) returns one row per seed and value of those columns; the rows of a
+    seed keep the order the function gave them."""
     if isinstance(rows, (Mapping, str, bytes)) or not isinstance(rows, Iterable):
         raise TypeError(
             f"the task function must return a list of dicts (one per seed), got {type(rows).__name__}"
         )
     rows = list(rows)
-    by_seed: dict[int, dict[str, Any]] = {}
+    by_seed: dict[Any, list[dict[str, Any]]] = {}
+    seen_keys: set[tuple] = set()
     for row in rows:
         if not isinstance(row, Mapping):
             raise TypeError(f"the task function returned a {type(row).__name__} row; rows must be dicts")
@@ -280,15 +287,21 @@ def _check_rows(task: Task, rows: Any) -> list[dict[str, Any]]:
         for name, value in task.params.items():
             if name in row and row[name] != value:
                 raise ValueError(f"a row says {name}={row[name]!r} but the task's parameter is {value!r}")
+        missing = [k for k in keys if k not in row]
+        if missing:
+            raise ValueError(f"a row has no {', '.join(map(repr, missing))} (the task function's row_keys)")
         seed = row["seed"]
-        if seed in by_seed:
-            raise ValueError(f"two rows for seed {seed!r}: the task function must return one row per seed")
-        by_seed[seed] = dict(row)
+        key = (seed, *(row[k] for k in keys))
+        if key in seen_keys:
+            what = "per seed" if not keys else f"per seed and {', '.join(keys)}"
+            raise ValueError(f"two rows for {key!r}: the task function must return one row {what}")
+        seen_keys.add(key)
+        by_seed.setdefault(seed, []).append(dict(row))
     if set(by_seed) != set(task.seeds):
         raise ValueError(
             f"the rows' seeds {sorted(by_seed)} are not the task's seeds {sorted(task.seeds)} (one row per seed)"
         )
-    return [by_seed[s] for s in task.seeds]
+    return [row for s in task.seeds for row in by_seed[s]]
 
 
 def _call(fn: Callable[[Task], Any], task: Task) -> _Outcome:
@@ -300,7 +313,7 @@ def _call(fn: Callable[[Task], Any], task: Task) -> _Outcome:
     t0 = time.perf_counter()
     try:
         with threadpool_limits(limits=1):
-            rows = _check_rows(task, fn(task))
+            rows = _check_rows(task, fn(task), tuple(getattr(fn, "row_keys", ())))
     except Exception as exc:  # every failure becomes a row of the failures table
         return _Outcome(
             rows=None,
@@ -377,13 +390,18 @@ class SweepTable:
         amount = self.n_rows if column is None else float(self.table[column].sum())
         return amount / self.compute_s if self.compute_s > 0 else math.nan
 
-    def summary_line(self) -> str:
-        """One line: tasks done and failed, rows, wall time (start-up, compute), throughput."""
+    def summary_line(self, timings: bool = True) -> str:
+        """One line: tasks done and failed, rows, wall time (start-up, compute), throughput.
+
+        ``timings=False`` leaves the times and the throughput out, for output that must be the
+        same on every run (a book chapter's)."""
         where = {"serial": "in process", "local": "on a local cluster", "scheduler": "on the cluster"}
         workers = f"{self.n_workers} worker{'s' if self.n_workers != 1 else ''} {where.get(self.mode, '')}"
+        done = f"sweep: {self.n_tasks - self.n_failed}/{self.n_tasks} tasks done, {self.n_failed} failed; "
+        if not timings:
+            return f"{done}{self.n_rows} rows, {workers.strip()}"
         return (
-            f"sweep: {self.n_tasks - self.n_failed}/{self.n_tasks} tasks done, {self.n_failed} failed; "
-            f"{self.n_rows} rows in {self.elapsed_s:.1f} s (start-up {self.startup_s:.1f} s, compute "
+            f"{done}{self.n_rows} rows in {self.elapsed_s:.1f} s (start-up {self.startup_s:.1f} s, compute "
             f"{self.compute_s:.1f} s): {self.throughput():.0f} rows/s, {workers.strip()}"
         )
 
@@ -565,6 +583,16 @@ def _quiet_distributed() -> Iterator[None]:
     finally:
         for lg, level in zip(loggers, levels, strict=True):
             lg.setLevel(level)
+
+
+@contextlib.contextmanager
+def client(scheduler: Any = None, n_workers: int | None = None) -> Iterator[Any]:
+    """A :class:`distributed.Client` for several sweeps in a row (a chapter runs three): the
+    cluster :func:`run_sweep` would use — a LocalCluster of our own, closed afterwards, or the
+    scheduler at ``scheduler``'s address, left running. Pass it as ``run_sweep(...,
+    scheduler=c)``; the LocalCluster then starts once, not once per sweep."""
+    with _quiet_distributed(), _connect(scheduler, n_workers) as (c, _):
+        yield c
 
 
 @contextlib.contextmanager
@@ -771,6 +799,8 @@ def _defaults() -> dict[str, Any]:
         "perturbation_only": "all",
         "new_area_shift_px": 0.0,
         "n_demos": len(load_table1()),
+        "focal_length_mm": float(CellSetup().focal_length_mm),
+        "pixel_pitch_um": float(CellSetup().to_parameters()["pixel_pitch_um"]),
     }
 
 
@@ -780,7 +810,9 @@ def _defaults() -> dict[str, Any]:
 #: ``ImprovedModel``), a factor on every error magnitude of the perturbed platform
 #: (``Perturbation``), which of its errors are on (``"all"`` or one name of
 #: ``FAST_PLATFORM_ERRORS``: that error alone), the new area's shift to the right (px) and the
-#: number of demonstrations (a random subset of Table 1 per seed).
+#: number of demonstrations (a random subset of Table 1 per seed); and the lens the cell's camera is
+#: calibrated with (``CellSetup``: focal length in mm, pixel pitch in µm), so that a chapter's lens
+#: reaches every task.
 SENSITIVITY_DEFAULTS: dict[str, Any] = _defaults()
 
 _LN2 = math.log(2.0)
@@ -913,11 +945,24 @@ def _effective(params: Mapping[str, Any]) -> dict[str, Any]:
     return p
 
 
-@lru_cache(maxsize=1)
-def _cell() -> tuple[Layout, SampleSet]:
-    """Table 1 and the cell calibrated from it, once per process (every task of a worker uses them)."""
+@lru_cache(maxsize=4)
+def cell(
+    focal_length_mm: float | None = None, pixel_pitch_um: float | None = None
+) -> tuple[Layout, SampleSet]:
+    """Table 1 and the cell calibrated from it with this lens (default: ``CellSetup``'s), once per
+    process and lens: every task of a worker shares them."""
     demos = load_table1()
-    return Layout.from_demonstrations(demos), demos
+    lens = {
+        k: float(v)
+        for k, v in (("focal_length_mm", focal_length_mm), ("pixel_pitch_um", pixel_pitch_um))
+        if v is not None
+    }
+    return Layout.from_demonstrations(demos, CellSetup.from_parameters(**lens)), demos
+
+
+def _cell(p: Mapping[str, Any] | None = None) -> tuple[Layout, SampleSet]:
+    p = SENSITIVITY_DEFAULTS if p is None else p
+    return cell(p["focal_length_mm"], p["pixel_pitch_um"])
 
 
 def _experiment_config(p: Mapping[str, Any], layout: Layout) -> ExperimentConfig:
@@ -1021,7 +1066,7 @@ def sensitivity_task(task: Task) -> list[dict[str, Any]]:
     conditions the kinematic executor's capture rule was measured in).
     """
     p = _effective(task.params)
-    layout, demos = _cell()
+    layout, demos = _cell(p)
     config = _experiment_config(p, layout)
     groups: dict[tuple[int, ...], list[int]] = {}
     for s in task.seeds:
@@ -1061,6 +1106,7 @@ def sensitivity_tasks(
     sweeps: Iterable[str] | None = None,
     n_seeds: int | None = None,
     seeds_per_task: int | None = None,
+    base: Mapping[str, Any] | None = None,
 ) -> list[Task]:
     """The tasks of a size of :data:`SENSITIVITY_SIZES` (or of a :class:`SweepSize`), every grid
     point's parameters checked before anything runs.
@@ -1072,7 +1118,14 @@ def sensitivity_tasks(
         Only these sweeps of the size (default all), e.g. ``["kappa", "lam"]``.
     n_seeds, seeds_per_task : int, optional
         Override the size's.
+    base : mapping, optional
+        Values of :data:`SENSITIVITY_DEFAULTS` that hold at every grid point instead of the
+        defaults (e.g. a chapter's ``focal_length_mm`` or ``acceptance_mm``); an axis of a sweep
+        overrides them.
     """
+    base = dict(base or {})
+    _effective(base)  # unknown names and bad values are refused here
+    base = {k: _coerce(k, v) for k, v in base.items()}
     if isinstance(size, str):
         if size not in SENSITIVITY_SIZES:
             raise ValueError(f"unknown sweep size {size!r}; known: {', '.join(SENSITIVITY_SIZES)}")
@@ -1088,7 +1141,7 @@ def sensitivity_tasks(
         raise ValueError("no sweeps selected: the grid is empty")
     n = size.n_seeds if n_seeds is None else n_seeds
     spt = size.seeds_per_task if seeds_per_task is None else seeds_per_task
-    layout, _ = _cell()
+    layout, _ = _cell(_effective(base))
     tasks = []
     for name in names:
         axes = size.sweeps[name]
@@ -1100,6 +1153,7 @@ def sensitivity_tasks(
             )
         coerced = {a: [_coerce(a, v) for v in values] for a, values in axes.items()}
         for task in grid(name, coerced, n, spt, allowed=SENSITIVITY_DEFAULTS):
+            task = Task(task.sweep, {**base, **task.params}, task.seeds)
             _experiment_config(_effective(task.params), layout)
             tasks.append(task)
     return tasks

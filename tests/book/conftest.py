@@ -2,6 +2,7 @@
 small Monte Carlo, computed once per session; and one build of the whole book for every test that
 inspects the HTML (``test_build``, ``test_browser``, ``test_links``)."""
 
+import os
 import shutil
 
 import pytest
@@ -39,5 +40,7 @@ def built_book(tmp_path_factory):
     root = tmp_path_factory.mktemp("book")
     book = root / "book"
     shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
-    timing = build_book(book_dir=book, results_dir=root / "results", log=lambda *a: None)
+    timing = build_book(
+        book_dir=book, results_dir=root / "results", jobs=os.cpu_count() or 1, log=lambda *a: None
+    )
     return book / "_build" / "html", root / "results", timing

@@ -2,6 +2,7 @@
 book's chapters with a book-wide override and check that it reached every chapter."""
 
 import json
+import os
 import re
 import shutil
 from html.parser import HTMLParser
@@ -66,6 +67,7 @@ CHAPTER_FIGURES = {
     "05_simulation": 4,  # Fig. 9, vision pipeline, trial anatomy, capture curve
     "06_success_rates": 4,  # Figs. 10-12 maps, rate distributions, samples, sensitivity
     "07_failure_deviation": 7,  # Fig. 13 and the failure analyses
+    "08_beyond": 4,  # success maps, sample efficiency, two rows of sensitivity panels
 }
 
 
@@ -151,7 +153,13 @@ def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
     12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json."""
     book = _copy_book(tmp_path)
     results = tmp_path / "results"
-    execute_book({"focal_length_mm": "12"}, book_dir=book, results_dir=results, log=lambda *a: None)
+    execute_book(
+        {"focal_length_mm": "12"},
+        book_dir=book,
+        results_dir=results,
+        jobs=os.cpu_count() or 1,
+        log=lambda *a: None,
+    )
     stems = [nb.stem for nb in book_notebooks(book)]
     assert sorted(p.name for p in results.glob("*.json")) == sorted(f"{s}.json" for s in stems)
     recorded = {}

@@ -381,7 +381,9 @@ def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monke
     book = html.parent.parent
     copy_dir = tmp_path / "book"
     shutil.copytree(BOOK_DIR, copy_dir, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
-    build_book(book_dir=copy_dir, results_dir=tmp_path / "results", log=lambda *a: None)
+    build_book(
+        book_dir=copy_dir, results_dir=tmp_path / "results", jobs=os.cpu_count() or 1, log=lambda *a: None
+    )
     commits = {
         json.loads(path.read_text(encoding="utf-8")).get("provenance", {}).get("git_commit")
         for folder in (results, tmp_path / "results")

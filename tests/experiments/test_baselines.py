@@ -375,3 +375,30 @@ def test_sample_efficiency_refuses_bad_arguments(layout):
     bad = replace(cfg, reward=replace(cfg.reward, s_r_prime=-2.0))  # every reward negative
     with pytest.raises(ValueError, match="S_r"):
         sample_efficiency([0], [0], {"knn": KNNBaseline()}, bad, layout=layout)
+
+
+# --------------------------------------------------------------------------- as sweep tasks
+def test_the_sweep_tasks_give_the_rows_of_the_experiments(layout):
+    from gmm_grasp.experiments.baselines import baseline_task, sample_efficiency_task
+    from gmm_grasp.experiments.sweep import grid, run_sweep
+
+    tasks = grid("b", {"model": ["knn", "oracle"]}, [0, 1], None)
+    run = run_sweep(baseline_task, tasks, serial=True, progress=False)
+    assert run.failures.empty
+    direct = baseline_experiment(
+        [0, 1], layout=layout, models={"knn": KNNBaseline(), "oracle": OracleIK(layout)}
+    )
+    got = run.table.set_index(["model", "seed", "platform"])["success_rate"].sort_index()
+    want = direct.table.set_index(["model", "seed", "platform"])["success_rate"].sort_index()
+    pd.testing.assert_series_equal(got, want, check_exact=True)
+    eff = run_sweep(
+        sample_efficiency_task,
+        grid("e", {"model": ["knn"], "counts": ["0 2"]}, [0], None),
+        serial=True,
+        progress=False,
+    )
+    assert eff.failures.empty and list(eff.table["k"]) == [0, 2]
+    ref = sample_efficiency([0], [0, 2], {"knn": KNNBaseline()}, layout=layout).table
+    np.testing.assert_array_equal(eff.table["success_rate"].to_numpy(), ref["success_rate"].to_numpy())
+    bad = run_sweep(baseline_task, grid("b", {"model": ["svm"]}, [0], None), serial=True, progress=False)
+    assert "unknown model 'svm'" in bad.failures["message"].iloc[0]

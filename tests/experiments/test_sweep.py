@@ -430,3 +430,71 @@ def test_run_time_estimates_follow_the_measured_cost_per_run(small_sensitivity, 
     small_sensitivity.save(tmp_path / "s.csv")
     with pytest.raises(ValueError, match="no task timings"):
         per_run_seconds(load_sweep(tmp_path / "s.csv"))
+
+
+# --------------------------------------------------------------------------- rows per seed and key
+def per_platform(task: Task) -> list[dict]:
+    return [
+        {"seed": s, "platform": p, "y": task.params["x"] * s + k}
+        for s in task.seeds
+        for k, p in enumerate("ab")
+    ]
+
+
+per_platform.row_keys = ("platform",)
+
+
+def twice_the_same_key(task: Task) -> list[dict]:
+    return [{"seed": s, "platform": "a"} for s in task.seeds for _ in range(2)]
+
+
+twice_the_same_key.row_keys = ("platform",)
+
+
+def test_a_task_function_with_row_keys_returns_several_rows_per_seed_in_seed_order(cluster):
+    serial = run_sweep(per_platform, _toy_tasks(), serial=True, progress=False)
+    assert len(serial.table) == 2 * 4 * 4
+    first = serial.table[serial.table["task"] == 0]
+    assert list(zip(first["seed"], first["platform"])) == [(0, "a"), (0, "b"), (1, "a"), (1, "b")]
+    parallel = run_sweep(per_platform, _toy_tasks(), scheduler=cluster.scheduler_address, progress=False)
+    pd.testing.assert_frame_equal(serial.table, parallel.table, check_exact=True)
+    bad = run_sweep(twice_the_same_key, _toy_tasks(), serial=True, progress=False)
+    assert (
+        len(bad.failures) == len(_toy_tasks()) and "two rows for (0, 'a')" in bad.failures["message"].iloc[0]
+    )
+
+
+def test_one_client_serves_several_sweeps(cluster):
+    from gmm_grasp.experiments.sweep import client
+
+    with client(cluster.scheduler_address) as c:
+        a = run_sweep(per_platform, _toy_tasks(), scheduler=c, progress=False)
+        b = run_sweep(per_platform, _toy_tasks(1), scheduler=c, progress=False)
+        assert c.status == "running"  # run_sweep leaves a given client open
+    assert a.n_tasks == 8 and b.n_tasks == 16 and a.mode == b.mode == "scheduler"
+
+
+def test_the_summary_line_without_timings_is_the_same_on_every_run():
+    a = run_sweep(per_platform, _toy_tasks(), serial=True, progress=False)
+    b = run_sweep(per_platform, _toy_tasks(), serial=True, progress=False)
+    assert a.summary_line(timings=False) == b.summary_line(timings=False)
+    assert a.summary_line(timings=False) == "sweep: 8/8 tasks done, 0 failed; 32 rows, 1 worker in process"
+    assert " s " in a.summary_line() or " s)" in a.summary_line()
+
+
+def test_sensitivity_tasks_carry_a_base_and_the_lens_reaches_the_camera():
+    from gmm_grasp.experiments.sweep import cell
+
+    tasks = sensitivity_tasks(
+        "default", sweeps=["kappa"], n_seeds=2, base={"focal_length_mm": 12, "acceptance_mm": 5}
+    )
+    assert all(t.params["focal_length_mm"] == 12.0 and t.params["acceptance_mm"] == 5.0 for t in tasks)
+    assert [t.params["kappa"] for t in tasks] == list(SENSITIVITY_AXES["kappa"])
+    # an axis wins over the base
+    acc = sensitivity_tasks("default", sweeps=["acceptance_mm"], n_seeds=2, base={"acceptance_mm": 5})
+    assert [t.params["acceptance_mm"] for t in acc] == list(SENSITIVITY_AXES["acceptance_mm"])
+    with pytest.raises(ValueError, match="unknown sensitivity parameter"):
+        sensitivity_tasks("default", base={"focal_mm": 12})
+    layout12, _ = cell(12.0, 4.4)
+    assert layout12.setup.focal_px == pytest.approx(12e-3 / 4.4e-6)
+    assert cell().__getitem__(0).setup.focal_px == pytest.approx(8e-3 / 4.4e-6)
