@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 
 from gmm_grasp.book import plots
 from gmm_grasp.book.pages import REPRODUCING_PAGE
-from gmm_grasp.book.pipeline import BOOK_DIR, KERNEL_NAME, build_book
+from gmm_grasp.book.pipeline import BOOK_DIR, KERNEL_NAME, book_notebooks, build_book
 from gmm_grasp.book.reports import joint_deviation_table
 from gmm_grasp.book.reproducible import (
     INJECTED_CELL_ID,
@@ -395,8 +395,12 @@ def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monke
     problems += more
     n_images, more = _compare_files(html / "_images", copy_dir / "_build" / "html" / "_images", "*")
     problems += more
+    # the tables chapters save beside their results (chapter 8's sweep), byte for byte
+    n_tables, more = _compare_files(results, tmp_path / "results", "*.csv")
+    problems += more
     # every page but the reproducing page, which lists this build's timings
     n_pages, more = _compare_files(html, copy_dir / "_build" / "html", "**/*.html")
     problems += [line for line in more if not line.startswith(f"{Path(REPRODUCING_PAGE).stem}.html:")]
     assert problems == [], "\n".join(problems)
-    assert n_results == n_notebooks == 7 and n_images >= 30 and n_pages > 7
+    chapters = len(book_notebooks(copy_dir))
+    assert n_results == n_notebooks == chapters and n_tables >= 1 and n_images >= 30 and n_pages > chapters
