@@ -431,13 +431,14 @@ def _kill_pool(pool: cf.Executor, grace_s: float = 10.0) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _data_hash(values: Mapping[str, Any]) -> str:
+def _data_hash(values: Mapping[str, Any], shipped: str) -> str:
+    """The chapter's input data: the shipped tables' hash and the files its ``*_path`` parameters name."""
     files = {
         k: provenance.sha256_file(Path(v))
         for k, v in sorted(values.items())
         if k.endswith(ov.PATH_SUFFIX) and isinstance(v, str)
     }
-    return json_sha256({"shipped": provenance.data_sha256(), "files": files})
+    return json_sha256({"shipped": shipped, "files": files})
 
 
 def execute_book(
@@ -479,7 +480,7 @@ def execute_book(
     for d in (layout.book_dir, layout.chapters_dir, layout.results_dir):
         staging.sweep_stale(d)
     manifest = Manifest(layout.manifest)
-    library, lock = provenance.library_sha256(), provenance.lock_sha256()
+    library, lock, shipped = provenance.library_sha256(), provenance.lock_sha256(), provenance.data_sha256()
     timing: dict[str, float] = {}
     done: set[str] = set()
     failed: list[str] = []
@@ -489,7 +490,12 @@ def execute_book(
     def fingerprint(ch: _Chapter) -> Fingerprint:
         reads = {s: provenance.sha256_file(layout.results_dir / f"{s}.json") for s in graph[ch.stem]}
         return Fingerprint(
-            provenance.sha256_file(ch.notebook) or "", ch.values, library, lock, _data_hash(ch.values), reads
+            provenance.sha256_file(ch.notebook) or "",
+            ch.values,
+            library,
+            lock,
+            _data_hash(ch.values, shipped),
+            reads,
         )
 
     def commit(future: cf.Future, ch: _Chapter, fp: Fingerprint, stage: Path) -> None:

@@ -527,6 +527,17 @@ def default_models(config: ExperimentConfig | None = None, layout: Layout | None
 
 
 # --------------------------------------------------------------------------- executing on a seed's platforms
+def _setup(config, overrides, platforms, demos, layout, models):
+    """What :func:`baseline_experiment` and :func:`sample_efficiency` both start from: the
+    configuration, the checked platforms, the demonstrations, the cell and the checked models."""
+    config = _config(config, overrides)
+    names = _check_platforms(platforms)
+    demos = load_table1() if demos is None else demos
+    layout = Layout.from_demonstrations(demos) if layout is None else layout
+    models = _check_models(default_models(config, layout) if models is None else models)
+    return config, names, demos, layout, models
+
+
 def _check_platforms(platforms: Iterable[str]) -> tuple[str, ...]:
     names = (platforms,) if isinstance(platforms, str) else tuple(platforms)
     if not names or any(p not in PLATFORMS for p in names) or len(set(names)) != len(names):
@@ -719,14 +730,7 @@ def baseline_experiment(
     BaselineResult
     """
     t0 = time.perf_counter()
-    config = _config(config, overrides)
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        _checks.integer_scalar("seeds", seeds, 1)
-        seeds = range(int(seeds))
-    names = _check_platforms(platforms)
-    demos = load_table1() if demos is None else demos
-    layout = Layout.from_demonstrations(demos) if layout is None else layout
-    models = _check_models(default_models(config, layout) if models is None else models)
+    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
     ex = experiment_lanes(seeds, config, layout, demos)
     S, n = ex.test_pixels.shape[:2]
     trials = {p: _TestTrials(ex, p) for p in names}
@@ -895,18 +899,11 @@ def sample_efficiency(
     SampleEfficiencyResult
     """
     t0 = time.perf_counter()
-    config = _config(config, overrides)
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        _checks.integer_scalar("seeds", seeds, 1)
-        seeds = range(int(seeds))
     ks = sorted({_checks.integer_scalar("n_samples", k, 0) for k in n_samples})
     if not ks:
         raise ValueError("n_samples must hold at least one k >= 0")
     _checks.integer_scalar("max_tries", max_tries, 1)
-    names = _check_platforms(platforms)
-    demos = load_table1() if demos is None else demos
-    layout = Layout.from_demonstrations(demos) if layout is None else layout
-    models = _check_models(default_models(config, layout) if models is None else models)
+    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
     ex = experiment_lanes(seeds, _no_termination(config, max_tries), layout, demos)
     S, n = ex.test_pixels.shape[:2]
     q = ex.stack.n_targets

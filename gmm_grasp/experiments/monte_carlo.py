@@ -136,10 +136,6 @@ def monte_carlo(
     """
     t0 = time.perf_counter()
     config = _config(config, overrides)
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ValueError(f"seeds must be >= 1 (or a sequence of seeds), got {seeds}")
-        seeds = range(int(seeds))
     ex = experiment_lanes(seeds, config, layout, demos)
     table = seed_table(ex)
     points = points_table(ex) if keep_points else None

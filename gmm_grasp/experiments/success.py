@@ -357,6 +357,12 @@ class _ExperimentLanes:
 
 
 def _check_seeds(seeds) -> NDArray[np.int64]:
+    """Seeds as an int64 array; an int n means seeds 0 ... n − 1 (every caller of
+    :func:`experiment_lanes` accepts that shorthand through here)."""
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ValueError(f"seeds must be >= 1 (or a sequence of seeds), got {seeds}")
+        seeds = range(int(seeds))
     arr = np.asarray(list(seeds) if not isinstance(seeds, np.ndarray) else seeds)
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError("seeds must be a non-empty sequence of integers >= 0")
