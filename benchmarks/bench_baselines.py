@@ -24,14 +24,9 @@ import numpy as np
 from sklearn.gaussian_process import GaussianProcessRegressor
 
 from gmm_grasp.data import load_table1
-from gmm_grasp.experiments.baselines import (
-    GPRBaseline,
-    _no_termination,
-    default_gpr_kernels,
-    default_models,
-    fit_on_samples,
-    sample_efficiency,
-)
+from gmm_grasp.experiments.baselines import GPRBaseline, default_gpr_kernels, fit_on_samples
+from gmm_grasp.experiments.comparison import no_termination, sample_efficiency
+from gmm_grasp.experiments.models import default_models
 from gmm_grasp.experiments.success import ExperimentConfig, experiment_lanes
 from gmm_grasp.sim.layout import Layout
 
@@ -64,7 +59,7 @@ def main() -> None:
     layout = Layout.from_demonstrations()
     demos = load_table1()
     config = ExperimentConfig()
-    ex = experiment_lanes([0], _no_termination(config, 100), layout, demos)
+    ex = experiment_lanes([0], no_termination(config, 100), layout, demos)
     new = ex.stack.added_samples(0)
     seen = ex.tests[("improved", "plain")]["block_pixel"][0]
     models = default_models(config, layout)

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.book.reproducible import configure_kernel
+from bookbuild.reproducible import configure_kernel
 from gmm_grasp.cell import NEW_AREA_PX, PIXEL_DIMS, CellSetup
 from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.model.reward import RewardParameters
@@ -1839,7 +1839,7 @@ def baseline_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
     """Per model and platform of a baseline sweep table (one row per seed, model and platform:
     :func:`~gmm_grasp.experiments.baselines.baseline_task`): mean success and its 5–95 % over the
     seeds, the Wilson interval of all trials pooled, the Δd-within rate, mean Δd and samples."""
-    from gmm_grasp.experiments.baselines import summarize_rates
+    from gmm_grasp.experiments.comparison import summarize_rates
 
     s = summarize_rates(table, ["model", "platform"], n_test)
     out: dict[str, Any] = {"baseline_n_seeds": int(table["seed"].nunique()), "baseline_n_test": n_test}
@@ -1888,7 +1888,7 @@ def sample_efficiency_curves(table: pd.DataFrame, *, n_test: int) -> dict[str, t
     """Per model of a sample-efficiency sweep table (one row per seed, model and count k:
     :func:`~gmm_grasp.experiments.baselines.sample_efficiency_task`): k and the success rate in %
     (mean, 5 %, 95 % of the seeds that had k samples)."""
-    from gmm_grasp.experiments.baselines import summarize_rates
+    from gmm_grasp.experiments.comparison import summarize_rates
 
     s = summarize_rates(table.assign(platform="plain"), ["model", "k"], n_test)
     curves = {}

@@ -18,7 +18,7 @@ from gmm_grasp.book.reports import (
     sensitivity_readings,
     sweep_run_summary,
 )
-from gmm_grasp.experiments.baselines import baseline_task, sample_efficiency_task
+from gmm_grasp.experiments.comparison import baseline_task, sample_efficiency_task
 from gmm_grasp.experiments.sweep import (
     grid,
     run_sweep,

@@ -1,0 +1,587 @@
+"""Every model of the registry on chapter 6's test, and the sample-efficiency curve (chapter 8).
+
+:func:`baseline_experiment` tests them on **the same 60 points and the same Monte Carlo seeds as
+chapter 6** (it runs :func:`gmm_grasp.experiments.success.experiment_lanes` and reuses its test
+points, observed pixels, blocks and cells), so its ``"improved"`` rows equal chapter 6's.
+:func:`sample_efficiency` runs the self-taught loop with termination disabled and refits every
+model on Table 1 + the first k accepted samples, k = 0 ... 30.
+
+Randomness of the test trials
+-----------------------------
+On the plain platform a trial has no randomness. On the perturbed one, execution draws joint
+noise and the tool pixel's detection noise. Every model here draws them from **the same state of
+the seed's stream**: the state in which chapter 6's improved model executed its test grasps (the
+seed's :class:`~numpy.random.SeedSequence` spawned as in ``experiment_lanes``; the perturbed
+platform's test stream, after the placement, the observation and the original model's trials).
+So the result is deterministic, the ``"improved"`` rows reproduce chapter 6's, and all models face
+identical noise (common random numbers: differences between models are the models' doing). The
+replay is checked against the blocks and pixels ``experiment_lanes`` stored.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from gmm_grasp.data import SampleSet, load_table1
+from gmm_grasp.experiments.baselines import fit_on_samples
+from gmm_grasp.experiments.models import default_models
+from gmm_grasp.experiments.stats import wilson_interval
+from gmm_grasp.experiments.success import (
+    PLATFORMS,
+    ExperimentConfig,
+    _config,
+    _outcome_arrays,
+    _points_frame,
+    _within,
+    experiment_lanes,
+)
+from gmm_grasp.model import _checks
+from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.platform import Outcomes
+
+__all__ = [
+    "SAMPLE_COUNTS",
+    "BaselineResult",
+    "SampleEfficiencyResult",
+    "baseline_experiment",
+    "baseline_task",
+    "no_termination",
+    "sample_efficiency",
+    "sample_efficiency_task",
+    "summarize_rates",
+]
+
+
+# --------------------------------------------------------------------------- executing on a seed's platforms
+def _setup(config, overrides, platforms, demos, layout, models):
+    """What :func:`baseline_experiment` and :func:`sample_efficiency` both start from: the
+    configuration, the checked platforms, the demonstrations, the cell and the checked models."""
+    config = _config(config, overrides)
+    names = _check_platforms(platforms)
+    demos = load_table1() if demos is None else demos
+    layout = Layout.from_demonstrations(demos) if layout is None else layout
+    models = _check_models(default_models(config, layout) if models is None else models)
+    return config, names, demos, layout, models
+
+
+def _check_platforms(platforms: Iterable[str]) -> tuple[str, ...]:
+    names = (platforms,) if isinstance(platforms, str) else tuple(platforms)
+    if not names or any(p not in PLATFORMS for p in names) or len(set(names)) != len(names):
+        raise ValueError(f"platforms must be distinct names among {PLATFORMS}, got {platforms!r}")
+    return names
+
+
+def _check_models(models: Mapping[str, Any]) -> dict[str, Any]:
+    if not isinstance(models, Mapping) or not models:
+        raise ValueError("models must be a non-empty mapping name -> estimator")
+    for name, m in models.items():
+        if not isinstance(name, str) or not hasattr(m, "fit") or not hasattr(m, "predict"):
+            raise ValueError(f"models[{name!r}] must be an estimator with fit and predict, got {m!r}")
+    return dict(models)
+
+
+class _TestTrials:
+    """Execute arbitrary joints at the test points of every seed of an ``experiment_lanes`` run, on
+    one platform, each seed from the stream state its improved model's tests drew from."""
+
+    def __init__(self, ex, platform: str) -> None:
+        self.ex, self.name = ex, platform
+        k = PLATFORMS.index(platform)
+        plats = ex.platforms[platform]
+        t = ex.tests[("original", platform)]
+        self.block_xy, self.seen = t["block_xy"], t["block_pixel"]  # (S, n, 2)
+        self.shared = bool(getattr(plats[0], "is_deterministic", False)) and all(p is plats[0] for p in plats)
+        self.states: list[Any] = []
+        if self.shared:
+            return
+        for i, seed in enumerate(ex.seeds.tolist()):
+            # the stream layout of experiment_lanes: 5 per seed, test trials of platform k at 3 + k
+            gen = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(5)[3 + k])
+            xy = plats[i].place_blocks(ex.test_pixels[i], gen)
+            seen = plats[i].observe_blocks(xy, gen)
+            if not (np.array_equal(xy, self.block_xy[i]) and np.array_equal(seen, self.seen[i])):
+                raise RuntimeError(
+                    f"replaying seed {seed}'s {platform} test stream did not reproduce its blocks: "
+                    "experiment_lanes' stream layout changed; update baselines._TestTrials"
+                )
+            plats[i].execute(t["predicted"][i], xy, seen, gen)
+            self.states.append(copy.deepcopy(gen.bit_generator.state))
+
+    def _gen(self, i: int) -> np.random.Generator:
+        gen = np.random.default_rng()
+        gen.bit_generator.state = copy.deepcopy(self.states[i])
+        return gen
+
+    def execute(self, joints: NDArray[np.float64], index: NDArray[np.intp]) -> dict[str, NDArray]:
+        """Execute ``joints`` (m, n, 6) at the test points of seeds ``index`` (m,) -> outcome arrays (m, n, ...)."""
+        m, n = joints.shape[:2]
+        plats = self.ex.platforms[self.name]
+        xy, seen = self.block_xy[index], self.seen[index]
+        if self.shared:
+            # a deterministic platform draws nothing from its generator (Platform protocol)
+            out = plats[0].execute(
+                joints.reshape(-1, 6), xy.reshape(-1, 2), seen.reshape(-1, 2), np.random.default_rng(0)
+            )
+        else:
+            parts = [
+                plats[i].execute(joints[j], xy[j], seen[j], self._gen(i))
+                for j, i in enumerate(index.tolist())
+            ]
+            out = Outcomes(
+                **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Outcomes)}
+            )
+        return _outcome_arrays(out, joints, m, n)
+
+
+_RATE_COLUMNS = ("success_rate", "within_rate", "mean_delta_d_mm", "mean_true_delta_d_mm", "n_unreachable")
+
+
+def _rates(t: dict[str, NDArray], acceptance_mm: float) -> dict[str, NDArray]:
+    """Per-row (leading axis) success rate, Δd-within rate, mean observed and true Δd."""
+    dd, tdd = t["delta_d"], t["true_delta_d"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows (every pose unreachable)
+        return {
+            "success_rate": t["success"].mean(axis=1),
+            "within_rate": _within(dd, acceptance_mm).mean(axis=1),
+            "mean_delta_d_mm": np.nanmean(dd, axis=1),
+            "mean_true_delta_d_mm": np.nanmean(tdd, axis=1),
+            "n_unreachable": np.sum(~np.all(np.isfinite(t["predicted"]), axis=-1), axis=1),
+        }
+
+
+def summarize_rates(
+    table: pd.DataFrame,
+    by: list[str],
+    n_test: int,
+    confidence: float = 0.95,
+    pct: tuple[float, float] = (5.0, 95.0),
+) -> pd.DataFrame:
+    """Mean, percentiles over seeds and a pooled Wilson interval of the success rate per group
+    (e.g. ``by=["model", "platform"]``) of a table with ``success_rate``, ``within_rate``,
+    ``mean_delta_d_mm`` and ``n_samples`` per seed; seeds with a NaN rate are left out."""
+    lo, hi = pct
+    rows = []
+    for key, g in table.groupby(by, sort=False):
+        g = g[np.isfinite(g["success_rate"])]
+        if g.empty:
+            continue
+        k = int(round(float((g["success_rate"] * n_test).sum())))
+        n = n_test * len(g)
+        w = wilson_interval(k, n, confidence)
+        rows.append(
+            dict(zip(by, key if isinstance(key, tuple) else (key,)))
+            | {
+                "n_seeds": len(g),
+                "success_mean": g["success_rate"].mean(),
+                f"success_p{lo:g}": g["success_rate"].quantile(lo / 100),
+                f"success_p{hi:g}": g["success_rate"].quantile(hi / 100),
+                "success_pooled_wilson_low": float(w[0]),
+                "success_pooled_wilson_high": float(w[1]),
+                "within_mean": g["within_rate"].mean(),
+                "mean_delta_d_mm": g["mean_delta_d_mm"].mean(),
+                "n_samples_mean": g["n_samples"].mean(),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- the baseline table
+@dataclass(frozen=True, eq=False)
+class BaselineResult:
+    """Every model on chapter 6's test, seed by seed.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per (seed, model, platform): seed, model, platform, n_samples (demonstrations +
+        the seed's self-taught samples the model was given), n_new_samples, success_rate,
+        within_rate (Δd < acceptance radius), mean_delta_d_mm (observed, eq. 22),
+        mean_true_delta_d_mm (simulator truth), n_unreachable (test points with NaN joints).
+    points : DataFrame or None
+        Per-point records (columns of :meth:`ExperimentResult.points`) for the success maps.
+    fit_seconds : dict model -> float
+        Wall time fitting and predicting each model over all seeds.
+    n_test : int
+    config : ExperimentConfig
+    elapsed_s : float
+    """
+
+    table: pd.DataFrame
+    points: pd.DataFrame | None
+    fit_seconds: dict[str, float]
+    n_test: int
+    config: ExperimentConfig
+    elapsed_s: float
+
+    def summary(
+        self, confidence: float = 0.95, percentiles: tuple[float, float] = (5.0, 95.0)
+    ) -> pd.DataFrame:
+        """Per (model, platform): seeds, mean success and its percentiles over seeds, the Wilson
+        interval of all seeds' test trials pooled, mean Δd-within rate, mean Δd, mean samples."""
+        return summarize_rates(self.table, ["model", "platform"], self.n_test, confidence, percentiles)
+
+
+def baseline_experiment(
+    seeds: int | Iterable[int],
+    config: ExperimentConfig | None = None,
+    *,
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+    models: Mapping[str, Any] | None = None,
+    platforms: Iterable[str] = PLATFORMS,
+    keep_points: bool = True,
+    **overrides: Any,
+) -> BaselineResult:
+    """Every model on the same test points, seeds and samples as chapter 6 (module docstring).
+
+    Parameters
+    ----------
+    seeds : int or iterable of int
+        An int n means seeds 0 ... n − 1, as :func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`.
+    config : ExperimentConfig, optional
+        As chapter 6 (keyword ``overrides`` replace fields).
+    layout, demos : optional
+        The cell and the demonstrations (default: derived from Table 1).
+    models : mapping name -> estimator, optional
+        Default :func:`default_models` (``config``'s improved model, GPR, GMR, k-NN, the oracle).
+        Each is fitted per seed by :func:`fit_on_samples` on the demonstrations + that seed's
+        accepted self-taught samples, and predicts from the observed block pixels.
+    platforms : names among ("plain", "perturbed")
+    keep_points : bool
+        Keep the per-point records.
+
+    Returns
+    -------
+    BaselineResult
+    """
+    t0 = time.perf_counter()
+    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
+    ex = experiment_lanes(seeds, config, layout, demos)
+    S, n = ex.test_pixels.shape[:2]
+    trials = {p: _TestTrials(ex, p) for p in names}
+    q = ex.stack.n_targets
+    new = [ex.stack.added_samples(i) for i in range(S)]
+    n_new = np.array([len(x) for x in new])
+    fit_seconds, tables, points = {}, [], []
+    every = np.arange(S)
+    for mname, model in models.items():
+        tm = time.perf_counter()
+        pred = {p: np.empty((S, n, 6)) for p in names}
+        with threadpool_limits(1, user_api="blas"):  # tiny matrices: see GPRBaseline.fit
+            for i in range(S):
+                est = fit_on_samples(model, demos.pixels, demos.joints, new[i][:, q:], new[i][:, :q])
+                for p in names:
+                    pred[p][i] = est.predict(trials[p].seen[i])
+        fit_seconds[mname] = time.perf_counter() - tm
+        for p in names:
+            t = trials[p].execute(pred[p], every)
+            tables.append(
+                pd.DataFrame(
+                    {"seed": ex.seeds, "model": mname, "platform": p, "n_samples": len(demos) + n_new}
+                    | {"n_new_samples": n_new}
+                    | _rates(t, ex.acceptance_mm)
+                )
+            )
+            if keep_points:
+                points.append(
+                    _points_frame(
+                        mname,
+                        p,
+                        ex.test_pixels,
+                        t,
+                        ex.acceptance_mm,
+                        seeds=ex.seeds,
+                        trained_area=ex.trained_area,
+                    )
+                )
+    table = pd.concat(tables, ignore_index=True)
+    return BaselineResult(
+        table=table,
+        points=pd.concat(points, ignore_index=True) if keep_points else None,
+        fit_seconds=fit_seconds,
+        n_test=n,
+        config=config,
+        elapsed_s=time.perf_counter() - t0,
+    )
+
+
+# --------------------------------------------------------------------------- sample efficiency
+@dataclass(frozen=True, eq=False)
+class SampleEfficiencyResult:
+    """Success against the number of self-taught samples, per seed and model.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per (seed, model, platform, k): seed, model, platform, k (self-taught samples
+        given), n_samples (k + demonstrations), n_collected (accepted samples the seed's run
+        collected), available (k <= n_collected; otherwise the rates are NaN), success_rate,
+        within_rate, mean_delta_d_mm, mean_true_delta_d_mm, n_unreachable.
+    runs : DataFrame
+        One row per seed: seed, n_tries, n_collected, chapter6_n_new (the samples after which
+        chapter 6's run, with its κ, terminated: the first k of both runs are the same samples).
+    timings : DataFrame
+        One row per model: n_calls (fits, each followed by its predictions on every platform; 1
+        for the improved model's batched stack), seconds (total), ms_per_call; and a row
+        ``"execute"``: the trials of one (seed, k, model, platform) each.
+    max_tries : int
+    n_test : int
+    config : ExperimentConfig
+        The configuration as given (chapter 6's); the run used ``max_tries`` and an unreachable κ.
+    elapsed_s : float
+    """
+
+    table: pd.DataFrame
+    runs: pd.DataFrame
+    timings: pd.DataFrame
+    max_tries: int
+    n_test: int
+    config: ExperimentConfig
+    elapsed_s: float
+
+    def summary(
+        self, confidence: float = 0.95, percentiles: tuple[float, float] = (5.0, 95.0)
+    ) -> pd.DataFrame:
+        """Per (model, platform, k): as :meth:`BaselineResult.summary`, over the seeds that had k samples."""
+        return summarize_rates(self.table, ["model", "platform", "k"], self.n_test, confidence, percentiles)
+
+
+def no_termination(config: ExperimentConfig, max_tries: int) -> ExperimentConfig:
+    """``config`` with a try budget of ``max_tries`` and a κ no run can exceed before its last try.
+
+    R after t tries is at most t · (S_r + S_r'); with κ = (max_tries − ½)(S_r + S_r') eq. 23 can
+    fire only on try max_tries — where the budget ends the run anyway — so termination is disabled
+    while ``run_lanes`` still sees a reachable κ (it refuses to start with an unreachable one).
+    """
+    r = config.reward
+    if not r.max_reward > 0:
+        raise ValueError(f"the reward's S_r + S_r' must be > 0 to collect samples, got {r.max_reward}")
+    return replace(config, max_tries=max_tries, reward=replace(r, kappa=(max_tries - 0.5) * r.max_reward))
+
+
+def _chapter6_samples(ex, config: ExperimentConfig) -> NDArray[np.intp]:
+    """(S,) accepted samples after which chapter 6's run (``config``'s κ and try budget) stopped,
+    read off the non-terminating run ``ex``: both runs draw the same tries until chapter 6's stops."""
+    r, T = config.reward, config.max_tries
+    out = np.zeros(len(ex.seeds), dtype=np.intp)
+    if r.kappa < 0 or T == 0 or not r.can_terminate(T):
+        return out  # terminated before the first try, no budget, or refused as unreachable
+    for i in range(len(ex.seeds)):
+        m = min(int(ex.lanes.n_tries[i]), T)
+        hit = np.flatnonzero(ex.lanes.cumulative[i, :m] > r.kappa)
+        stop = hit[0] + 1 if hit.size else m
+        out[i] = int(ex.lanes.accepted[i, :stop].sum())
+    return out
+
+
+def sample_efficiency(
+    seeds: int | Iterable[int],
+    n_samples: Iterable[int] = range(0, 31),
+    models: Mapping[str, Any] | None = None,
+    config: ExperimentConfig | None = None,
+    *,
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+    max_tries: int = 100,
+    platforms: Iterable[str] = ("plain",),
+    **overrides: Any,
+) -> SampleEfficiencyResult:
+    """Success in the new area against the number k of self-taught samples, for every model.
+
+    Each seed's self-taught run (chapter 6's streams: same targets, same test points) is run with
+    termination disabled (:func:`no_termination`) for ``max_tries`` tries, so that it keeps
+    collecting accepted samples; its first k accepted samples are the ones chapter 6's run
+    collected up to k (the runs are identical until chapter 6's stops). For each k of
+    ``n_samples`` every model is fitted on the demonstrations + the first k accepted samples
+    (:func:`fit_on_samples`) and tested on the seed's test points. A seed that collected fewer
+    than k samples gets NaN rates for that k (``available`` False) and a warning.
+
+    The improved model is batched: all (seed, k) models in one
+    :class:`~gmm_grasp.model.improved.ImprovedModelStack` (the same predictions as refitting, to
+    rounding); the others are refitted per (seed, k). On the plain platform all trials of a model
+    run in one call; on the perturbed one, each (seed, k) from the seed's replayed stream state
+    (module docstring).
+
+    Parameters
+    ----------
+    seeds : int or iterable of int
+    n_samples : iterable of int >= 0
+        The k values (default 0 ... 30).
+    models : mapping name -> estimator, optional
+        Default :func:`default_models`.
+    config : ExperimentConfig, optional
+        Chapter 6's configuration (its κ and try budget are replaced; keyword ``overrides``
+        replace other fields).
+    layout, demos : optional
+    max_tries : int >= 1
+        Try budget of the non-terminating run (default 100, chapter 6's: about 5 tries in 6 are
+        accepted in the default new area — 64 to 89 of 100 over seeds 0-19 — so 30 samples take
+        ~40 tries; what each seed collected is reported in ``runs``).
+    platforms : names among ("plain", "perturbed"), default ("plain",)
+
+    Returns
+    -------
+    SampleEfficiencyResult
+    """
+    t0 = time.perf_counter()
+    ks = sorted({_checks.integer_scalar("n_samples", k, 0) for k in n_samples})
+    if not ks:
+        raise ValueError("n_samples must hold at least one k >= 0")
+    _checks.integer_scalar("max_tries", max_tries, 1)
+    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
+    ex = experiment_lanes(seeds, no_termination(config, max_tries), layout, demos)
+    S, n = ex.test_pixels.shape[:2]
+    q = ex.stack.n_targets
+    new = [ex.stack.added_samples(i) for i in range(S)]
+    collected = np.array([len(x) for x in new])
+    if collected.min() < ks[-1]:
+        short = ex.seeds[collected < ks[-1]].tolist()
+        warnings.warn(
+            f"{len(short)} seed(s) collected fewer than k = {ks[-1]} samples in {max_tries} tries "
+            f"(seeds {short[:10]}{'...' if len(short) > 10 else ''}; fewest {int(collected.min())}): their "
+            "rates are NaN beyond; raise max_tries",
+            UserWarning,
+            stacklevel=2,
+        )
+    # the (seed, k) pairs that exist, and their rows in the seed-major (seed, k) grid of the table
+    grid_k = np.tile(ks, S)
+    grid_s = np.repeat(np.arange(S), len(ks))
+    have = grid_k <= collected[grid_s]
+    pair_s, pair_k, rows_of_pairs = grid_s[have], grid_k[have], np.flatnonzero(have)
+    trials = {p: _TestTrials(ex, p) for p in names}
+    frames, timings = [], []
+    t_exec, n_exec = 0.0, 0
+    for mname, model in models.items():
+        tm = time.perf_counter()
+        pred = {p: np.empty((len(pair_s), n, 6)) for p in names}
+        if not len(pair_s):
+            n_fits = 0
+        elif isinstance(model, ImprovedModel):
+            template = fit_on_samples(model, demos.pixels, demos.joints)
+            stack = ImprovedModelStack(template, len(pair_s))
+            for j in range(max(ks)):  # sample j goes to every (seed, k) model with k > j
+                idx = np.flatnonzero(pair_k > j)
+                if idx.size:
+                    stack.add(idx, np.stack([new[s][j] for s in pair_s[idx]]))
+            for p in names:
+                pred[p][:] = stack.predict(trials[p].seen[pair_s])
+            n_fits = 1
+        else:
+            with threadpool_limits(1, user_api="blas"):  # tiny matrices: see GPRBaseline.fit
+                for j, (s, k) in enumerate(zip(pair_s.tolist(), pair_k.tolist())):
+                    est = fit_on_samples(model, demos.pixels, demos.joints, new[s][:k, q:], new[s][:k, :q])
+                    for p in names:
+                        pred[p][j] = est.predict(trials[p].seen[s])
+            n_fits = len(pair_s)
+        dt = time.perf_counter() - tm
+        timings.append(
+            {"model": mname, "n_calls": n_fits, "seconds": dt, "ms_per_call": 1e3 * dt / max(n_fits, 1)}
+        )
+        for p in names:
+            table = pd.DataFrame(
+                {
+                    "seed": ex.seeds[grid_s],
+                    "model": mname,
+                    "platform": p,
+                    "k": grid_k,
+                    "n_samples": grid_k + len(demos),
+                    "n_collected": collected[grid_s],
+                    "available": have,
+                }
+            )
+            rates = {key: np.full(len(table), np.nan) for key in _RATE_COLUMNS}
+            if len(pair_s):
+                te = time.perf_counter()
+                t = trials[p].execute(pred[p], pair_s)
+                t_exec += time.perf_counter() - te
+                n_exec += len(pair_s)
+                for key, value in _rates(t, ex.acceptance_mm).items():
+                    rates[key][rows_of_pairs] = value
+            frames.append(table.assign(**rates))
+    timings.append(
+        {
+            "model": "execute",
+            "n_calls": n_exec,
+            "seconds": t_exec,
+            "ms_per_call": 1e3 * t_exec / max(n_exec, 1),
+        }
+    )
+    runs = pd.DataFrame(
+        {
+            "seed": ex.seeds,
+            "n_tries": ex.lanes.n_tries.copy(),
+            "n_collected": collected,
+            "chapter6_n_new": _chapter6_samples(ex, config),
+        }
+    )
+    return SampleEfficiencyResult(
+        table=pd.concat(frames, ignore_index=True),
+        runs=runs,
+        timings=pd.DataFrame(timings),
+        max_tries=max_tries,
+        n_test=n,
+        config=config,
+        elapsed_s=time.perf_counter() - t0,
+    )
+
+
+# --------------------------------------------------------------------------- as sweep tasks (Dask)
+#: The self-taught sample counts of the sample-efficiency curve, chapter 8's default grid: every
+#: count up to the paper's six, then coarser to 30.
+SAMPLE_COUNTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
+
+
+def _task_setup(params: Mapping[str, Any]) -> tuple[ExperimentConfig, Layout, Any]:
+    """The config, the cell and the one model a task's parameters name."""
+    from gmm_grasp.experiments.sweep import cell
+
+    layout, _ = cell(params.get("focal_length_mm"), params.get("pixel_pitch_um"))
+    acceptance = params.get("acceptance_mm")
+    config = ExperimentConfig(acceptance_mm=None if acceptance is None else float(acceptance))
+    name = params["model"]
+    return config, layout, default_models(config, layout, names=[name])
+
+
+def baseline_task(task) -> list[dict[str, Any]]:
+    """A sweep task (:mod:`gmm_grasp.experiments.sweep`): one model of :func:`default_models`
+    (``task.params["model"]``) on chapter 6's test for the task's seeds, both platforms.
+
+    Optional parameters ``focal_length_mm``, ``pixel_pitch_um`` (the cell's lens) and
+    ``acceptance_mm``. One row per seed and platform: the columns of
+    :attr:`BaselineResult.table`."""
+    config, layout, model = _task_setup(task.params)
+    result = baseline_experiment(task.seeds, config, layout=layout, models=model, keep_points=False)
+    return result.table.drop(columns=["model"]).to_dict("records")
+
+
+baseline_task.row_keys = ("platform",)
+
+
+def sample_efficiency_task(task) -> list[dict[str, Any]]:
+    """A sweep task: one model's success against the number of self-taught samples
+    (:func:`sample_efficiency`, the counts ``task.params["counts"]``, space-separated; default
+    :data:`SAMPLE_COUNTS`) for the task's seeds, on the plain platform. Optional parameters as
+    :func:`baseline_task`. One row per seed and count: the columns of
+    :attr:`SampleEfficiencyResult.table`."""
+    config, layout, model = _task_setup(task.params)
+    counts = [int(k) for k in str(task.params.get("counts", " ".join(map(str, SAMPLE_COUNTS)))).split()]
+    with warnings.catch_warnings():
+        # a seed that collected fewer than k samples is reported by its NaN rows (``available``)
+        warnings.simplefilter("ignore", UserWarning)
+        result = sample_efficiency(task.seeds, counts, model, config, layout=layout)
+    return result.table.drop(columns=["model", "platform"]).to_dict("records")
+
+
+sample_efficiency_task.row_keys = ("k",)
