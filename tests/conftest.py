@@ -2,12 +2,75 @@
 
 Under CI (the environment variable CI is set) hypothesis runs derandomized, so a submission's
 result does not depend on which examples happened to be drawn; locally it explores freely.
+
+``built_book`` is the one build of the whole book that every test inspecting the HTML, the
+executed chapters or their results shares (tests/book/ and tests/bookbuild/): built once per test
+run, also when pytest-xdist spreads the tests over several worker processes.
 """
 
+import fcntl
+import json
 import os
+import shutil
+from contextlib import contextmanager
+from pathlib import Path
 
+import pytest
 from hypothesis import settings
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 settings.register_profile("dev", print_blob=True)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@contextmanager
+def _exclusive(lock_file: Path):
+    """Hold an exclusive lock on ``lock_file`` (flock: released by the kernel if a worker dies)."""
+    with open(lock_file, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _run_root(tmp_path_factory) -> Path:
+    """A directory of this test run shared by all its processes: under pytest-xdist each worker's
+    base temporary directory lies in the controller's, which is this run's own."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@pytest.fixture(scope="session")
+def built_book(tmp_path_factory):
+    """The book built once per test run into a copy: ``(html_dir, results_dir, timing)``.
+
+    The copy leaves out ``_build`` and the executed ``chapters`` of the working tree, so the
+    build executes every notebook itself (a few minutes) and never touches ``book/``. The first
+    process to ask builds it under a lock; the others wait for it and read the same files (so a
+    test must not modify them: copy first). A failed build is recorded, and every process
+    reports that failure instead of building again.
+    """
+    from bookbuild.pipeline import BOOK_DIR, BookTiming, build_book
+
+    root = _run_root(tmp_path_factory) / "built-book"
+    book, results = root / "book", root / "results"
+    done, failed = root / "timing.json", root / "failure.txt"
+    root.mkdir(exist_ok=True)
+    with _exclusive(root / "lock"):
+        if not done.is_file() and not failed.is_file():
+            shutil.rmtree(book, ignore_errors=True)  # a worker killed mid-build left it
+            shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
+            try:
+                timing = build_book(
+                    book_dir=book, results_dir=results, jobs=os.cpu_count() or 1, log=lambda *a: None
+                )
+            except BaseException as exc:
+                failed.write_text(f"{type(exc).__name__}: {exc}", encoding="utf-8")
+                raise
+            done.write_text(
+                json.dumps({"notebooks": timing.notebooks, "build": timing.build}), encoding="utf-8"
+            )
+    if failed.is_file():
+        pytest.fail(f"the shared build of the book failed: {failed.read_text(encoding='utf-8')}")
+    return book / "_build" / "html", results, BookTiming(**json.loads(done.read_text(encoding="utf-8")))

@@ -1,13 +1,12 @@
 """Fixtures shared by the tests of the chapters' figures and reports: one fast experiment and a
-small Monte Carlo, computed once per session; and one build of the whole book for every test that
-inspects the HTML (``test_build``, ``test_browser``, ``test_links``)."""
-
-import os
-import shutil
+small Monte Carlo, computed once per session; and the chapters that calibrate a camera, read
+from the toc and the chapters' parameters cells. (The one build of the book, ``built_book``, is
+in tests/conftest.py.)"""
 
 import pytest
 
-from gmm_grasp.book.pipeline import BOOK_DIR, build_book
+from bookbuild.parameters import notebook_parameters
+from bookbuild.pipeline import book_notebooks
 from gmm_grasp.experiments.monte_carlo import monte_carlo
 from gmm_grasp.experiments.success import run_experiment
 from gmm_grasp.sim.layout import Layout
@@ -31,16 +30,7 @@ def mc(layout):
 
 
 @pytest.fixture(scope="session")
-def built_book(tmp_path_factory):
-    """The book built once per session into a copy: ``(html_dir, results_dir, timing)``.
-
-    The copy leaves out ``_build`` and the executed ``chapters`` of the working tree, so the
-    build executes every notebook itself (a few minutes) and never touches ``book/``.
-    """
-    root = tmp_path_factory.mktemp("book")
-    book = root / "book"
-    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
-    timing = build_book(
-        book_dir=book, results_dir=root / "results", jobs=os.cpu_count() or 1, log=lambda *a: None
-    )
-    return book / "_build" / "html", root / "results", timing
+def camera_chapters():
+    """The stems of the book's chapters (``book/_toc.yml``) that calibrate a camera from Table 1:
+    those whose parameters cell declares the lens (``focal_length_mm``)."""
+    return frozenset(nb.stem for nb in book_notebooks() if "focal_length_mm" in notebook_parameters(nb))

@@ -10,10 +10,8 @@ from pathlib import Path
 
 import pytest
 from browser import run_chromium
-from chapters import CAMERA_CHAPTERS
 
-from gmm_grasp.book.parameters import notebook_parameters
-from gmm_grasp.book.pipeline import BOOK_DIR, book_notebooks, execute_book
+from bookbuild.pipeline import BOOK_DIR, book_notebooks, execute_book
 from gmm_grasp.cell import CellSetup
 
 pytestmark = pytest.mark.slow
@@ -47,7 +45,7 @@ def _copy_book(root: Path) -> Path:
     return book
 
 
-# built_book: the session's one build of the book (tests/book/conftest.py)
+# built_book: the one build of the book shared by the whole test run (tests/conftest.py)
 
 
 def test_index_and_chapter_exist(built_book):
@@ -148,7 +146,7 @@ def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
     assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline
 
 
-def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
+def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path, camera_chapters):
     """``gmm-grasp book -p focal_length_mm 12``: every chapter that calibrates a camera uses the
     12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json."""
     book = _copy_book(tmp_path)
@@ -167,12 +165,9 @@ def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path):
         data = json.loads((results / f"{stem}.json").read_text(encoding="utf-8"))
         assert data["notebook"] == stem
         recorded[stem] = data["results"]
+    # the chapters that calibrated a camera are exactly those that declare the lens
     with_camera = {stem for stem, values in recorded.items() if "camera_focal_px" in values}
-    assert with_camera == CAMERA_CHAPTERS
-    # ... which are exactly the chapters that declare the lens
-    assert with_camera == {
-        nb.stem for nb in book_notebooks(book) if "focal_length_mm" in notebook_parameters(nb)
-    }
+    assert with_camera == camera_chapters
     expected = CellSetup(focal_length_mm=12.0).focal_px
     assert expected == pytest.approx(12e-3 / 4.4e-6)
     for stem in sorted(with_camera):

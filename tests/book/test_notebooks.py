@@ -9,14 +9,12 @@ import shlex
 
 import nbformat
 import pytest
-from chapters import CAMERA_CHAPTERS
 
-from gmm_grasp.book.parameters import ParameterError, notebook_parameters, parameters_cell
-from gmm_grasp.book.pipeline import KERNEL_NAME, NOTEBOOK_DIR, book_notebooks, main
+from bookbuild.parameters import ParameterError, notebook_parameters, parameters_cell
+from bookbuild.pipeline import KERNEL_NAME, NOTEBOOK_DIR, book_notebooks, main
 from gmm_grasp.cell import CellSetup
 
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
-#: the chapters that calibrate a camera to Table 1 (and so depend on the lens)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
@@ -47,11 +45,13 @@ def test_cell_parameters_default_to_the_one_definition(path):
             assert type(param.default) is type(CELL_DEFAULTS[name]), name
 
 
-def test_the_chapters_share_the_lens_and_the_acceptance_radius():
-    """The names the book-wide test overrides are declared where a camera or Δd is used."""
+def test_the_chapters_share_the_lens_and_the_acceptance_radius(camera_chapters):
+    """A chapter that calibrates a camera (declares the lens) also declares the pixel pitch and the
+    acceptance radius, so one book-wide override of any of them reaches the same chapters."""
     declared = {p.stem: set(notebook_parameters(p)) & set(CELL_DEFAULTS) for p in NOTEBOOKS}
     shared = {"focal_length_mm", "pixel_pitch_um", "acceptance_mm"}
-    assert {stem for stem, names in declared.items() if shared <= names} == CAMERA_CHAPTERS
+    assert {stem for stem, names in declared.items() if shared <= names} == camera_chapters
+    assert camera_chapters, "no chapter of the toc declares the lens"
 
 
 def test_every_notebook_is_in_the_book():
