@@ -29,9 +29,9 @@ book: $(STAMP)
 	$(BIN)/gmm-grasp book
 
 # JupyterLab on copies of the chapters in lab/ (kernel gmm-grasp, 127.0.0.1, no network), so a
-# class can work through them; `make lab CHAPTER=02_em` opens that chapter. See gmm_grasp/book/lab.py.
+# class can work through them; `make lab CHAPTER=02_em` opens that chapter. See bookbuild/lab.py.
 lab: $(STAMP)
-	$(BIN)/python -m gmm_grasp.book.lab $(CHAPTER)
+	$(BIN)/python -m bookbuild.lab $(CHAPTER)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from gmm_grasp.book.pipeline import BOOK_DIR, _execute, execute_book
+from bookbuild.pipeline import BOOK_DIR, _execute, execute_book
 
 BUDGET_S = 300.0
 
@@ -29,7 +29,7 @@ def empty_notebook_seconds(workdir: Path) -> float:
             {"cell_type": "code", "id": "params", "metadata": {"tags": ["parameters"]},
              "source": ["seed: int = 0  # a seed\n"], "outputs": [], "execution_count": None},
             {"cell_type": "code", "id": "record", "metadata": {}, "outputs": [], "execution_count": None,
-             "source": ["from gmm_grasp.book.results import Results\n", 'Results("empty").record("seed", seed)\n']},
+             "source": ["from bookbuild.results import Results\n", 'Results("empty").record("seed", seed)\n']},
         ],
         "metadata": {"kernelspec": {"name": "gmm-grasp", "display_name": "Python (gmm-grasp)", "language": "python"}},
         "nbformat": 4,

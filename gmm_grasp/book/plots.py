@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from gmm_grasp.book.reproducible import configure_kernel
+from bookbuild.reproducible import configure_kernel
 from gmm_grasp.cell import SENSOR_SIZE_PX
 from gmm_grasp.data import JOINT_NAMES, SampleSet
 

@@ -453,7 +453,7 @@ def test_executor_comparison_summary():
 
 def test_every_summary_is_json_ready(tables, table1_fit):
     """What a chapter records must be plain numbers, lists or strings (Results refuses NaN)."""
-    from gmm_grasp.book.results import to_plain
+    from bookbuild.results import to_plain
 
     summaries = [
         camera_summary(table1_fit),

@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bookbuild.parameters import notebook_parameters
+from bookbuild.pipeline import NOTEBOOK_DIR
 from gmm_grasp.areas import ConvexArea, pixel_grid
-from gmm_grasp.book.parameters import notebook_parameters
-from gmm_grasp.book.pipeline import NOTEBOOK_DIR
 from gmm_grasp.book.reports import (
     EXECUTORS,
     SWEEP_COLUMNS,

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bookbuild.results import to_plain
 from gmm_grasp.book import reports
-from gmm_grasp.book.results import to_plain
 from gmm_grasp.experiments.monte_carlo import one_error_at_a_time, perturbation_sweep
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.experiments.success import (

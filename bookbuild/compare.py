@@ -1,7 +1,7 @@
 """Compare two runs of the book: which parameters differ and which headline numbers moved.
 
 A *run* is any directory holding ``results/<stem>.json`` files, one per chapter, as written by
-:class:`gmm_grasp.book.results.Results` (``gmm-grasp book`` into the repository root or
+:class:`bookbuild.results.Results` (``gmm-grasp book`` into the repository root or
 ``--out DIR``, ``gmm-grasp run NB --output-dir DIR``); the ``results/`` folder itself is accepted
 too. Each file is ``{"notebook": stem, "parameters": {...}, "provenance": {...}, "results": {...}}``;
 files written before parameters were recorded lack ``parameters`` and ``provenance``, which the
@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, Literal, TextIO
 
 #: The default book: ``gmm-grasp book`` writes ``results/`` into the repository root.
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 #: Moved rows shown per chapter by default (headline numbers are always shown on top).
 DEFAULT_TOP = 15

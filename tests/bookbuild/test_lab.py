@@ -1,6 +1,6 @@
 """``make lab``: the chapters' workspace, and a real JupyterLab server running a chapter.
 
-The server tests start ``python -m gmm_grasp.book.lab`` (what ``make lab`` runs, so the same
+The server tests start ``python -m bookbuild.lab`` (what ``make lab`` runs, so the same
 command line) headless on a free loopback port with a known token, in a temporary workspace and
 with temporary Jupyter/IPython config, data and runtime folders, so nothing of the user's is read
 or written. One chapter then runs cell by cell through the server's kernel over the websocket
@@ -25,8 +25,8 @@ from urllib.parse import urlsplit
 
 import pytest
 
-from gmm_grasp.book import lab
-from gmm_grasp.book.pipeline import KERNEL_NAME, REPO_ROOT, book_notebooks
+from bookbuild import lab
+from bookbuild.pipeline import KERNEL_NAME, REPO_ROOT, book_notebooks
 
 #: The chapter run through the lab's kernel: 02_em and 01_data are the fastest (~13 s each under
 #: papermill here, kernel start included); 02_em exercises more of the library.
@@ -133,7 +133,7 @@ def test_make_lab_runs_the_lab_module():
         text=True,
         check=True,
     )
-    assert out.stdout.strip().splitlines()[-1].startswith(".venv/bin/python -m gmm_grasp.book.lab")
+    assert out.stdout.strip().splitlines()[-1].startswith(".venv/bin/python -m bookbuild.lab")
 
 
 def test_jupyterlab_reads_the_command_line_as_meant(tmp_path):
@@ -199,7 +199,7 @@ class LabServer:
             [
                 sys.executable,
                 "-m",
-                "gmm_grasp.book.lab",
+                "bookbuild.lab",
                 CHAPTER,
                 f"--dir={self.workspace}",
                 f"--port={self.port}",

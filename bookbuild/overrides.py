@@ -11,7 +11,7 @@ every chapter that declares them, and ``CHAPTER:`` mappings, which scope names t
 On the command line ``-p NAME VALUE`` is book-wide and ``-p CHAPTER.NAME VALUE`` scoped. The
 precedence, lowest first: the file's top-level names, the file's chapter scopes, the command
 line's book-wide names, the command line's scoped names. Everything is checked against the
-chapters' declared parameters (:mod:`gmm_grasp.book.parameters`) before any kernel starts; an
+chapters' declared parameters (:mod:`bookbuild.parameters`) before any kernel starts; an
 error names the file and line (or the ``-p`` option) and the reason.
 
 A parameter whose name ends in ``_path`` names a file: a relative value is resolved against the
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gmm_grasp.book.parameters import Parameter, ParameterError
+from bookbuild.parameters import Parameter, ParameterError
 
 #: Suffix of the parameters that name a file (resolved against the caller, checked to exist).
 PATH_SUFFIX = "_path"

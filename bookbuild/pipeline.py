@@ -11,11 +11,11 @@
 ``01_data``) and writes ``DIR/<stem>.ipynb`` and ``DIR/results/<stem>.json``. ``book`` executes
 the notebooks named in ``book/_toc.yml`` into ``book/chapters/`` and ``results/`` (or, with
 ``--out DIR``, into a complete separate build under ``DIR``), re-executing only the chapters
-whose inputs changed (:mod:`gmm_grasp.book.cache`), independent chapters in parallel, then builds
-the HTML with Jupyter Book, which executes nothing again. Parameters (:mod:`gmm_grasp.book.overrides`)
+whose inputs changed (:mod:`bookbuild.cache`), independent chapters in parallel, then builds
+the HTML with Jupyter Book, which executes nothing again. Parameters (:mod:`bookbuild.overrides`)
 are checked against each notebook's declared ``parameters`` cell before any kernel starts. Every
 chapter runs in a staging folder and its executed notebook and results JSON move into place
-together, under a lock, only when it succeeded (:mod:`gmm_grasp.book.staging`).
+together, under a lock, only when it succeeded (:mod:`bookbuild.staging`).
 """
 
 from __future__ import annotations
@@ -37,9 +37,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gmm_grasp.book import overrides as ov
-from gmm_grasp.book import pages, provenance, staging
-from gmm_grasp.book.cache import (
+from bookbuild import overrides as ov
+from bookbuild import pages, provenance, staging
+from bookbuild.cache import (
     DependencyError,
     Fingerprint,
     Manifest,
@@ -47,7 +47,7 @@ from gmm_grasp.book.cache import (
     execution_order,
     json_sha256,
 )
-from gmm_grasp.book.parameters import Parameter, ParameterError, notebook_parameters
+from bookbuild.parameters import Parameter, ParameterError, notebook_parameters
 
 REPO_ROOT = provenance.REPO_ROOT
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
@@ -161,7 +161,7 @@ def _finish(
 ) -> tuple[Path, Path]:
     """Complete a staged run: strip run-dependent metadata from the executed notebook, put the
     parameters box under its title, and record the parameters and provenance in its results."""
-    from gmm_grasp.book.reproducible import normalise_notebook
+    from bookbuild.reproducible import normalise_notebook
 
     staged_nb = staging_dir / notebook.name
     staged_json = staging_dir / "results" / f"{notebook.stem}.json"
@@ -457,7 +457,7 @@ def execute_book(
 
     A book-wide override reaches every chapter that declares the parameter, a scoped one
     (``CHAPTER.NAME``) its chapter. A chapter runs after the chapters it reads
-    (:func:`~gmm_grasp.book.cache.dependency_graph`), at most ``jobs`` at a time; it is skipped when
+    (:func:`~bookbuild.cache.dependency_graph`), at most ``jobs`` at a time; it is skipped when
     its fingerprint equals the manifest's and its outputs are intact (``force`` runs everything).
     Each chapter's executed notebook (``<book_dir>/chapters/``) and results JSON (``results_dir``)
     move into place together when it succeeds; a failure stops the build after the running
@@ -729,7 +729,7 @@ def _parser() -> argparse.ArgumentParser:
     params_p = sub.add_parser("params", help="list a notebook's parameters")
     params_p.add_argument("notebook")
 
-    from gmm_grasp.book.compare import add_compare_arguments
+    from bookbuild.compare import add_compare_arguments
 
     add_compare_arguments(
         sub.add_parser("compare", help="what differs between two runs or builds: parameters, moved numbers")
@@ -738,7 +738,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from gmm_grasp.book.compare import CompareError
+    from bookbuild.compare import CompareError
 
     args = _parser().parse_args(argv)
     try:
@@ -765,7 +765,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ran = ", ".join(timing.notebooks) or "none"
             print(f"book built in {time.perf_counter() - start:.1f} s (executed: {ran})")
         elif args.command == "compare":
-            from gmm_grasp.book.compare import run_compare
+            from bookbuild.compare import run_compare
 
             return run_compare(args)  # 0: identical, 1: they differ (as diff does)
         else:

@@ -1,10 +1,10 @@
-"""Tests for gmm_grasp.book.cache: which chapters read which, their order, and when one is stale."""
+"""Tests for bookbuild.cache: which chapters read which, their order, and when one is stale."""
 
 import json
 
 import pytest
 
-from gmm_grasp.book.cache import (
+from bookbuild.cache import (
     DependencyError,
     Fingerprint,
     Manifest,
@@ -12,7 +12,7 @@ from gmm_grasp.book.cache import (
     dependency_graph,
     execution_order,
 )
-from gmm_grasp.book.pipeline import NOTEBOOK_DIR, book_notebooks
+from bookbuild.pipeline import NOTEBOOK_DIR, book_notebooks
 
 
 def _nb(path, markdown="", metadata=None):

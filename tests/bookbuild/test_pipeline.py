@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.book.pipeline: parameters are checked first, chapters run only when their
+"""Tests for bookbuild.pipeline: parameters are checked first, chapters run only when their
 inputs changed, in parallel where they can, and every output appears whole or not at all."""
 
 import json
@@ -14,8 +14,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from gmm_grasp.book import pipeline, staging
-from gmm_grasp.book.pipeline import PipelineError, book_notebooks, main, resolve_notebook
+from bookbuild import pipeline, staging
+from bookbuild.pipeline import PipelineError, book_notebooks, main, resolve_notebook
 
 CLI = [str(Path(sys.executable).with_name("gmm-grasp"))]
 
@@ -37,7 +37,7 @@ def _notebook(path: Path, body: str, params: str = "x: int = 1  # a number", met
 
 
 RECORD = (
-    "from gmm_grasp.book.results import Results\n"
+    "from bookbuild.results import Results\n"
     "res = Results('{stem}', glue=False)\n"
     "res.record('x_squared', x * x)\n"
 )
@@ -208,7 +208,7 @@ def test_path_parameters_resolve_against_the_callers_directory(tmp_path):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "t.csv").write_text("42\n")
     body = (
-        "from gmm_grasp.book.results import Results\n"
+        "from bookbuild.results import Results\n"
         "Results('p', glue=False).record('value', int(open(table1_path).read()))\n"
     )
     nb = _notebook(tmp_path / "p.ipynb", body, params="table1_path: str | None = None  # a CSV")
@@ -316,7 +316,7 @@ def _tiny_book(tmp_path: Path) -> tuple[Path, Path, Path]:
     """Chapters a, b (reads a's results), c; b and c declare x, a declares x and y."""
     src = tmp_path / "notebooks"
     src.mkdir()
-    body = "from gmm_grasp.book.results import Results\nres = Results('{stem}', glue=False)\nres.record('x', x)\n"
+    body = "from bookbuild.results import Results\nres = Results('{stem}', glue=False)\nres.record('x', x)\n"
     _notebook(
         src / "a.ipynb",
         body.format(stem="a") + "res.record('y', y)\n",
@@ -388,7 +388,7 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     src.mkdir()
     body = (
         "import time\nstart = time.time()\ntime.sleep(3)\n"
-        "from gmm_grasp.book.results import Results\n"
+        "from bookbuild.results import Results\n"
         "Results('{stem}', glue=False).record_many({{'start': start, 'end': time.time()}})\n"
     )
     for stem in "pqr":
@@ -461,7 +461,7 @@ def test_sigterm_stops_a_parallel_book_with_its_workers_and_kernels(tmp_path):
         _notebook(src / f"{stem}.ipynb", body)
     book = _toc(tmp_path / "book", ["p", "q"])
     script = (
-        "import sys\nfrom pathlib import Path\nfrom gmm_grasp.book import pipeline, staging\n"
+        "import sys\nfrom pathlib import Path\nfrom bookbuild import pipeline, staging\n"
         f"try:\n    pipeline.execute_book(book_dir=Path({str(book)!r}), results_dir=Path({str(tmp_path / 'r')!r}),"
         f" notebook_dir=Path({str(src)!r}), jobs=2, log=lambda *a: None)\n"
         "except staging.Terminated:\n    sys.exit(143)\n"

@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.book.reproducible: two builds with the same parameters give the same bytes.
+"""Tests for bookbuild.reproducible: two builds with the same parameters give the same bytes.
 
 A tiny notebook is executed twice by papermill in the project's kernel: the raw executed notebooks
 differ (timing metadata), the normalised ones are equal, including a pandas Styler table, a figure
@@ -23,11 +23,9 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from gmm_grasp.book import plots
-from gmm_grasp.book.pages import REPRODUCING_PAGE
-from gmm_grasp.book.pipeline import BOOK_DIR, KERNEL_NAME, book_notebooks, build_book
-from gmm_grasp.book.reports import joint_deviation_table
-from gmm_grasp.book.reproducible import (
+from bookbuild.pages import REPRODUCING_PAGE
+from bookbuild.pipeline import BOOK_DIR, KERNEL_NAME, book_notebooks, build_book
+from bookbuild.reproducible import (
     INJECTED_CELL_ID,
     configure_kernel,
     figure_bytes,
@@ -37,6 +35,8 @@ from gmm_grasp.book.reproducible import (
     save_figure,
     styler_html,
 )
+from gmm_grasp.book import plots
+from gmm_grasp.book.reports import joint_deviation_table
 from gmm_grasp.data import load_table1, load_table2
 
 BODY = """\

@@ -2,7 +2,7 @@
 
 ::
 
-    python -m gmm_grasp.book.lab [CHAPTER] [--dir DIR] [--port N] [--token TOKEN]
+    python -m bookbuild.lab [CHAPTER] [--dir DIR] [--port N] [--token TOKEN]
                                  [--no-browser] [--print-command]
 
 The server does not open ``notebooks/`` itself. The sources there are stored without outputs (the
@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from gmm_grasp.book.pipeline import (
+from bookbuild.pipeline import (
     BOOK_DIR,
     KERNEL_NAME,
     NOTEBOOK_DIR,
@@ -212,9 +212,7 @@ def _check_kernel() -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m gmm_grasp.book.lab", description=__doc__.split("\n\n")[0]
-    )
+    parser = argparse.ArgumentParser(prog="python -m bookbuild.lab", description=__doc__.split("\n\n")[0])
     parser.add_argument("chapter", nargs="?", help="open this chapter (a stem such as 02_em)")
     parser.add_argument("--dir", type=Path, default=LAB_DIR, help="the workspace (default: lab/)")
     parser.add_argument("--port", type=int, help="serve on this port (default: 8888 or the next free)")

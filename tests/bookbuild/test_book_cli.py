@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from gmm_grasp.book.cache import dependency_graph
-from gmm_grasp.book.pipeline import RESULTS_DIR, book_notebooks
+from bookbuild.cache import dependency_graph
+from bookbuild.pipeline import RESULTS_DIR, book_notebooks
 
 pytestmark = pytest.mark.slow
 
@@ -114,8 +114,8 @@ def test_every_chapter_page_offers_its_executed_notebook_for_download(built_book
 @pytest.mark.parametrize("chapter", [nb.stem for nb in book_notebooks()])
 def test_exercises_quote_recorded_keys(built_book, chapter):
     """Every snake_case key an exercise or solution quotes is a result or a parameter of its chapter."""
-    from gmm_grasp.book.parameters import notebook_parameters
-    from gmm_grasp.book.pipeline import NOTEBOOK_DIR
+    from bookbuild.parameters import notebook_parameters
+    from bookbuild.pipeline import NOTEBOOK_DIR
 
     _, results, _ = built_book
     recorded = json.loads((results / f"{chapter}.json").read_text(encoding="utf-8"))["results"]

@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.book.compare: loading runs, what counts as moved, and the report."""
+"""Tests for bookbuild.compare: loading runs, what counts as moved, and the report."""
 
 import argparse
 import io
@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gmm_grasp.book.compare import (
+from bookbuild.compare import (
     MISSING,
     CompareError,
     add_compare_arguments,

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_DIR = REPO_ROOT / "gmm_grasp"
 LOCK_FILE = REPO_ROOT / "environment.lock"
 DATA_DIR = REPO_ROOT / "data"

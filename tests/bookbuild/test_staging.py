@@ -1,11 +1,11 @@
-"""Tests for gmm_grasp.book.staging: staging folders carry their owner and are swept when it died."""
+"""Tests for bookbuild.staging: staging folders carry their owner and are swept when it died."""
 
 import os
 import subprocess
 import sys
 import time
 
-from gmm_grasp.book import staging
+from bookbuild import staging
 
 
 def _dead_pid():

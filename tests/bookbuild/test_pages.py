@@ -1,9 +1,9 @@
-"""Tests for gmm_grasp.book.pages: the parameters box and the reproducing page."""
+"""Tests for bookbuild.pages: the parameters box and the reproducing page."""
 
 import re
 
-from gmm_grasp.book.pages import ChapterRun, insert_parameter_box, parameter_box, reproducing_page
-from gmm_grasp.book.parameters import parse_parameters_source
+from bookbuild.pages import ChapterRun, insert_parameter_box, parameter_box, reproducing_page
+from bookbuild.parameters import parse_parameters_source
 
 DECLARED = parse_parameters_source(
     "seed: int = 0  # the seed\nreading: str = 'fig11'  # which <points>\narea: list[float] = [1.0, 2.0]  # px\n"

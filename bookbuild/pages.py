@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from gmm_grasp.book.parameters import Parameter
+from bookbuild.parameters import Parameter
 
 BOX_TAG = "gmm-grasp-parameters"
 REPRODUCING_PAGE = "reproducing.md"

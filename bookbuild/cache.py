@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gmm_grasp.book.provenance import sha256_bytes, sha256_file
+from bookbuild.provenance import sha256_bytes, sha256_file
 
 _REFERENCE = re.compile(r"(?:\b(\w+)\.ipynb::|results/(\w+)\.json)")
 

@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.book.results: values are stored as JSON-ready numbers, atomically."""
+"""Tests for bookbuild.results: values are stored as JSON-ready numbers, atomically."""
 
 import errno
 import json
@@ -8,8 +8,8 @@ import stat
 import numpy as np
 import pytest
 
-from gmm_grasp.book import results as results_module
-from gmm_grasp.book.results import Results, load_results, to_plain
+from bookbuild import results as results_module
+from bookbuild.results import Results, load_results, to_plain
 
 
 def test_to_plain_converts_numpy_recursively():

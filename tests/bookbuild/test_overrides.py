@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.book.overrides: parameter files and -p options, resolved per chapter."""
+"""Tests for bookbuild.overrides: parameter files and -p options, resolved per chapter."""
 
 from pathlib import Path
 
@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from gmm_grasp.book.overrides import cli_settings, file_settings, resolve
-from gmm_grasp.book.parameters import ParameterError, parse_parameters_source
+from bookbuild.overrides import cli_settings, file_settings, resolve
+from bookbuild.parameters import ParameterError, parse_parameters_source
 
 DECLARED = {
     "01_data": parse_parameters_source(
@@ -150,7 +150,7 @@ def test_path_parameters_in_a_file_resolve_against_the_files_directory(tmp_path)
 def test_the_strongest_setting_wins_whatever_the_order(entries):
     """Over any mix of file and command-line settings of acceptance_mm, each chapter gets the
     value of the highest-precedence setting that reaches it (the last of equal rank)."""
-    from gmm_grasp.book.overrides import Setting
+    from bookbuild.overrides import Setting
 
     settings = [
         Setting(chapter, "acceptance_mm", repr(v) if text else v, f"s{i}", Path("."), text)

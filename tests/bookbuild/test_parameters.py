@@ -1,16 +1,16 @@
-"""Tests for gmm_grasp.book.parameters: the parameters cell is parsed, typed and enforced."""
+"""Tests for bookbuild.parameters: the parameters cell is parsed, typed and enforced."""
 
 import json
 
 import pytest
 
-from gmm_grasp.book.parameters import (
+from bookbuild.parameters import (
     ParameterError,
     convert_overrides,
     notebook_parameters,
     parse_parameters_source,
 )
-from gmm_grasp.book.pipeline import NOTEBOOK_DIR
+from bookbuild.pipeline import NOTEBOOK_DIR
 
 SOURCE = """\
 seed: int = 0  # random seed
@@ -139,7 +139,7 @@ def test_every_parameters_cell_is_stable_under_the_formatter():
     import sys
     from pathlib import Path
 
-    from gmm_grasp.book.parameters import parameters_cell
+    from bookbuild.parameters import parameters_cell
 
     ruff = Path(sys.executable).with_name("ruff")
     for path in sorted(NOTEBOOK_DIR.glob("*.ipynb")):

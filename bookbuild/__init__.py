@@ -1,0 +1,2 @@
+"""The book's build tool: executes the chapter notebooks with papermill, caches them, builds the
+HTML with Jupyter Book; the ``gmm-grasp`` command line. It imports nothing of the science."""
