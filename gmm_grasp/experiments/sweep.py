@@ -627,7 +627,12 @@ def _connect(scheduler: Any, n_workers: int | None) -> Iterator[tuple[Any, str]]
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",  # loopback: nothing listens on or connects to the network
-        dashboard_address=None,
+        scheduler_port=0,  # any free port: a fixed one may be taken (another cluster, a notebook's)
+        dashboard_address=None,  # no dashboard
+        # The scheduler serves its HTTP routes (health, metrics) even without a dashboard, by
+        # default on port 8787: when that port is taken Dask warns "Port 8787 is already in use"
+        # into the notebook and the book differs from a build on a quiet machine. Port 0 instead.
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
         silence_logs=logging.CRITICAL,
     )
     try:

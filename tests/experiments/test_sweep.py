@@ -498,3 +498,42 @@ def test_sensitivity_tasks_carry_a_base_and_the_lens_reaches_the_camera():
     layout12, _ = cell(12.0, 4.4)
     assert layout12.setup.focal_px == pytest.approx(12e-3 / 4.4e-6)
     assert cell().__getitem__(0).setup.focal_px == pytest.approx(8e-3 / 4.4e-6)
+
+
+def test_the_own_local_cluster_takes_no_fixed_port_and_says_nothing_when_8787_is_held(capfd):
+    """Chapter 8's sweep cells (``client()`` then ``run_sweep(..., scheduler=c)``) with Dask's
+    default dashboard port held: no "Port 8787 is already in use" reaches the notebook, and the
+    table is the serial one."""
+    import socket
+    import warnings
+
+    from gmm_grasp.experiments.sweep import client
+
+    held = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        try:
+            held.bind(("127.0.0.1", 8787))
+            held.listen(1)
+        except OSError:
+            # taken already: held by someone else, which is the condition under test; skip only
+            # if nothing listens there (then the port cannot be bound for another reason)
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+                if probe.connect_ex(("127.0.0.1", 8787)) != 0:
+                    pytest.skip("127.0.0.1:8787 can be neither bound nor reached")
+        serial = run_sweep(per_platform, _toy_tasks(), serial=True, progress=False)
+        capfd.readouterr()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with client(None, 1) as c:
+                parallel = run_sweep(per_platform, _toy_tasks(), scheduler=c, progress=False)
+                ports = {
+                    c.scheduler.address.rsplit(":", 1)[1],
+                    *map(str, c.scheduler_info()["services"].values()),
+                }
+        out, err = capfd.readouterr()
+    finally:
+        held.close()
+    assert "8787" not in ports
+    assert "8787" not in out + err and "already in use" not in out + err
+    assert not [w for w in caught if "8787" in str(w.message) or "in use" in str(w.message)]
+    pd.testing.assert_frame_equal(parallel.table, serial.table, check_exact=True)
