@@ -1,0 +1,348 @@
+"""Chapter 1 (notebook ``01_data``): the demonstrations, the robot and the camera.
+
+Reports: the camera fitted to Table 1 (pinhole, constrained by the cell's lens;
+:func:`camera_summary`, :func:`lens_sensitivity`), where the demonstrations put the tool flange
+(:func:`flange_summary`, :func:`flange_table`), the image scale, and Table 2's printed Δd (eq. 22)
+against the one recomputed from its pixels and joints (:func:`delta_d_comparison`). Figures: the
+paper's Fig. 6 (:func:`fig6_joint_angles`), the flange plan view beside the pixel plane, the camera
+fit's residuals and Table 2's check. Units: mm, px, rad, deg as each name says."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.cell import SENSOR_SIZE_PX, CellSetup
+from gmm_grasp.chapters.style import (
+    JOINT_LABELS,
+    NEW_STYLE,
+    TRAIN_STYLE,
+    finish_pixel_axes,
+)
+from gmm_grasp.data import JOINT_NAMES, SampleSet
+from gmm_grasp.perception.calibration import CameraFit, fit_camera, position_error
+from gmm_grasp.robot.kinematics import flange_position, tool_axis
+
+
+def summary_table(values: Mapping[str, Any], *, name: str, decimals: int) -> pd.DataFrame:
+    """A one-column table of a summary's values (rounded to ``decimals``), indexed by glue key."""
+    return pd.Series({k: np.round(v, decimals) for k, v in values.items()}, name=name).to_frame()
+
+
+def camera_summary(fit: CameraFit) -> dict[str, float | list[float]]:
+    """Headline numbers of a camera fit (px, mm, deg), keyed as chapter 1 quotes them."""
+    cam = fit.camera
+    depth_mm = cam.to_camera(fit.points)[:, 2].mean() * 1000
+    return {
+        "camera_rms_px": fit.rms_px,
+        "camera_max_px": float(np.linalg.norm(fit.residuals_px, axis=1).max()),
+        "camera_rms_mm": fit.rms_mm,
+        "camera_max_mm": float(fit.residuals_mm.max()),
+        "camera_focal_px": cam.focal_px,
+        "camera_height_above_plane_mm": float((cam.position[2] - fit.plane_z) * 1000),
+        "camera_tilt_deg": float(np.degrees(cam.tilt)),
+        "camera_position_mm": (cam.position * 1000).tolist(),
+        "image_scale_px_per_mm": float(cam.focal_px / depth_mm),
+    }
+
+
+def flange_summary(train: SampleSet, new: SampleSet | None = None) -> dict[str, float]:
+    """Headline geometry of the demonstrations (and optionally the new samples), in mm and deg.
+
+    Keys: ``flange_height_mean_mm``, ``flange_height_range_mm`` (peak to peak),
+    ``trained_extent_x_mm`` / ``_y_mm`` (peak-to-peak flange x / y), ``nearest_neighbour_mm``
+    (median distance from a demonstration to its nearest neighbour), ``tool_tilt_max_deg``
+    (largest angle between the tool axis and straight down, over all samples given) and, with
+    ``new``, ``flange_height_new_min_mm`` / ``_max_mm``.
+    """
+    xyz = flange_position(train.joints)
+    joints = train.joints if new is None else np.r_[train.joints, new.joints]
+    summary = {
+        "flange_height_mean_mm": xyz[:, 2].mean() * 1000,
+        "flange_height_range_mm": np.ptp(xyz[:, 2]) * 1000,
+        "trained_extent_x_mm": np.ptp(xyz[:, 0]) * 1000,
+        "trained_extent_y_mm": np.ptp(xyz[:, 1]) * 1000,
+        "nearest_neighbour_mm": np.median(nearest_neighbour_distances(xyz[:, :2])) * 1000,
+        "tool_tilt_max_deg": _tool_tilt_deg(joints).max(),
+    }
+    if new is not None:
+        z_new = flange_position(new.joints)[:, 2] * 1000
+        summary |= {"flange_height_new_min_mm": z_new.min(), "flange_height_new_max_mm": z_new.max()}
+    return {k: float(v) for k, v in summary.items()}
+
+
+def nearest_neighbour_distances(points: ArrayLike) -> NDArray[np.float64]:
+    """For each of the points (n, d), the distance to the nearest *other* point (n,), same units.
+
+    A point's zero distance to itself is never counted; duplicates of a point are other points.
+    """
+    p = np.asarray(points, float)
+    if p.ndim != 2 or len(p) < 2:
+        raise ValueError(f"need at least two points of shape (n, d), got shape {p.shape}")
+    gaps = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+    np.fill_diagonal(gaps, np.inf)
+    return gaps.min(axis=1)
+
+
+def _tool_tilt_deg(joints: ArrayLike) -> NDArray[np.float64]:
+    """Angle (deg) between the tool axis and straight down, per joint vector."""
+    return np.degrees(np.arccos(np.clip(-tool_axis(joints)[..., 2], -1, 1)))
+
+
+def flange_table(samples: SampleSet) -> pd.DataFrame:
+    """Where each sample put the tool flange (x, y, z in mm, UR base frame) and how far the tool
+    axis tilts from vertical (deg), indexed by sample number, rounded to 0.01."""
+    frame = pd.DataFrame(
+        flange_position(samples.joints) * 1000,
+        columns=["x (mm)", "y (mm)", "z (mm)"],
+        index=pd.Index(samples.sample, name="sample"),
+    )
+    frame["tool tilt from vertical (deg)"] = _tool_tilt_deg(samples.joints)
+    return frame.round(2)
+
+
+def image_axis_scales(points: ArrayLike, pixels: ArrayLike) -> dict[str, float]:
+    """Scale (px/mm) along pixel x and pixel y of the affine least-squares map xy -> pixels.
+
+    Keys ``scale_pixel_x_px_per_mm`` and ``scale_pixel_y_px_per_mm``. Under square pixels and a
+    camera looking straight down the two are equal; their ratio measures how much perspective
+    (tilt) the view has.
+    """
+    xy_mm = np.asarray(points, float)[:, :2] * 1000
+    A, *_ = np.linalg.lstsq(np.c_[xy_mm, np.ones(len(xy_mm))], np.asarray(pixels, float), rcond=None)
+    return {
+        "scale_pixel_x_px_per_mm": float(np.linalg.norm(A[:2, 0])),
+        "scale_pixel_y_px_per_mm": float(np.linalg.norm(A[:2, 1])),
+    }
+
+
+def delta_d_comparison(
+    recomputed_mm: ArrayLike, printed_mm: ArrayLike, *, acceptance_mm: float, agree_mm: float = 1.0
+) -> dict[str, float | int | list[float]]:
+    """Summarise recomputed Δd (mm) against the paper's printed Δd (mm) for the same rows.
+
+    ``table2_n_within_acceptance`` counts recomputed Δd < ``acceptance_mm`` (the paper's
+    10 mm rule); ``table2_n_agree_1mm`` counts rows whose two values differ by < ``agree_mm``.
+    ``table2_diff_steps`` is each difference (recomputed − printed) in whole multiples of
+    ``acceptance_mm``, and ``table2_diff_off_step_max_mm`` how far the worst difference lies from
+    its multiple: a small value means the printed column equals ours reduced modulo the
+    threshold, a pattern worth reporting because chance rarely produces it.
+    """
+    rec = np.asarray(recomputed_mm, float)
+    printed = np.asarray(printed_mm, float)
+    if rec.shape != printed.shape or rec.ndim != 1:
+        raise ValueError(f"recomputed {rec.shape} and printed {printed.shape} must be equal 1-D shapes")
+    steps = np.round((rec - printed) / acceptance_mm)
+    off_step = np.abs(rec - printed - steps * acceptance_mm)
+    return {
+        "table2_diff_steps": steps.astype(int).tolist(),
+        "table2_diff_off_step_max_mm": float(off_step.max()),
+        "table2_check_mm": rec.tolist(),
+        "table2_check_mean_mm": float(rec.mean()),
+        "table2_check_min_mm": float(rec.min()),
+        "table2_check_max_mm": float(rec.max()),
+        "table2_paper_delta_d_mean_mm": float(printed.mean()),
+        "table2_paper_delta_d_max_mm": float(printed.max()),
+        "table2_n_within_acceptance": int(np.sum(rec < acceptance_mm)),
+        "table2_n_agree_1mm": int(np.sum(np.abs(rec - printed) < agree_mm)),
+        "table2_agree_mm": float(agree_mm),
+    }
+
+
+def delta_d_table(samples: SampleSet, recomputed_mm: ArrayLike) -> pd.DataFrame:
+    """Table 2's rows: pixel target, printed Δd, recomputed Δd and their difference (mm, 0.01)."""
+    rec = np.asarray(recomputed_mm, float)
+    if samples.delta_d_mm is None or rec.shape != samples.delta_d_mm.shape:
+        raise ValueError("need samples with a printed Δd column and one recomputed Δd per sample")
+    return pd.DataFrame(
+        {
+            "pixel x": samples.pixels[:, 0],
+            "pixel y": samples.pixels[:, 1],
+            "Δd printed (mm)": samples.delta_d_mm,
+            "Δd recomputed (mm)": rec,
+            "recomputed − printed (mm)": rec - samples.delta_d_mm,
+        },
+        index=pd.Index(samples.sample, name="sample"),
+    ).round(2)
+
+
+def prior_prediction_summary(predicted: ArrayLike, samples: SampleSet, fit: CameraFit) -> dict[str, float]:
+    """How Table 2's joints compare with a model's predictions for its pixels (chapter 1).
+
+    ``table2_vs_prior_prediction_max_rad``: the largest |predicted − printed| over all joint
+    cells; ``table2_prior_prediction_check_mean_mm``: the mean Δd (eq. 22, measured with
+    ``fit``) of the predictions themselves.
+    """
+    predicted = np.asarray(predicted, float)
+    dd = position_error(fit.camera, samples.pixels, predicted, fit.plane_z)
+    return {
+        "table2_vs_prior_prediction_max_rad": float(np.abs(predicted - samples.joints).max()),
+        "table2_prior_prediction_check_mean_mm": float(dd.mean()),
+    }
+
+
+def lens_sensitivity(
+    train: SampleSet, new: SampleSet, focal_lengths_mm: ArrayLike, cell: CellSetup
+) -> list[dict[str, float]]:
+    """Refit the camera for each assumed lens; report the geometry and Table 2's mean Δd.
+
+    Only the ratio focal length / distance is observed in Table 1, so the camera moves with the
+    assumed lens while what it predicts on the table plane should barely change.
+    """
+    rows = []
+    for f_mm in np.asarray(focal_lengths_mm, float):
+        fit = fit_camera(train, focal_px=replace(cell, focal_length_mm=float(f_mm)).focal_px)
+        dd = position_error(fit.camera, new.pixels, new.joints, fit.plane_z)
+        rows.append(
+            {
+                "focal length (mm)": float(f_mm),
+                "camera height above plane (mm)": float((fit.camera.position[2] - fit.plane_z) * 1000),
+                "tilt (deg)": float(np.degrees(fit.camera.tilt)),
+                "RMS residual (px)": fit.rms_px,
+                "RMS residual (mm)": fit.rms_mm,
+                "mean Table 2 Δd recomputed (mm)": float(dd.mean()),
+            }
+        )
+    return rows
+
+
+def fig6_joint_angles(train: SampleSet, new: SampleSet | None = None) -> Figure:
+    """Fig. 6: each demonstrated joint angle against the block's pixel coordinates.
+
+    One row per joint, base at the bottom up to wrist 3 at the top (the paper's order); the left
+    column plots against pixel x, the right against pixel y. Table 2's samples, if given, are
+    overlaid to show how far the new area extends each joint's range.
+    """
+    fig = Figure(figsize=(9, 11), layout="constrained")
+    axes = fig.subplots(len(JOINT_NAMES), 2, sharex="col")
+    sets = [(train, TRAIN_STYLE)] + ([(new, NEW_STYLE)] if new is not None else [])
+    for row, joint in enumerate(reversed(JOINT_NAMES)):
+        j = JOINT_NAMES.index(joint)
+        for col in range(2):  # against pixel x, then pixel y
+            ax = axes[row, col]
+            for samples, style in sets:
+                ax.scatter(samples.pixels[:, col], samples.joints[:, j], s=28, **style)
+            if col == 0:
+                ax.set_ylabel(f"{JOINT_LABELS[joint]} (rad)")
+            ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("pixel x")
+    axes[-1, 1].set_xlabel("pixel y")
+    axes[0, 0].legend(loc="best", fontsize="small")
+    fig.suptitle("Joint angles of the samples against their pixel coordinates (cf. paper Fig. 6)")
+    return fig
+
+
+def flange_plan_view(
+    train_xyz_m: ArrayLike,
+    train_pixels: ArrayLike,
+    new_xyz_m: ArrayLike | None = None,
+    new_pixels: ArrayLike | None = None,
+    *,
+    sample_numbers: tuple[ArrayLike, ArrayLike | None] | None = None,
+) -> Figure:
+    """Where the tool flange was (plan view, robot base frame) beside where the block was seen.
+
+    Left: flange x, y in mm, with the flange height as colour. Right: the pixel plane (the whole
+    1600×1200 sensor outlined). The same sample numbers label both panels, so a reader can match
+    the two grids.
+    """
+    fig = Figure(figsize=(11, 4.8), layout="constrained")
+    ax_xy, ax_px = fig.subplots(1, 2)
+    train_xyz = np.asarray(train_xyz_m) * 1000
+    sets = [(train_xyz, np.asarray(train_pixels), TRAIN_STYLE, 0)]
+    if new_xyz_m is not None and new_pixels is not None:
+        sets.append((np.asarray(new_xyz_m) * 1000, np.asarray(new_pixels), NEW_STYLE, 1))
+    z_all = np.concatenate([s[0][:, 2] for s in sets])
+    for xyz, px, style, k in sets:
+        sc = ax_xy.scatter(
+            xyz[:, 0],
+            xyz[:, 1],
+            c=xyz[:, 2],
+            cmap="viridis",
+            vmin=z_all.min(),
+            vmax=z_all.max(),
+            s=60,
+            edgecolors="k",
+            marker=style["marker"],
+            label=style["label"],
+        )
+        ax_px.scatter(px[:, 0], px[:, 1], s=50, **style)
+        if sample_numbers is not None and sample_numbers[k] is not None:
+            for n, p, q in zip(np.asarray(sample_numbers[k]), xyz, px):
+                ax_xy.annotate(str(n), p[:2], textcoords="offset points", xytext=(5, 4), fontsize=8)
+                ax_px.annotate(str(n), q, textcoords="offset points", xytext=(5, 4), fontsize=8)
+    fig.colorbar(sc, ax=ax_xy, label="flange height z (mm)")
+    ax_xy.set(xlabel="robot x (mm)", ylabel="robot y (mm)", title="Tool flange, UR base frame (plan view)")
+    ax_xy.set_aspect("equal", adjustable="datalim")
+    ax_xy.legend(fontsize="small", loc="best")
+    w, h = SENSOR_SIZE_PX
+    ax_px.add_patch(_rectangle(w, h))
+    ax_px.set(
+        xlim=(-40, w + 40),
+        ylim=(h + 40, -40),
+        xlabel="pixel x",
+        ylabel="pixel y",
+        title=f"Block centre in the {w}×{h} image",
+    )
+    ax_px.set_aspect("equal")
+    ax_px.legend(fontsize="small", loc="lower right")
+    for ax in (ax_xy, ax_px):
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def _rectangle(w: float, h: float):
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((0, 0), w, h, fill=False, edgecolor="0.4", linestyle="--", label="sensor")
+
+
+def camera_residuals(pixels: ArrayLike, residuals_px: ArrayLike, *, scale: float = 50.0) -> Figure:
+    """Reprojection residuals of a camera fit, as arrows on the pixel plane (exaggerated)."""
+    pixels = np.asarray(pixels, float)
+    res = np.asarray(residuals_px, float)
+    fig = Figure(figsize=(6.5, 5), layout="constrained")
+    ax = fig.subplots()
+    ax.scatter(pixels[:, 0], pixels[:, 1], marker="s", color="tab:blue", label="observed pixel")
+    ax.quiver(
+        pixels[:, 0],
+        pixels[:, 1],
+        res[:, 0],
+        res[:, 1],
+        angles="xy",
+        scale_units="xy",
+        scale=1 / scale,
+        color="tab:red",
+        width=0.004,
+        label=f"residual ×{scale:g}",
+    )
+    finish_pixel_axes(ax, "Camera fit: projected − observed pixel")
+    return fig
+
+
+def table2_check(
+    sample_numbers: ArrayLike, recomputed_mm: ArrayLike, printed_mm: ArrayLike, *, acceptance_mm: float
+) -> Figure:
+    """Table 2's printed Δd beside the distance recomputed from its pixels and joint angles."""
+    n = np.asarray(sample_numbers)
+    x = np.arange(len(n))
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.bar(x - 0.2, printed_mm, width=0.4, label="Δd printed in Table 2")
+    ax.bar(x + 0.2, recomputed_mm, width=0.4, label="recomputed: back-projected pixel ↔ flange")
+    ax.axhline(
+        acceptance_mm, color="k", linestyle="--", linewidth=1, label=f"acceptance Δd < {acceptance_mm:g} mm"
+    )
+    ax.set_xticks(x, [str(v) for v in n])
+    ax.set(
+        xlabel="Table 2 sample", ylabel="distance (mm)", title="Table 2: printed vs recomputed position error"
+    )
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3, axis="y")
+    return fig

@@ -1,0 +1,1015 @@
+"""Chapter 4 (notebook ``04_expansion``): the self-taught expansion into the untrained area
+(eqs. 20-23, Fig. 8).
+
+Reports: the lattice argument for the new area (:func:`new_area_summary`), the reward and
+termination rule (eqs. 22-23: :func:`reward_summary`), one self-taught run
+(:func:`expansion_run_summary`, :func:`expansion_samples_table`), the test of the original against
+the improved model, the model's predictions and Δd over a pixel grid, the relabelling of accepted
+samples (:func:`relabel_summary`, with eq. 17's slope :func:`eq17_gain`), and Monte Carlo sweeps of
+one parameter (:func:`monte_carlo_sweep`, :func:`sweep_table`, :func:`sweep_panel` for
+:func:`gmm_grasp.chapters.style.sweep_panels`). Figures: the tries on the pixel plane, the reward
+curve, the paper's Fig. 8 (:func:`fig8_joint_maps`), Δd maps, the new area's tests and the
+distribution of accepted samples over seeds."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import fields, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from gmm_grasp.cell import NEW_AREA_PX, PIXEL_DIMS
+from gmm_grasp.chapters.paper import (
+    PAPER_NEW_SAMPLES,
+    PAPER_SUCCESS_IMPROVED_SIM_PCT,
+)
+from gmm_grasp.chapters.style import (
+    JOINT_LABELS,
+    draw_areas,
+    finish_pixel_axes,
+    scatter_outcomes,
+)
+from gmm_grasp.data import JOINT_NAMES, SampleSet
+from gmm_grasp.model.reward import RewardParameters
+
+if TYPE_CHECKING:  # sim/ and experiments/ are imported only where a function uses them
+    from gmm_grasp.areas import ConvexArea
+    from gmm_grasp.experiments.monte_carlo import MonteCarloResult
+    from gmm_grasp.experiments.self_taught import SelfTaughtRun
+    from gmm_grasp.experiments.success import ExperimentConfig, GraspEvaluation
+    from gmm_grasp.model.improved import ImprovedModel
+    from gmm_grasp.sim.layout import Layout
+    from gmm_grasp.sim.platform import Platform
+
+
+#: Parameters of :func:`monte_carlo_sweep` that live in ``ExperimentConfig.reward``.
+REWARD_FIELDS: tuple[str, ...] = ("s_r", "lam", "s_r_prime", "kappa")
+
+
+def _none_if_empty(values: NDArray[np.float64], fn) -> float | None:
+    """``fn(values)`` as a float, or None for no values (a results JSON refuses NaN)."""
+    return float(fn(values)) if len(values) else None
+
+
+# ------------------------------------------------------------------------------ the new area
+
+
+def lattice_steps(values: ArrayLike, *, merge_px: float = 5.0) -> tuple[NDArray[np.float64], float]:
+    """The lattice lines of one pixel coordinate and their spacing.
+
+    Values closer than ``merge_px`` to the previous one (sorted) belong to the same line (Table 1's
+    column at x = 454/455); each line sits at its values' mean. Returns ``(lines, step)`` with
+    ``step`` the median gap between neighbouring lines, px.
+    """
+    v = np.sort(np.asarray(values, float).ravel())
+    if v.size < 2:
+        raise ValueError("need at least two values to find a lattice spacing")
+    breaks = np.flatnonzero(np.diff(v) > merge_px) + 1
+    lines = np.array([g.mean() for g in np.split(v, breaks)])
+    if lines.size < 2:
+        raise ValueError(f"all values lie within {merge_px} px of each other: no lattice")
+    return lines, float(np.median(np.diff(lines)))
+
+
+def new_area_summary(
+    train_pixels: ArrayLike,
+    new_area_px: Sequence[float],
+    table2_pixels: ArrayLike,
+    *,
+    default_new_area_px: Sequence[float] = NEW_AREA_PX,
+) -> dict[str, float | int]:
+    """The lattice argument for the new area (``gmm_grasp.cell.NEW_AREA_PX``), in numbers.
+
+    Keys: ``trained_x_min_px`` ... ``trained_y_max_px`` (bounds of Table 1's pixels),
+    ``lattice_column_step_px`` / ``lattice_row_step_px`` (spacing of Table 1's columns and rows),
+    ``new_area_x_min_px`` ... ``new_area_y_max_px``, ``new_area_lattice_columns`` (the new area's
+    width in lattice columns), ``table2_n`` and ``table2_in_new_area`` (Table 2's points inside the
+    new area), ``table2_column_offset_max_px`` (largest distance of a Table 2 pixel x from the
+    trained lattice's columns continued to the right of the trained area).
+    """
+    train = np.asarray(train_pixels, float)
+    t2 = np.asarray(table2_pixels, float)
+    x0, x1, y0, y1 = (float(v) for v in new_area_px)
+    columns, col_step = lattice_steps(train[:, 0])
+    _, row_step = lattice_steps(train[:, 1])
+    right = columns.max()
+    k = np.round((t2[:, 0] - right) / col_step)
+    offset = np.abs(t2[:, 0] - (right + k * col_step))
+    inside = (t2[:, 0] >= x0) & (t2[:, 0] <= x1) & (t2[:, 1] >= y0) & (t2[:, 1] <= y1)
+    return {
+        "trained_x_min_px": float(train[:, 0].min()),
+        "trained_x_max_px": float(train[:, 0].max()),
+        "trained_y_min_px": float(train[:, 1].min()),
+        "trained_y_max_px": float(train[:, 1].max()),
+        "lattice_column_step_px": col_step,
+        "lattice_row_step_px": row_step,
+        "new_area_x_min_px": x0,
+        "new_area_x_max_px": x1,
+        "new_area_y_min_px": y0,
+        "new_area_y_max_px": y1,
+        "new_area_lattice_columns": (x1 - x0) / col_step,
+        "table2_n": int(len(t2)),
+        "table2_in_new_area": int(inside.sum()),
+        "table2_column_offset_max_px": float(offset.max()),
+        "default_new_area_lattice_columns": (float(default_new_area_px[1]) - float(default_new_area_px[0]))
+        / col_step,
+    }
+
+
+def map_bounds(*areas: ConvexArea, pad_px: float = 20.0) -> tuple[float, float, float, float]:
+    """``(x_min, x_max, y_min, y_max)`` px of the box around ``areas``, padded by ``pad_px``."""
+    v = np.vstack([a.vertices for a in areas])
+    lo, hi = v.min(axis=0) - pad_px, v.max(axis=0) + pad_px
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+# ------------------------------------------------------------------------------ eqs. 22-23
+
+
+def _termination_bounds(reward: RewardParameters, acceptance_mm: float) -> tuple[int | None, int | None]:
+    """Fewest and most accepted samples after which eq. 23 fires, whatever their Δd < acceptance.
+
+    Every accepted sample earns r in (r(acceptance), S_r + S_r′]: the fewest is the smallest n with
+    n (S_r + S_r′) > κ, the most the smallest n with n r(acceptance) >= κ (then R > κ strictly).
+    None where no such n exists (a reward that can be <= 0), 0 for κ < 0 (R = 0 > κ already).
+    """
+    if reward.kappa < 0:
+        return 0, 0
+    top, low = reward.max_reward, float(reward.reward(acceptance_mm))
+    fewest = math.floor(reward.kappa / top) + 1 if top > 0 else None
+    most = max(math.ceil(reward.kappa / low), 1) if low > 0 else None
+    return fewest, most
+
+
+def reward_summary(
+    reward: RewardParameters,
+    *,
+    acceptance_mm: float,
+    table2_delta_d_mm: ArrayLike,
+    default: RewardParameters | None = None,
+    paper_reading: RewardParameters | None = None,
+    paper_samples: int = PAPER_NEW_SAMPLES,
+) -> dict[str, Any]:
+    """The chapter's reward (eqs. 22-23), the library's default and the paper-matching reading,
+    and what each makes of Table 2's six printed Δd.
+
+    Keys: ``s_r``, ``lam_per_mm``, ``lam_half_mm`` (ln 2 / λ: the Δd over which the reward
+    halves), ``s_r_prime``, ``kappa``; ``reward_at_acceptance`` (r at Δd = acceptance radius);
+    ``samples_to_terminate_min`` / ``_max`` (only when defined) and ``termination_bounds_text``;
+    ``table2_cumulative_reward`` (R after each Table 2 sample), ``table2_R_final``,
+    ``table2_terminates`` (eq. 23 fires within Table 2), ``table2_samples_to_termination`` (0 if
+    it does not), ``table2_verdict`` (a sentence); ``default_*`` (s_r, lam_half_mm, s_r_prime,
+    kappa, table2_terminates) and ``paper_reading_kappa`` / ``paper_reading_table2_samples``;
+    ``table2_delta_d_mean_mm``; ``paper_samples_delta_d_mm`` (only when defined): the Δd at which
+    ``paper_samples`` equal samples reach exactly κ — below it on average (in reward), that many
+    samples terminate.
+    """
+    default = RewardParameters.default() if default is None else default
+    paper_reading = RewardParameters.paper_reading() if paper_reading is None else paper_reading
+    dd = np.asarray(table2_delta_d_mm, float)
+    R = np.cumsum(np.atleast_1d(reward.reward(dd)))
+    at = reward.samples_to_termination(dd)
+    fewest, most = _termination_bounds(reward, acceptance_mm)
+    if fewest is None:
+        bounds = "never: no sample can earn a positive reward"
+    elif most is None:
+        bounds = (
+            f"after at least {fewest} accepted samples, with no upper bound "
+            "(a sample near the acceptance radius earns r ≤ 0)"
+        )
+    elif fewest == most:
+        bounds = f"after exactly {fewest} accepted samples"
+    else:
+        bounds = f"after at least {fewest} and at most {most} accepted samples"
+    if at is None:
+        verdict = f"R stays at {R[-1]:.3f}, not above κ = {reward.kappa:g}: eq. 23 does not fire"
+    else:
+        verdict = f"R first exceeds κ = {reward.kappa:g} at sample {at} (R = {R[at - 1]:.3f})"
+    out: dict[str, Any] = {
+        "s_r": reward.s_r,
+        "lam_per_mm": reward.lam,
+        "lam_half_mm": math.log(2.0) / reward.lam,
+        "s_r_prime": reward.s_r_prime,
+        "kappa": reward.kappa,
+        "reward_at_acceptance": float(reward.reward(acceptance_mm)),
+        "termination_bounds_text": bounds,
+        "table2_cumulative_reward": R.tolist(),
+        "table2_R_final": float(R[-1]),
+        "table2_terminates": at is not None,
+        "table2_samples_to_termination": 0 if at is None else int(at),
+        "table2_verdict": verdict,
+        "default_s_r": default.s_r,
+        "default_lam_half_mm": math.log(2.0) / default.lam,
+        "default_s_r_prime": default.s_r_prime,
+        "default_kappa": default.kappa,
+        "default_table2_R_final": float(np.sum(default.reward(dd))),
+        "default_table2_terminates": default.samples_to_termination(dd) is not None,
+        "paper_reading_kappa": paper_reading.kappa,
+        "paper_reading_table2_samples": int(paper_reading.samples_to_termination(dd) or 0),
+    }
+    out["table2_delta_d_mean_mm"] = float(dd.mean())
+    level = (reward.kappa / paper_samples - reward.s_r_prime) / reward.s_r
+    if 0.0 < level < 1.0:
+        out["paper_samples_delta_d_mm"] = -math.log(level) / reward.lam
+    if fewest is not None:
+        out["samples_to_terminate_min"] = fewest
+    if most is not None:
+        out["samples_to_terminate_max"] = most
+    return out
+
+
+def reward_parameters_table(
+    chosen: RewardParameters, default: RewardParameters, paper_reading: RewardParameters
+) -> pd.DataFrame:
+    """Eqs. 22-23's four numbers (and the halving distance ln 2 / λ) for this chapter's run, the
+    library's default and the paper-matching reading, one column each."""
+    rows = ["S_r", "λ (mm⁻¹)", "ln 2 / λ (mm)", "S_r′", "κ"]
+
+    def column(p: RewardParameters) -> list[float]:
+        return [p.s_r, p.lam, math.log(2.0) / p.lam, p.s_r_prime, p.kappa]
+
+    return pd.DataFrame(
+        {
+            "this chapter": column(chosen),
+            "default (argued)": column(default),
+            "paper-matching reading": column(paper_reading),
+        },
+        index=pd.Index(rows, name="eqs. 22-23"),
+    ).round(4)
+
+
+# ------------------------------------------------------------------------------ one run
+
+
+def expansion_run_summary(run: SelfTaughtRun, trained_area: ConvexArea) -> dict[str, Any]:
+    """How one self-taught run went, keyed as chapter 4 quotes it.
+
+    Keys: ``n_tries``, ``n_new_samples``, ``terminated``, ``budget_exhausted``, ``stop_reason``,
+    ``stop_text`` (a sentence), ``relabel``, ``total_reward``, ``acceptance_rate_pct`` (accepted / tries), ``accepted_tries``
+    (1-based try numbers), ``accepted_delta_d_mean_mm`` / ``_max_mm``, ``accepted_distance_median_px``
+    / ``_max_px`` and ``rejected_distance_median_px`` (distance of the seen block pixel from the
+    trained area), ``tries_grasped`` (tries whose grasp held the block). Values over an empty set
+    are None.
+    """
+    d = trained_area.distance(run.block_pixel)
+    acc = run.accepted
+    dd = run.delta_d_mm
+    kappa = run.reward_parameters.kappa
+    stop_text = {
+        "terminated": f"eq. 23 fired: R = {run.total_reward:.3f} > κ = {kappa:g}",
+        "budget_exhausted": f"the budget of {run.max_tries} tries ran out at R = {run.total_reward:.3f} ≤ κ = {kappa:g}",
+        "unreachable": f"κ = {kappa:g} cannot be exceeded within {run.max_tries} tries, so none was made",
+    }[run.stop_reason]
+    return {
+        "n_tries": run.n_tries,
+        "n_new_samples": run.n_new_samples,
+        "terminated": bool(run.terminated),
+        "budget_exhausted": bool(run.budget_exhausted),
+        "stop_reason": run.stop_reason,
+        "stop_text": stop_text,
+        "relabel": run.relabel,
+        "total_reward": run.total_reward,
+        "acceptance_rate_pct": 100.0 * run.n_new_samples / run.n_tries if run.n_tries else None,
+        "accepted_tries": (np.flatnonzero(acc) + 1).tolist(),
+        "accepted_delta_d_mean_mm": _none_if_empty(dd[acc], np.mean),
+        "accepted_delta_d_max_mm": _none_if_empty(dd[acc], np.max),
+        "accepted_distance_median_px": _none_if_empty(d[acc], np.median),
+        "accepted_distance_max_px": _none_if_empty(d[acc], np.max),
+        "rejected_distance_median_px": _none_if_empty(d[~acc], np.median),
+        "tries_grasped": int(np.sum(run.success)),
+    }
+
+
+def expansion_samples_table(run: SelfTaughtRun, table2: SampleSet, reward: RewardParameters) -> pd.DataFrame:
+    """The run's accepted samples above Table 2's, laid out like Table 2, with eq. 22's reward r and
+    eq. 23's running sum R under ``reward`` for both (Table 2's from its printed Δd).
+
+    Index (source, No.); columns: try (the run's try number; empty for Table 2), pixel x, pixel y,
+    Δd (mm), r, R, and the six joint angles (rad).
+    """
+    new = run.new_samples()
+    parts = []
+    for source, samples, tries in (
+        ("this run", new, new.sample),
+        ("paper, Table 2", table2, np.full(len(table2), np.nan)),
+    ):
+        r = np.atleast_1d(reward.reward(samples.delta_d_mm)) if len(samples) else np.empty(0)
+        frame = pd.DataFrame(
+            {
+                "try": tries,
+                "pixel x": samples.pixels[:, 0],
+                "pixel y": samples.pixels[:, 1],
+                "Δd (mm)": samples.delta_d_mm,
+                "r": r,
+                "R": np.cumsum(r),
+                **{f"{j} (rad)": samples.joints[:, k] for k, j in enumerate(JOINT_NAMES)},
+            },
+            index=pd.MultiIndex.from_product([[source], np.arange(1, len(samples) + 1)], names=["", "No."]),
+        )
+        parts.append(frame)
+    out = pd.concat(parts)
+    out["try"] = out["try"].astype("Int64")
+    return out.round({"pixel x": 1, "pixel y": 1, "Δd (mm)": 2, "r": 3, "R": 3} | _joint_rounding())
+
+
+def _joint_rounding() -> dict[str, int]:
+    return {f"{j} (rad)": 3 for j in JOINT_NAMES}
+
+
+def grasp_test_summary(before: GraspEvaluation, after: GraspEvaluation) -> dict[str, float | int]:
+    """Success of the original (``before``) and the improved model (``after``) on the same test
+    points, in percent, with Wilson 95 % intervals; and the share of tries with Δd below the
+    acceptance radius. Keys ``n_test``, ``success_before_pct``, ``success_before_low_pct``,
+    ``success_before_high_pct``, ``within_before_pct`` and the same with ``after``."""
+    if before.n != after.n:
+        raise ValueError(f"before and after must test the same points, got {before.n} and {after.n}")
+    out: dict[str, float | int] = {"n_test": before.n}
+    for name, ev in (("before", before), ("after", after)):
+        s = ev.summary()
+        out[f"success_{name}_pct"] = 100.0 * s["success_rate"]
+        out[f"success_{name}_low_pct"] = 100.0 * s["success_wilson_low"]
+        out[f"success_{name}_high_pct"] = 100.0 * s["success_wilson_high"]
+        out[f"within_{name}_pct"] = 100.0 * s["within_rate"]
+    return out
+
+
+# ------------------------------------------------------------------------------ maps
+
+
+def _grid_pixels(xx: ArrayLike, yy: ArrayLike) -> NDArray[np.float64]:
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    if xx.shape != yy.shape:
+        raise ValueError(f"xx {xx.shape} and yy {yy.shape} must have the same shape")
+    return np.stack([xx, yy], axis=-1).reshape(-1, 2)
+
+
+def predict_grid(model: ImprovedModel, xx: ArrayLike, yy: ArrayLike) -> NDArray[np.float64]:
+    """The model's joint angles (rad) at every grid pixel: shape ``xx.shape + (6,)``."""
+    return np.asarray(model.predict(_grid_pixels(xx, yy))).reshape(np.shape(xx) + (-1,))
+
+
+def delta_d_grid(
+    model: ImprovedModel, platform: Platform, xx: ArrayLike, yy: ArrayLike
+) -> NDArray[np.float64]:
+    """Δd (mm, eq. 22 from the observed pixels) of the model's grasp for a block at every grid
+    pixel on ``platform`` (a deterministic one, e.g. the plain fast platform): shape ``xx.shape``.
+    NaN where the pose could not be executed."""
+    from gmm_grasp.experiments.success import evaluate_grasps
+
+    ev = evaluate_grasps({"model": model}, platform, _grid_pixels(xx, yy), np.random.default_rng(0))
+    return ev["model"].outcomes.delta_d_mm.reshape(np.shape(xx))
+
+
+def acceptance_region_summary(
+    delta_d_mm: ArrayLike,
+    distance_px: ArrayLike,
+    in_new_area: ArrayLike,
+    *,
+    acceptance_mm: float,
+    prefix: str,
+) -> dict[str, float | None]:
+    """Where on a pixel grid a model's grasp lands within the acceptance radius.
+
+    ``delta_d_mm``, ``distance_px`` (from the trained area) and ``in_new_area`` (bool) are grids of
+    one shape. Keys, prefixed ``<prefix>_``: ``within_new_area_pct`` (share of the new area's grid
+    points with Δd < acceptance), ``reach_px`` (the largest distance from the trained area of a
+    grid point with Δd < acceptance; None if there is none outside it) and ``max_delta_d_new_mm``
+    (worst Δd in the new area).
+    """
+    dd = np.asarray(delta_d_mm, float).ravel()
+    dist = np.asarray(distance_px, float).ravel()
+    new = np.asarray(in_new_area, bool).ravel()
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(dd) & (dd < acceptance_mm)
+    outside_ok = dist[ok & (dist > 0)]
+    return {
+        f"{prefix}_within_new_area_pct": 100.0 * float(ok[new].mean()) if new.any() else None,
+        f"{prefix}_reach_px": float(outside_ok.max()) if outside_ok.size else None,
+        f"{prefix}_max_delta_d_new_mm": float(np.nanmax(dd[new])) if np.isfinite(dd[new]).any() else None,
+    }
+
+
+def joint_change_summary(
+    before: ArrayLike, after: ArrayLike, in_new_area: ArrayLike
+) -> dict[str, float | str]:
+    """How much the update changed each predicted joint angle in the new area (Fig. 8).
+
+    ``before``, ``after``: (..., 6) rad on a grid; ``in_new_area``: (...) bool. Keys
+    ``change_max_mrad_<joint>`` (largest |after − before| in the new area), ``range_mrad_<joint>``
+    (the joint's range over the new area before the update), ``change_largest_joint`` (label of
+    the joint with the largest change), ``change_largest_mrad`` and ``change_text`` (a sentence
+    fragment: which joint changed most, or that none changed beyond rounding).
+    """
+
+    a0, a1 = np.asarray(before, float), np.asarray(after, float)
+    new = np.asarray(in_new_area, bool)
+    if a0.shape != a1.shape or a0.shape[:-1] != new.shape:
+        raise ValueError(f"before {a0.shape}, after {a1.shape} and in_new_area {new.shape} do not match")
+    if not new.any():
+        raise ValueError("no grid point lies in the new area")
+    change = np.abs(a1 - a0)[new].max(axis=0) * 1000
+    span = np.ptp(a0[new], axis=0) * 1000
+    k = int(np.argmax(change))
+    out: dict[str, float | str] = {}
+    for j, name in enumerate(JOINT_NAMES):
+        out[f"change_max_mrad_{name}"] = float(change[j])
+        out[f"range_mrad_{name}"] = float(span[j])
+    out["change_largest_joint"] = JOINT_LABELS[JOINT_NAMES[k]]
+    out["change_largest_mrad"] = float(change[k])
+    if change[k] < _NO_CHANGE_MRAD:
+        out["change_text"] = f"changes no joint angle beyond rounding (at most {change[k]:.0e} mrad)"
+    else:
+        out["change_text"] = f"changes the {out['change_largest_joint']} most, by up to {change[k]:.1f} mrad"
+    return out
+
+
+#: A change of a predicted joint angle below this (mrad) is rounding, not an update.
+_NO_CHANGE_MRAD = 1e-6
+
+
+#: The executors a chapter can run the self-taught loop on.
+EXECUTORS: tuple[str, str] = ("physical", "kinematic")
+
+
+def expansion_platform(executor: str, layout: Layout) -> Platform:
+    """The plain platform (no perturbation) of the named executor: ``"physical"`` — pybullet
+    trials and rendered images (:class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`; it
+    owns a world: call its ``close()``) — or ``"kinematic"`` — the fast executor
+    (:class:`~gmm_grasp.sim.platform.FastPlatform`)."""
+    if executor == "physical":
+        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+
+        return PhysicalPlatform(layout)
+    if executor == "kinematic":
+        from gmm_grasp.sim.platform import FastPlatform
+
+        return FastPlatform(layout)
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+
+
+# ------------------------------------------------------------------------------ relabelling
+
+
+def prediction_change_max_mrad(before: ImprovedModel, after: ImprovedModel, pixels: ArrayLike) -> float:
+    """The largest |after − before| of the predicted joint angles over ``pixels`` (n, 2), mrad."""
+    pix = np.asarray(pixels, float).reshape(-1, 2)
+    return float(np.abs(np.asarray(after.predict(pix)) - np.asarray(before.predict(pix))).max() * 1000)
+
+
+def eq17_gain(mean: ArrayLike, cov: ArrayLike, given: Sequence[int] = PIXEL_DIMS) -> NDArray[np.float64]:
+    """The slope G = Σ_ao Σ_oo⁻¹ of eq. 17 (joints per pixel, (6, 2)) of a Gaussian (mean, cov)."""
+    cov = np.asarray(cov, float)
+    g = np.asarray(given)
+    f = np.setdiff1d(np.arange(cov.shape[0]), g)
+    return np.linalg.solve(cov[np.ix_(g, g)], cov[np.ix_(g, f)]).T
+
+
+def relabel_summary(
+    runs: Mapping[str, SelfTaughtRun],
+    grid_pixels: ArrayLike,
+    monte_carlo_results: Mapping[str, MonteCarloResult] | None = None,
+) -> dict[str, float | int | None]:
+    """What each reading of an accepted sample (``relabel``) gives, and why.
+
+    For each relabel ``r`` of ``runs`` (one run each, same seed): ``relabel_<r>_n_new_samples``,
+    ``_n_tries``; ``_plane_residual_max_mrad`` — the largest |sample joints − the *original*
+    model's eq. 17 at the sample pixel| over the accepted samples (0 to rounding: the sample lies
+    on eq. 17's plane); ``_gain_change_rel`` — ‖G_new − G_trained‖ / ‖G_trained‖ for the new
+    component's eq. 17 slope; ``_prediction_change_max_mrad`` — the largest change of the
+    predicted joints over ``grid_pixels`` (n, 2). With ``monte_carlo_results`` (relabel -> result):
+    ``_mc_n_seeds``, ``_mc_samples_median``, ``_mc_success_original_pct``,
+    ``_mc_success_improved_pct`` (means over seeds) and ``_mc_success_improved_std_pct``.
+    """
+    grid = np.asarray(grid_pixels, float).reshape(-1, 2)
+    out: dict[str, float | int | None] = {}
+    for r, run in runs.items():
+        orig, new = run.original_model, run.model
+        acc = run.accepted
+        if acc.any():
+            plane = orig.predict(run.sample_pixel[acc])
+            resid = float(np.abs(run.sample_joints[acc] - plane).max() * 1000)
+            g_new = eq17_gain(new.means_[1], new.covariances_[1])
+            g_old = eq17_gain(orig.trained_mean_, orig.trained_cov_)
+            gain = float(np.linalg.norm(g_new - g_old) / np.linalg.norm(g_old))
+        else:
+            resid = gain = None
+        change = prediction_change_max_mrad(orig, new, grid)
+        out |= {
+            f"relabel_{r}_n_new_samples": run.n_new_samples,
+            f"relabel_{r}_n_tries": run.n_tries,
+            f"relabel_{r}_plane_residual_max_mrad": resid,
+            f"relabel_{r}_gain_change_rel": gain,
+            f"relabel_{r}_prediction_change_max_mrad": change,
+        }
+    for r, mc in (monte_carlo_results or {}).items():
+        t = mc.table
+        out |= {
+            f"relabel_{r}_mc_n_seeds": int(len(t)),
+            f"relabel_{r}_mc_samples_median": float(t["n_new_samples"].median()),
+            f"relabel_{r}_mc_success_original_pct": 100.0 * float(t["success_original_plain"].mean()),
+            f"relabel_{r}_mc_success_improved_pct": 100.0 * float(t["success_improved_plain"].mean()),
+            f"relabel_{r}_mc_success_improved_std_pct": 100.0 * float(t["success_improved_plain"].std(ddof=1))
+            if len(t) > 1
+            else 0.0,
+        }
+    return out
+
+
+_RELABEL_ROWS = {
+    "n_new_samples": "accepted samples (this seed)",
+    "n_tries": "tries (this seed)",
+    "plane_residual_max_mrad": "max |sample − eq. 17 of the original| (mrad)",
+    "gain_change_rel": "relative change of eq. 17's slope G",
+    "prediction_change_max_mrad": "max change of the prediction in the new area (mrad)",
+    "mc_samples_median": "accepted samples, median over seeds",
+    "mc_success_original_pct": "success of the original model (%), mean over seeds",
+    "mc_success_improved_pct": "success of the improved model (%), mean over seeds",
+    "mc_success_improved_std_pct": "… its standard deviation across seeds (points)",
+}
+
+
+def relabel_table(summary: Mapping[str, Any], relabels: Iterable[str]) -> pd.DataFrame:
+    """:func:`relabel_summary` as a table: one column per relabel, one row per quantity (counts as
+    integers, other numbers as text with three significant digits)."""
+    relabels = list(relabels)
+    keys = [k for k in _RELABEL_ROWS if f"relabel_{relabels[0]}_{k}" in summary]
+    data = {r: [_significant(summary.get(f"relabel_{r}_{k}")) for k in keys] for r in relabels}
+    index = pd.Index([_RELABEL_ROWS[k] for k in keys], name="relabel =")
+    return pd.DataFrame(data, index=index, dtype=object)
+
+
+def _significant(v: Any, digits: int = 3) -> Any:
+    """A float as text with ``digits`` significant digits (so that 2e-13 does not show as 0.0 in a
+    column of larger numbers); anything else unchanged."""
+    return f"{v:.{digits}g}" if isinstance(v, float) else v
+
+
+# ------------------------------------------------------------------------------ sweeps
+
+#: Per-seed columns of the Monte Carlo table a sweep keeps.
+SWEEP_COLUMNS: tuple[str, ...] = (
+    "seed",
+    "n_tries",
+    "n_new_samples",
+    "terminated",
+    "success_original_plain",
+    "success_improved_plain",
+    "within_improved_plain",
+)
+
+
+def monte_carlo_sweep(
+    parameter: str,
+    values: Iterable[float],
+    config: ExperimentConfig,
+    *,
+    seeds: Iterable[int],
+    layout: Layout | None = None,
+    demos: SampleSet | None = None,
+) -> pd.DataFrame:
+    """The Monte Carlo (fast platform) of the whole experiment, once per value of one parameter.
+
+    ``parameter`` is one of :data:`REWARD_FIELDS` (replaced in ``config.reward``) or a field of
+    :class:`~gmm_grasp.experiments.success.ExperimentConfig` (e.g. ``prior_cov_strength``); every
+    other setting is ``config``'s. Returns one row per (value, seed): ``value`` and the columns
+    :data:`SWEEP_COLUMNS` of :attr:`MonteCarloResult.table`.
+    """
+    from gmm_grasp.experiments.monte_carlo import monte_carlo
+
+    config_fields = {f.name for f in fields(config)}
+    if parameter not in REWARD_FIELDS and parameter not in config_fields:
+        raise ValueError(f"cannot sweep {parameter!r}: not a reward parameter nor an ExperimentConfig field")
+    seeds = list(seeds)
+    frames = []
+    for value in values:
+        if parameter in REWARD_FIELDS:
+            cfg = replace(config, reward=replace(config.reward, **{parameter: float(value)}))
+        else:
+            cfg = replace(config, **{parameter: value})
+        table = monte_carlo(seeds, cfg, layout=layout, demos=demos, keep_points=False).table
+        frame = table[list(SWEEP_COLUMNS)].copy()
+        frame.insert(0, "value", float(value))
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def sweep_table(sweep: pd.DataFrame, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
+    """One row per swept value: accepted samples (median, low / high percentile), tries (median),
+    runs terminated by eq. 23 (%), success of the original and the improved model in the new area
+    (%, mean over seeds, and the improved model's low / high percentile), Δd below the acceptance
+    radius for the improved model (%, mean)."""
+    lo, hi = (p / 100.0 for p in percentiles)
+    g = sweep.groupby("value", sort=True)
+    out = pd.DataFrame(
+        {
+            "samples median": g["n_new_samples"].median(),
+            f"samples p{percentiles[0]:g}": g["n_new_samples"].quantile(lo),
+            f"samples p{percentiles[1]:g}": g["n_new_samples"].quantile(hi),
+            "tries median": g["n_tries"].median(),
+            "terminated (%)": 100.0 * g["terminated"].mean(),
+            "success original (%)": 100.0 * g["success_original_plain"].mean(),
+            "success improved (%)": 100.0 * g["success_improved_plain"].mean(),
+            f"success improved p{percentiles[0]:g} (%)": 100.0 * g["success_improved_plain"].quantile(lo),
+            f"success improved p{percentiles[1]:g} (%)": 100.0 * g["success_improved_plain"].quantile(hi),
+            "Δd < acceptance, improved (%)": 100.0 * g["within_improved_plain"].mean(),
+            "seeds": g["seed"].count(),
+        }
+    )
+    out.index.name = "value"
+    return out
+
+
+def sweep_summary(table: pd.DataFrame, name: str) -> dict[str, float]:
+    """Glue keys for one sweep table (:func:`sweep_table`), prefixed ``<name>_sweep_``:
+    ``first`` / ``last`` (the swept values at the ends), ``samples_first`` / ``samples_last``
+    (median accepted samples there), ``success_first_pct`` / ``success_last_pct`` (mean success of
+    the improved model there), ``success_min_pct`` / ``success_max_pct`` / ``success_range_pct``
+    over the whole grid, ``samples_min`` / ``samples_max`` (range of the medians) and
+    ``terminated_min_pct`` (the smallest share of runs that terminated)."""
+    p = f"{name}_sweep_"
+    s = table["success improved (%)"]
+    n = table["samples median"]
+    return {
+        p + "first": float(table.index[0]),
+        p + "last": float(table.index[-1]),
+        p + "samples_first": float(n.iloc[0]),
+        p + "samples_last": float(n.iloc[-1]),
+        p + "samples_min": float(n.min()),
+        p + "samples_max": float(n.max()),
+        p + "success_first_pct": float(s.iloc[0]),
+        p + "success_last_pct": float(s.iloc[-1]),
+        p + "success_min_pct": float(s.min()),
+        p + "success_max_pct": float(s.max()),
+        p + "success_range_pct": float(s.max() - s.min()),
+        p + "terminated_min_pct": float(table["terminated (%)"].min()),
+    }
+
+
+def sweep_success_limits(tables: Iterable[pd.DataFrame], *, pad: float = 2.0) -> tuple[float, float]:
+    """One success scale (%) for several :func:`sweep_table` s: from the lowest 5 % band or
+    original-model mean to the highest 95 % band, padded by ``pad`` points."""
+    tables = list(tables)
+    lo = min(min(t["success improved p5 (%)"].min(), t["success original (%)"].min()) for t in tables)
+    hi = max(t["success improved p95 (%)"].max() for t in tables)
+    return float(lo - pad), float(hi + pad)
+
+
+def sweep_panel(
+    table: pd.DataFrame,
+    xlabel: str,
+    *,
+    markers: Mapping[str, float] | None = None,
+    log_x: bool = False,
+    paper: bool = True,
+) -> dict[str, Any]:
+    """One column of :func:`gmm_grasp.chapters.style.sweep_panels` from a :func:`sweep_table`: the
+    swept values, accepted samples (median, 5 %, 95 %), the improved model's success (mean, 5 %,
+    95 %), the original model's mean success as baseline, ``markers`` (label -> swept value) and,
+    with ``paper``, the paper's six samples and its 81.7 % (V-REP) as reference lines."""
+    return {
+        "x": table.index.to_numpy(float),
+        "xlabel": xlabel,
+        "samples": (table["samples median"], table["samples p5"], table["samples p95"]),
+        "success": (
+            table["success improved (%)"],
+            table["success improved p5 (%)"],
+            table["success improved p95 (%)"],
+        ),
+        "baseline": table["success original (%)"],
+        "markers": dict(markers or {}),
+        "samples_refs": {f"paper: {PAPER_NEW_SAMPLES} samples": PAPER_NEW_SAMPLES} if paper else {},
+        "success_refs": (
+            {f"paper, V-REP: {PAPER_SUCCESS_IMPROVED_SIM_PCT:g} %": PAPER_SUCCESS_IMPROVED_SIM_PCT}
+            if paper
+            else {}
+        ),
+        "log_x": log_x,
+    }
+
+
+def samples_distribution_summary(
+    mc: MonteCarloResult, *, paper_samples: int = PAPER_NEW_SAMPLES, prefix: str = "mc"
+) -> dict[str, float | int]:
+    """Accepted samples to termination over the Monte Carlo seeds at the chapter's settings.
+
+    Keys (with ``prefix`` in place of ``mc``) ``mc_n_seeds``, ``mc_samples_median``, ``mc_samples_p5`` / ``_p95``, ``mc_tries_median``,
+    ``mc_terminated_pct``, ``mc_samples_paper_pct`` (share of seeds that needed exactly the
+    paper's ``paper_samples``), ``mc_success_original_pct`` / ``mc_success_improved_pct`` (means),
+    ``mc_success_improved_p5_pct`` / ``_p95_pct``, ``mc_within_original_pct`` /
+    ``mc_within_improved_pct`` (Δd below the acceptance radius, means).
+    """
+    t = mc.table
+    n = t["n_new_samples"]
+    s = t["success_improved_plain"]
+    out = {
+        "mc_n_seeds": int(len(t)),
+        "mc_samples_median": float(n.median()),
+        "mc_samples_p5": float(n.quantile(0.05)),
+        "mc_samples_p95": float(n.quantile(0.95)),
+        "mc_tries_median": float(t["n_tries"].median()),
+        "mc_terminated_pct": 100.0 * float(t["terminated"].mean()),
+        "mc_samples_paper_pct": 100.0 * float((n == paper_samples).mean()),
+        "mc_success_original_pct": 100.0 * float(t["success_original_plain"].mean()),
+        "mc_success_improved_pct": 100.0 * float(s.mean()),
+        "mc_success_improved_p5_pct": 100.0 * float(s.quantile(0.05)),
+        "mc_success_improved_p95_pct": 100.0 * float(s.quantile(0.95)),
+        "mc_within_original_pct": 100.0 * float(t["within_original_plain"].mean()),
+        "mc_within_improved_pct": 100.0 * float(t["within_improved_plain"].mean()),
+    }
+    return {prefix + k[2:]: v for k, v in out.items()}
+
+
+def _pixel_limits(ax, xx: ArrayLike, yy: ArrayLike) -> None:
+    ax.set_xlim(float(np.min(xx)), float(np.max(xx)))
+    ax.set_ylim(float(np.max(yy)), float(np.min(yy)))  # rows grow downwards
+    ax.set_aspect("equal")
+
+
+def expansion_tries(
+    train_pixels: ArrayLike,
+    block_pixels: ArrayLike,
+    accepted: ArrayLike,
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    sample_pixels: ArrayLike | None = None,
+    table2_pixels: ArrayLike | None = None,
+    contour: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    acceptance_mm: float | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Every try of a self-taught run on the pixel plane: accepted (filled, numbered in the order
+    they were accepted) and rejected (crosses), over the trained and the new area.
+
+    ``block_pixels`` (n, 2) are where the robot saw each block; ``accepted`` (n,) bool.
+    ``sample_pixels`` (n, 2), if given, are the pixels the accepted samples were recorded at
+    (``relabel="observed"``: where the tool went), joined to the block pixel by a thin line.
+    ``contour = (xx, yy, Δd)`` draws the line Δd = ``acceptance_mm`` of a model's grasps (the
+    original model's: inside it the try is accepted).
+    """
+
+    train = np.asarray(train_pixels, float)
+    seen = np.asarray(block_pixels, float).reshape(-1, 2)
+    ok = np.asarray(accepted, bool).reshape(-1)
+    if len(ok) != len(seen):
+        raise ValueError(f"accepted ({len(ok)}) must have one entry per try ({len(seen)})")
+    fig = Figure(figsize=(9, 5), layout="constrained")
+    ax = fig.subplots()
+    draw_areas(ax, new_area_px, trained_vertices)
+    if contour is not None:
+        if acceptance_mm is None:
+            raise ValueError("a contour needs acceptance_mm")
+        xx, yy, dd = (np.asarray(a, float) for a in contour)
+        ax.contour(xx, yy, np.nan_to_num(dd, nan=1e9), levels=[acceptance_mm], colors="k", linewidths=1.5)
+        ax.plot([], [], color="k", linewidth=1.5, label=f"original model: Δd = {acceptance_mm:g} mm")
+    ax.scatter(train[:, 0], train[:, 1], marker="s", s=40, color="tab:blue", label="Table 1 (demonstrations)")
+    if table2_pixels is not None:
+        t2 = np.asarray(table2_pixels, float)
+        ax.scatter(
+            t2[:, 0],
+            t2[:, 1],
+            marker="D",
+            s=45,
+            facecolors="none",
+            edgecolors="tab:purple",
+            label="Table 2 pixels",
+        )
+    ax.scatter(
+        seen[~ok, 0], seen[~ok, 1], marker="x", s=40, color="tab:red", label=f"try rejected ({(~ok).sum()})"
+    )
+    ax.scatter(
+        seen[ok, 0],
+        seen[ok, 1],
+        marker="o",
+        s=50,
+        color="tab:green",
+        edgecolors="k",
+        zorder=3,
+        label=f"try accepted ({ok.sum()})",
+    )
+    for k, p in enumerate(seen[ok], start=1):
+        ax.annotate(str(k), p, textcoords="offset points", xytext=(5, 4), fontsize=8)
+    if sample_pixels is not None:
+        sp = np.asarray(sample_pixels, float).reshape(-1, 2)[ok]
+        for a, b in zip(seen[ok], sp):
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:green", linewidth=0.8)
+        ax.scatter(
+            sp[:, 0], sp[:, 1], marker=".", s=30, color="k", zorder=4, label="pixel the sample records"
+        )
+    finish_pixel_axes(ax, title or "The self-taught run on the pixel plane", legend_loc="upper left")
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return fig
+
+
+def new_area_tests(
+    train_pixels: ArrayLike,
+    test_pixels: ArrayLike,
+    success: Mapping[str, ArrayLike],
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+) -> Figure:
+    """The same test points of the new area, grasped or missed, one panel per model (cf. the
+    paper's Figs. 10-11). ``success``: model label -> (n,) bool."""
+
+    train = np.asarray(train_pixels, float)
+    test = np.asarray(test_pixels, float).reshape(-1, 2)
+    fig = Figure(figsize=(6.2 * len(success), 4.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(success)))  # not shared: each axes inverts its own y
+    for ax, (label, ok) in zip(axes, success.items()):
+        ok = np.asarray(ok, bool).reshape(-1)
+        if len(ok) != len(test):
+            raise ValueError(f"success of {label!r} has {len(ok)} entries for {len(test)} test points")
+        draw_areas(ax, new_area_px, trained_vertices)
+        ax.scatter(train[:, 0], train[:, 1], marker="s", s=30, color="tab:blue", label="training sample")
+        scatter_outcomes(
+            ax,
+            test,
+            ok,
+            size=36,
+            grasped=f"grasped ({ok.sum()} of {len(ok)})",
+            missed=f"missed ({(~ok).sum()})",
+        )
+        finish_pixel_axes(ax, label, legend_loc="lower left")
+    return fig
+
+
+def reward_curve(
+    cumulative_reward: ArrayLike,
+    accepted: ArrayLike,
+    kappa: float,
+    *,
+    references: Mapping[str, ArrayLike] | None = None,
+    other_kappas: Mapping[str, float] | None = None,
+) -> Figure:
+    """Eq. 23's running sum R against κ: per try (left) and per accepted sample (right).
+
+    ``cumulative_reward`` (n,) is R after each try, ``accepted`` (n,) which tries added a sample.
+    ``references`` maps a label to R after each of *its* samples (e.g. Table 2's six, scored with
+    the same eq. 22), drawn in the right panel; ``other_kappas`` labels further thresholds
+    (e.g. the paper-matching reading's), drawn dotted.
+    """
+    R = np.asarray(cumulative_reward, float).reshape(-1)
+    ok = np.asarray(accepted, bool).reshape(-1)
+    if len(R) != len(ok):
+        raise ValueError(f"cumulative_reward ({len(R)}) and accepted ({len(ok)}) must have one entry per try")
+    fig = Figure(figsize=(11, 4), layout="constrained")
+    ax_t, ax_n = fig.subplots(1, 2, sharey=True)
+    tries = np.arange(1, len(R) + 1)
+    ax_t.step(np.r_[0, tries], np.r_[0.0, R], where="post", color="tab:green", label="R after each try")
+    ax_t.scatter(tries[ok], R[ok], color="tab:green", edgecolors="k", zorder=3, label="accepted try")
+    ax_t.scatter(tries[~ok], R[~ok], marker="x", color="tab:red", zorder=3, label="rejected try (r = 0)")
+    ax_t.set(xlabel="try", ylabel="cumulative reward R (eq. 23)", title="R per try")
+    R_samples = R[ok]
+    ax_n.plot(
+        np.arange(0, len(R_samples) + 1),
+        np.r_[0.0, R_samples],
+        marker="o",
+        color="tab:green",
+        label="this run",
+    )
+    for i, (label, ref) in enumerate((references or {}).items()):
+        ref = np.asarray(ref, float).reshape(-1)
+        ax_n.plot(np.arange(0, len(ref) + 1), np.r_[0.0, ref], marker="D", color=f"C{i + 4}", label=label)
+    ax_n.set(xlabel="accepted samples", title="R per accepted sample")
+    for ax in (ax_t, ax_n):
+        ax.axhline(kappa, color="k", linestyle="--", linewidth=1.2, label=f"κ = {kappa:g}")
+        for j, (label, value) in enumerate((other_kappas or {}).items()):
+            ax.axhline(
+                value, color=f"C{j + 7}", linestyle=":", linewidth=1.2, label=f"{label}: κ = {value:g}"
+            )
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small", loc="upper left")
+    return fig
+
+
+def fig8_joint_maps(
+    xx: ArrayLike,
+    yy: ArrayLike,
+    before: ArrayLike,
+    after: ArrayLike,
+    *,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    train_pixels: ArrayLike | None = None,
+    sample_pixels: ArrayLike | None = None,
+    difference: bool = True,
+) -> Figure:
+    """Fig. 8: each predicted joint angle over the pixel plane, before (row 1) and after (row 2)
+    the update, on one colour scale per joint; with ``difference``, a third row shows
+    after − before in mrad on a symmetric scale per joint.
+
+    ``before``, ``after``: (ny, nx, 6) rad on the grid ``xx``, ``yy`` (ny, nx). The trained area,
+    the new area, the demonstrations (``train_pixels``) and the new samples (``sample_pixels``)
+    are drawn on every panel.
+    """
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    a0, a1 = np.asarray(before, float), np.asarray(after, float)
+    if a0.shape != xx.shape + (len(JOINT_NAMES),) or a1.shape != a0.shape:
+        raise ValueError(f"before {a0.shape} and after {a1.shape} must be grids of shape {xx.shape + (6,)}")
+
+    rows = 3 if difference else 2
+    fig = Figure(figsize=(17, 2.0 * rows + 1.2), layout="constrained")
+    axes = fig.subplots(rows, len(JOINT_NAMES), sharex=True, sharey=True)
+    row_titles = ["before (eq. 17)", "after the update"]
+    for j, name in enumerate(JOINT_NAMES):
+        vmin = float(np.nanmin([a0[..., j].min(), a1[..., j].min()]))
+        vmax = float(np.nanmax([a0[..., j].max(), a1[..., j].max()]))
+        for r, grid in enumerate((a0, a1)):
+            mesh = axes[r, j].pcolormesh(
+                xx, yy, grid[..., j], shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax
+            )
+        fig.colorbar(mesh, ax=axes[:2, j], location="bottom", shrink=0.9, label=f"{JOINT_LABELS[name]} (rad)")
+        axes[0, j].set_title(JOINT_LABELS[name])
+        if difference:
+            diff = (a1[..., j] - a0[..., j]) * 1000
+            lim = max(float(np.nanmax(np.abs(diff))), 1e-9)
+            dm = axes[2, j].pcolormesh(xx, yy, diff, shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
+            fig.colorbar(dm, ax=axes[2, j], location="bottom", shrink=0.9, label="after − before (mrad)")
+    for ax in axes.ravel():
+        draw_areas(ax, new_area_px, trained_vertices, label=False)
+        if train_pixels is not None:
+            t = np.asarray(train_pixels, float)
+            ax.scatter(t[:, 0], t[:, 1], marker="s", s=8, color="w", edgecolors="k", linewidths=0.4)
+        _pixel_limits(ax, xx, yy)
+    if sample_pixels is not None and len(np.asarray(sample_pixels)):
+        s = np.asarray(sample_pixels, float).reshape(-1, 2)
+        for ax in axes[1:].ravel():
+            ax.scatter(s[:, 0], s[:, 1], marker="o", s=10, color="tab:orange", edgecolors="k", linewidths=0.4)
+    for r, label in enumerate(row_titles + (["after − before"] if difference else [])):
+        axes[r, 0].set_ylabel(f"{label}\npixel y", fontsize="small")
+    for ax in axes[-1]:
+        ax.set_xlabel("pixel x")
+    fig.suptitle(
+        "Predicted joint angles over the pixel plane (cf. paper Fig. 8): squares = Table 1, dots = new "
+        "samples, dashed = new area"
+    )
+    return fig
+
+
+def delta_d_maps(
+    xx: ArrayLike,
+    yy: ArrayLike,
+    maps: Mapping[str, ArrayLike],
+    *,
+    acceptance_mm: float,
+    new_area_px: Sequence[float],
+    trained_vertices: ArrayLike | None = None,
+    sample_pixels: Mapping[str, ArrayLike | None] | None = None,
+    vmax_mm: float | None = None,
+) -> Figure:
+    """Δd (mm) of several models' grasps over the pixel plane, one panel each, on one colour scale
+    (capped at ``vmax_mm``, default three acceptance radii), with the contour Δd = acceptance.
+
+    ``maps``: label -> (ny, nx) Δd grid; ``sample_pixels``: label -> (m, 2) samples to overlay.
+    """
+    xx, yy = np.asarray(xx, float), np.asarray(yy, float)
+    vmax = 3 * acceptance_mm if vmax_mm is None else vmax_mm
+    fig = Figure(figsize=(5.2 * len(maps), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(maps), sharex=True, sharey=True))
+    mesh = None
+    for ax, (label, dd) in zip(axes, maps.items()):
+        dd = np.asarray(dd, float)
+        if dd.shape != xx.shape:
+            raise ValueError(f"map {label!r} has shape {dd.shape}, the grid {xx.shape}")
+        mesh = ax.pcolormesh(xx, yy, dd, shading="nearest", cmap="magma_r", vmin=0, vmax=vmax)
+        if np.nanmin(dd) < acceptance_mm < np.nanmax(dd):
+            ax.contour(xx, yy, np.nan_to_num(dd, nan=1e9), levels=[acceptance_mm], colors="c", linewidths=1.5)
+        draw_areas(ax, new_area_px, trained_vertices, label=False)
+        pts = (sample_pixels or {}).get(label)
+        if pts is not None and len(np.asarray(pts)):
+            p = np.asarray(pts, float).reshape(-1, 2)
+            ax.scatter(p[:, 0], p[:, 1], s=14, color="tab:green", edgecolors="k", linewidths=0.5)
+        _pixel_limits(ax, xx, yy)
+        ax.set(title=label, xlabel="pixel x")
+    axes[0].set_ylabel("pixel y")
+    fig.colorbar(mesh, ax=axes, label=f"Δd (mm); cyan: Δd = {acceptance_mm:g} mm", shrink=0.9)
+    return fig
+
+
+def samples_distribution(
+    n_new_samples: ArrayLike, *, paper_samples: int | None = 6, shown: int | None = None
+) -> Figure:
+    """How many accepted samples the runs of many seeds took (bar per count), with the paper's
+    number and the chapter's shown run marked."""
+    n = np.asarray(n_new_samples).astype(int).reshape(-1)
+    values, counts = np.unique(n, return_counts=True)
+    fig = Figure(figsize=(6.5, 3.6), layout="constrained")
+    ax = fig.subplots()
+    ax.bar(values, 100 * counts / n.size, color="tab:green", alpha=0.8, label=f"{n.size} seeds")
+    if paper_samples is not None:
+        ax.axvline(
+            paper_samples, color="tab:purple", linestyle=":", linewidth=2, label=f"paper: {paper_samples}"
+        )
+    if shown is not None:
+        ax.axvline(shown, color="k", linestyle="--", linewidth=1.2, label=f"the run shown: {shown}")
+    ax.set(xlabel="accepted samples when the run stopped", ylabel="seeds (%)")
+    ax.set_xticks(np.arange(min(values.min(), paper_samples or values.min()), values.max() + 1))
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3, axis="y")
+    return fig

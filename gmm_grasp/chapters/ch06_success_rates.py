@@ -1,0 +1,466 @@
+"""Chapter 6 (notebook ``06_success_rates``): success rates in the new area (section 4.2, Figs. 10-12).
+
+Reports: one draw of the whole experiment against the paper's rates with Wilson and
+Clopper-Pearson intervals (:func:`single_draw_summary`, :func:`single_draw_table`), the Monte Carlo
+over seeds (:func:`monte_carlo_summary`, :func:`monte_carlo_table`), how likely the paper's numbers
+are under it (:func:`paper_odds_summary`, :func:`draw_rank_summary`), physical against kinematic
+decisions, and the sim-to-real gap against the perturbation's size and its single errors
+(:func:`sensitivity_table`, :func:`sensitivity_summary`, :func:`breakdown_summary`). Figures: the
+spread of the rates and of the sample counts over seeds, the gap against the perturbation
+(Figs. 10-12 themselves are :func:`gmm_grasp.chapters.style.success_maps`). Rates are fractions
+unless a key ends in ``_pct``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+
+from gmm_grasp.chapters.paper import (
+    PAPER_GAP,
+    PAPER_NEW_SAMPLES,
+    PAPER_RATE_ROUNDING,
+    PAPER_RATES,
+)
+from gmm_grasp.chapters.style import (
+    COMBO_KEYS,
+    COMBO_LABELS,
+)
+
+
+def _interval(k: int, n: int) -> tuple[list[float], list[float]]:
+    from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
+
+    return list(wilson_interval(k, n)), list(clopper_pearson_interval(k, n))
+
+
+def single_draw_summary(
+    summary: pd.DataFrame, *, seed: int, n_tries: int, n_new_samples: int
+) -> dict[str, Any]:
+    """Glue keys of one draw from :meth:`ExperimentResult.summary` (one row per combination):
+    ``success_rate_<K>`` with ``_ci95`` (Wilson) and ``_ci95_exact`` (Clopper-Pearson) as
+    [low, high] and ``_ci95_low`` / ``_ci95_high``, ``successes_<K>``, ``within_rate_<K>`` (Δd
+    below the acceptance radius) with ``_ci95``, ``mean_delta_d_mm_<K>``, ``paper_success_rate_<K>``
+    where the paper has one and ``paper_in_ci95_<K>`` ("inside" / "outside" our Wilson interval);
+    plus n_test, seed, n_tries, n_new_samples and the single draw's gap ``gap_improved_sim_perturbed``."""
+    out: dict[str, Any] = {"seed": int(seed), "n_test": int(summary["n"].iloc[0])}
+    out["n_tries"] = int(n_tries)
+    out["n_new_samples"] = int(n_new_samples)
+    rates = {}
+    for row in summary.itertuples(index=False):
+        key = COMBO_KEYS[(row.model, row.platform)]
+        wilson, exact = _interval(int(row.successes), int(row.n))
+        w_wilson, _ = _interval(int(row.n_within), int(row.n))
+        rates[key] = row.success_rate
+        out[f"successes_{key}"] = int(row.successes)
+        out[f"success_rate_{key}"] = float(row.success_rate)
+        out[f"success_rate_{key}_ci95"] = wilson
+        out[f"success_rate_{key}_ci95_low"], out[f"success_rate_{key}_ci95_high"] = wilson
+        out[f"success_rate_{key}_ci95_exact"] = exact
+        out[f"n_within_{key}"] = int(row.n_within)
+        out[f"within_rate_{key}"] = float(row.within_rate)
+        out[f"within_rate_{key}_ci95"] = w_wilson
+        out[f"mean_delta_d_mm_{key}"] = float(row.mean_delta_d_mm)
+        paper = PAPER_RATES[(row.model, row.platform)]
+        if paper is not None:
+            out[f"paper_success_rate_{key}"] = paper
+            out[f"paper_in_ci95_{key}"] = "inside" if wilson[0] <= paper <= wilson[1] else "outside"
+    out["gap_improved_sim_perturbed"] = float(rates["improved_sim"] - rates["improved_perturbed"])
+    return out
+
+
+def _pct(x: float) -> str:
+    return f"{x * 100:.1f} %"
+
+
+def _ci(ci: Sequence[float]) -> str:
+    return f"[{ci[0] * 100:.1f}, {ci[1] * 100:.1f}] %"
+
+
+def single_draw_table(values: Mapping[str, Any]) -> pd.DataFrame:
+    """The chapter's table of one draw: per combination the paper's figure and value, our grasp
+    success (k / n, rate, Wilson and Clopper-Pearson 95 % intervals) and our Δd-within rate."""
+    n = values["n_test"]
+    rows = []
+    for combo, key in COMBO_KEYS.items():
+        paper = PAPER_RATES[combo]
+        rows.append(
+            {
+                "model × platform": COMBO_LABELS[combo],
+                "paper": "—" if paper is None else _pct(paper),
+                "grasped": f"{values[f'successes_{key}']} / {n}",
+                "success rate": _pct(values[f"success_rate_{key}"]),
+                "95 % Wilson": _ci(values[f"success_rate_{key}_ci95"]),
+                "95 % Clopper-Pearson": _ci(values[f"success_rate_{key}_ci95_exact"]),
+                "Δd < acceptance": _pct(values[f"within_rate_{key}"]),
+                "Δd < acc., 95 % Wilson": _ci(values[f"within_rate_{key}_ci95"]),
+            }
+        )
+    return pd.DataFrame(rows).set_index("model × platform")
+
+
+def _stats(values: ArrayLike) -> dict[str, float]:
+    v = np.asarray(values, float)
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+        "p5": float(np.percentile(v, 5)),
+        "median": float(np.median(v)),
+        "p95": float(np.percentile(v, 95)),
+    }
+
+
+def monte_carlo_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
+    """Glue keys of a Monte Carlo (:attr:`MonteCarloResult.table`): a nested ``monte_carlo`` dict
+    (n_seeds, n_test, and mean / std / p5 / median / p95 of every success rate, Δd-within rate,
+    the number of new samples and of tries) and the same numbers flat for the prose
+    (``mc_success_rate_<K>_mean``, ...), plus ``mc_share_new_samples_eq_paper`` (runs that needed
+    exactly the paper's six samples)."""
+    nested: dict[str, Any] = {"n_seeds": len(table), "n_test": int(n_test), "executor": "kinematic"}
+    for combo, key in COMBO_KEYS.items():
+        m, p = combo
+        nested[f"success_rate_{key}"] = _stats(table[f"success_{m}_{p}"])
+        nested[f"within_rate_{key}"] = _stats(table[f"within_{m}_{p}"])
+    nested["n_new_samples"] = _stats(table["n_new_samples"])
+    nested["n_tries"] = _stats(table["n_tries"])
+    out: dict[str, Any] = {"monte_carlo": nested, "mc_n_seeds": len(table)}
+    for name, stats in nested.items():
+        if isinstance(stats, dict):
+            for stat, value in stats.items():
+                out[f"mc_{name}_{stat}"] = value
+    out["mc_share_new_samples_eq_paper"] = float(np.mean(table["n_new_samples"] == PAPER_NEW_SAMPLES))
+    out["mc_share_terminated"] = float(np.mean(table["terminated"]))
+    return out
+
+
+def monte_carlo_table(values: Mapping[str, Any], single: Mapping[str, Any] | None = None) -> pd.DataFrame:
+    """Per combination: the paper's value, the single draw's, and the Monte Carlo mean and 5-95 %
+    range of the grasp success rate and of the Δd-within rate."""
+    mc = values["monte_carlo"]
+    rows = []
+    for combo, key in COMBO_KEYS.items():
+        s, w = mc[f"success_rate_{key}"], mc[f"within_rate_{key}"]
+        paper = PAPER_RATES[combo]
+        row = {"model × platform": COMBO_LABELS[combo], "paper": "—" if paper is None else _pct(paper)}
+        if single is not None:
+            row["single draw"] = _pct(single[f"success_rate_{key}"])
+        row.update(
+            {
+                "MC mean": _pct(s["mean"]),
+                "MC 5-95 %": _ci([s["p5"], s["p95"]]),
+                "MC std": f"{s['std'] * 100:.1f} points",
+                "Δd < acc., MC mean": _pct(w["mean"]),
+                "Δd < acc., MC 5-95 %": _ci([w["p5"], w["p95"]]),
+            }
+        )
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("model × platform")
+
+
+def paper_odds_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
+    """How a single draw of the Monte Carlo compares with the paper's numbers.
+
+    ``mc_share_<K>_ge_81_7`` / ``_le_18_3`` / ``_le_75``: share of seeds whose success rate is at or
+    above 81.7 % / at or below 18.3 % / at or below 75 % (the paper's percentages, read to their
+    0.1 % rounding); the per-seed gap ``improved_sim − improved_perturbed``: ``mc_gap_mean``,
+    ``mc_gap_std``, ``mc_gap_p5``, ``mc_gap_p95``, ``mc_share_gap_ge_paper`` (a gap at least the
+    paper's 6.7 points) and ``mc_share_abs_gap_ge_paper`` (either sign); ``paper_gap_points``;
+    ``paper_gap_fisher_p``: two-sided Fisher exact test of the paper's 49 / 60 against 45 / 60
+    (its counts, n_test = 60); ``binomial_sd_difference_points``: the standard deviation of the
+    difference of two independent rates of n_test trials at the paper's 78 % (normal approx.)."""
+    from scipy.stats import fisher_exact
+
+    out: dict[str, Any] = {}
+    for combo, key in COMBO_KEYS.items():
+        r = table[f"success_{combo[0]}_{combo[1]}"].to_numpy(float)
+        out[f"mc_share_{key}_ge_81_7"] = float(np.mean(r >= 0.817 - PAPER_RATE_ROUNDING))
+        out[f"mc_share_{key}_le_18_3"] = float(np.mean(r <= 0.183 + PAPER_RATE_ROUNDING))
+        out[f"mc_share_{key}_le_75"] = float(np.mean(r <= 0.75 + PAPER_RATE_ROUNDING))
+    gap = (table["success_improved_plain"] - table["success_improved_perturbed"]).to_numpy(float)
+    out["paper_gap_points"] = PAPER_GAP * 100
+    out["mc_gap_mean"] = float(gap.mean())
+    out["mc_gap_std"] = float(gap.std(ddof=1)) if len(gap) > 1 else 0.0
+    out["mc_gap_p5"] = float(np.percentile(gap, 5))
+    out["mc_gap_p95"] = float(np.percentile(gap, 95))
+    out["mc_share_gap_ge_paper"] = float(np.mean(gap >= PAPER_GAP - 2 * PAPER_RATE_ROUNDING))
+    out["mc_share_abs_gap_ge_paper"] = float(np.mean(np.abs(gap) >= PAPER_GAP - 2 * PAPER_RATE_ROUNDING))
+    out["paper_gap_fisher_p"] = float(fisher_exact([[49, 11], [45, 15]])[1])
+    p = (0.817 + 0.75) / 2
+    out["binomial_sd_difference_points"] = float(np.sqrt(2 * p * (1 - p) / n_test) * 100)
+    return out
+
+
+def draw_rank_summary(table: pd.DataFrame, single: Mapping[str, Any]) -> dict[str, float]:
+    """Where one draw's success rates (``single``: ``success_rate_<K>``) fall in a Monte Carlo
+    (:attr:`MonteCarloResult.table`): ``draw_rank_<K>``, the share of seeds at or below it."""
+    out = {}
+    for combo, key in COMBO_KEYS.items():
+        r = table[f"success_{combo[0]}_{combo[1]}"].to_numpy(float)
+        out[f"draw_rank_{key}"] = float(np.mean(r <= single[f"success_rate_{key}"] + 1e-12))
+    return out
+
+
+def agreement_summary(agreement: pd.DataFrame, *, boundary_mm: tuple[float, float]) -> dict[str, Any]:
+    """Glue keys of :func:`gmm_grasp.experiments.monte_carlo.executor_agreement`: ``agreement_n``,
+    ``agreement_n_agree``, ``agreement_rate`` with ``agreement_ci95`` (Wilson) and its low / high,
+    the success rates under each executor, and the same for the trials whose kinematic Δd lies in
+    ``boundary_mm`` (the range of the capture radius, where a decision can flip):
+    ``agreement_boundary_n``, ``agreement_boundary_rate``; and for the others
+    ``agreement_outside_n``, ``agreement_outside_rate``."""
+    from gmm_grasp.experiments.stats import wilson_interval
+
+    n, k = len(agreement), int(agreement["agree"].sum())
+    ci = list(wilson_interval(k, n))
+    dd = agreement["true_delta_d_mm"].to_numpy(float)
+    with np.errstate(invalid="ignore"):
+        near = (dd >= boundary_mm[0]) & (dd <= boundary_mm[1])
+    out = {
+        "agreement_n": n,
+        "agreement_n_agree": k,
+        "agreement_n_disagree": n - k,
+        "agreement_rate": k / n,
+        "agreement_ci95": ci,
+        "agreement_ci95_low": ci[0],
+        "agreement_ci95_high": ci[1],
+        "agreement_kinematic_success_rate": float(agreement["kinematic_success"].mean()),
+        "agreement_physical_success_rate": float(agreement["physical_success"].mean()),
+        "agreement_boundary_low_mm": float(boundary_mm[0]),
+        "agreement_boundary_high_mm": float(boundary_mm[1]),
+        "agreement_boundary_n": int(near.sum()),
+        "agreement_boundary_n_agree": int(agreement["agree"].to_numpy()[near].sum()),
+    }
+    out["agreement_boundary_rate"] = out["agreement_boundary_n_agree"] / near.sum() if near.any() else 1.0
+    out["agreement_outside_n"] = int((~near).sum())
+    outside = agreement["agree"].to_numpy()[~near]
+    out["agreement_outside_rate"] = float(outside.mean()) if len(outside) else 1.0
+    return out
+
+
+def executor_comparison_table(
+    physical: pd.DataFrame, kinematic: pd.DataFrame
+) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The same draw (same seed, same configuration) decided by both executors, from the two
+    :meth:`ExperimentResult.points` tables: per combination both success rates and the share of
+    test points with the same outcome. Returns (table, glue keys ``e2e_kinematic_success_rate_<K>``,
+    ``e2e_same_outcome_<K>``, ``e2e_same_outcome_min``)."""
+    rows, values = [], {}
+    keys = ["point", "model", "platform"]
+    merged = physical.merge(kinematic, on=keys, suffixes=("_ph", "_kin"))
+    for combo, key in COMBO_KEYS.items():
+        sel = merged[(merged.model == combo[0]) & (merged.platform == combo[1])]
+        same = float((sel.success_ph == sel.success_kin).mean())
+        values[f"e2e_kinematic_success_rate_{key}"] = float(sel.success_kin.mean())
+        values[f"e2e_same_outcome_{key}"] = same
+        rows.append(
+            {
+                "model × platform": COMBO_LABELS[combo],
+                "physical": _pct(sel.success_ph.mean()),
+                "kinematic": _pct(sel.success_kin.mean()),
+                "same outcome": _pct(same),
+            }
+        )
+    values["e2e_same_outcome_min"] = min(v for k, v in values.items() if k.startswith("e2e_same_outcome_"))
+    return pd.DataFrame(rows).set_index("model × platform"), values
+
+
+def _gap(table: pd.DataFrame) -> np.ndarray:
+    return (table["success_improved_plain"] - table["success_improved_perturbed"]).to_numpy(float)
+
+
+def sensitivity_table(table: pd.DataFrame, unvalidated: Mapping[Any, int]) -> pd.DataFrame:
+    """One row per label of a :class:`~gmm_grasp.experiments.monte_carlo.SweepResult` table: the
+    mean success rate of each combination, the gap plain − perturbed of the improved model (mean,
+    5th and 95th percentile over seeds, share of seeds at or above the paper's gap), and whether the
+    kinematic rule warned (fractions, not percent)."""
+    rows = []
+    for label, group in table.groupby("label", sort=False):
+        gap = _gap(group)
+        row: dict[str, Any] = {"label": label}
+        for combo, key in COMBO_KEYS.items():
+            row[key] = float(group[f"success_{combo[0]}_{combo[1]}"].mean())
+        row.update(
+            gap_mean=float(gap.mean()),
+            gap_p5=float(np.percentile(gap, 5)),
+            gap_p95=float(np.percentile(gap, 95)),
+            share_gap_ge_paper=float(np.mean(gap >= PAPER_GAP - 2 * PAPER_RATE_ROUNDING)),
+            unvalidated=bool(unvalidated.get(label, 0) > 0),
+        )
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("label")
+
+
+def sensitivity_summary(sens: pd.DataFrame) -> dict[str, Any]:
+    """Glue keys of :func:`sensitivity_table` over scale factors: the factors, the mean gap per
+    factor, the gap at the stated magnitudes (factor 1, if swept), the smallest swept factor whose
+    mean gap reaches the paper's (``sens_factor_reaching_paper_gap``; None if none does), the
+    improved model's perturbed success rate there, and the smallest factor at which the kinematic
+    rule warned (``sens_first_unvalidated_factor``; None if none)."""
+    factors = [float(f) for f in sens.index]
+    out: dict[str, Any] = {
+        "sens_factors": factors,
+        "sens_gap_mean": [float(g) for g in sens["gap_mean"]],
+        "sens_improved_perturbed_mean": [float(g) for g in sens["improved_perturbed"]],
+    }
+    if 1.0 in factors:
+        out["sens_gap_at_stated"] = float(sens.loc[sens.index[factors.index(1.0)], "gap_mean"])
+    reach = [f for f, g in zip(factors, sens["gap_mean"]) if g >= PAPER_GAP - 2 * PAPER_RATE_ROUNDING]
+    out["sens_factor_reaching_paper_gap"] = min(reach) if reach else None
+    out["sens_factor_reaching_paper_gap_text"] = f"{min(reach):g}×" if reach else "none of the swept factors"
+    if reach:
+        row = sens.loc[sens.index[factors.index(min(reach))]]
+        out["sens_improved_perturbed_at_paper_gap"] = float(row["improved_perturbed"])
+        out["sens_improved_sim_at_paper_gap"] = float(row["improved_sim"])
+    unval = [f for f, u in zip(factors, sens["unvalidated"]) if u]
+    out["sens_first_unvalidated_factor"] = min(unval) if unval else None
+    out["sens_first_unvalidated_factor_text"] = f"{min(unval):g}×" if unval else "none of the swept factors"
+    return out
+
+
+def sensitivity_curves(
+    table: pd.DataFrame,
+    combos: Sequence[tuple[str, str]] = (
+        ("original", "perturbed"),
+        ("improved", "plain"),
+        ("improved", "perturbed"),
+    ),
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], tuple[np.ndarray, ...]]:
+    """The curves of :func:`perturbation_sensitivity` from a sweep table over
+    scale factors: (factors, {label: (mean, p5, p95) of its success rate}, (mean, p5, p95) of the
+    improved model's gap plain − perturbed), per factor, over seeds."""
+    groups = list(table.groupby("label", sort=False))
+    factors = np.array([float(label) for label, _ in groups])
+    rates = {}
+    for combo in combos:
+        col = f"success_{combo[0]}_{combo[1]}"
+        rates[COMBO_LABELS[combo]] = tuple(
+            np.array([f(g[col].to_numpy(float)) for _, g in groups])
+            for f in (np.mean, lambda v: np.percentile(v, 5), lambda v: np.percentile(v, 95))
+        )
+    gaps = [_gap(g) for _, g in groups]
+    gap = tuple(
+        np.array([f(v) for v in gaps])
+        for f in (np.mean, lambda v: np.percentile(v, 5), lambda v: np.percentile(v, 95))
+    )
+    return factors, rates, gap
+
+
+def breakdown_summary(sens: pd.DataFrame, *, factor: float) -> dict[str, Any]:
+    """Glue keys of a one-error-at-a-time :func:`sensitivity_table`: the factor, the mean gap per
+    error (``breakdown_gap_<error>``) and the error with the largest mean gap."""
+    out: dict[str, Any] = {"breakdown_factor": float(factor)}
+    for label, gap in sens["gap_mean"].items():
+        out[f"breakdown_gap_{label}"] = float(gap)
+    out["breakdown_dominant_error"] = str(sens["gap_mean"].idxmax())
+    out["breakdown_dominant_gap"] = float(sens["gap_mean"].max())
+    return out
+
+
+def rate_distributions(
+    rates: Mapping[str, ArrayLike],
+    *,
+    n_test: int,
+    paper: Mapping[str, float] | None = None,
+    single: Mapping[str, float] | None = None,
+    ncols: int = 2,
+) -> Figure:
+    """Histograms of success rates over Monte Carlo seeds, one panel per entry of ``rates``
+    (title -> (S,) fractions), with bins one test point wide (1 / ``n_test``); the paper's value
+    and the single draw's, where given for a title, as vertical lines."""
+    n_panels = len(rates)
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig = Figure(figsize=(5.4 * ncols, 3.2 * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True)).ravel()
+    edges = (np.arange(n_test + 2) - 0.5) / n_test * 100
+    for ax, (title, r) in zip(axes, rates.items()):
+        r = np.asarray(r, float) * 100
+        ax.hist(r, bins=edges, color="tab:gray", alpha=0.8, label=f"{len(r)} seeds (mean {r.mean():.1f} %)")
+        if paper and title in paper and paper[title] is not None:
+            ax.axvline(
+                paper[title] * 100, color="k", linestyle="--", zorder=3, label=f"paper {paper[title]:.1%}"
+            )
+        if single and title in single:
+            ax.axvline(single[title] * 100, color="tab:red", label=f"single draw {single[title]:.1%}")
+        ax.set(title=title, xlabel="success rate (%)", ylabel="seeds", xlim=(0, 100))
+        ax.legend(fontsize="small", loc="upper left")
+        ax.grid(alpha=0.3)
+    for ax in axes[n_panels:]:
+        ax.set_visible(False)
+    return fig
+
+
+def sample_count_distribution(
+    counts: ArrayLike,
+    *,
+    paper_value: float | None = None,
+    single: float | None = None,
+    label: str = "new samples",
+) -> Figure:
+    """Histogram of an integer count over Monte Carlo seeds (e.g. the self-taught run's new
+    samples), with the paper's value and the single draw's as vertical lines."""
+    c = np.asarray(counts, int)
+    fig = Figure(figsize=(6, 3.4), layout="constrained")
+    ax = fig.subplots()
+    edges = np.arange(c.min(), c.max() + 2) - 0.5
+    ax.hist(c, bins=edges, color="tab:gray", alpha=0.8, label=f"{len(c)} seeds (mean {c.mean():.2f})")
+    if paper_value is not None:
+        ax.axvline(paper_value, color="k", linestyle="--", zorder=3, label=f"paper {paper_value:g}")
+    if single is not None:
+        ax.axvline(single, color="tab:red", label=f"single draw {single:g}")
+    ax.set(xlabel=label, ylabel="seeds", title=f"Number of {label} per self-taught run")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def perturbation_sensitivity(
+    factors: ArrayLike,
+    rates: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike]],
+    gap: tuple[ArrayLike, ArrayLike, ArrayLike],
+    *,
+    paper: Mapping[str, float] | None = None,
+    paper_gap: float | None = None,
+    unvalidated: ArrayLike | None = None,
+) -> Figure:
+    """Success rates (left) and the plain-minus-perturbed gap of the improved model (right) against
+    the factor by which every error magnitude is scaled. ``rates`` maps a label to (mean, p5,
+    p95) per factor (fractions), ``gap`` is (mean, p5, p95); bands are the 5-95 % range over
+    seeds. ``unvalidated`` (per factor, bool) marks factors where the kinematic rule warned."""
+    f = np.asarray(factors, float)
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    ax_r, ax_g = fig.subplots(1, 2, sharex=True)
+    for i, (label, (mean, lo, hi)) in enumerate(rates.items()):
+        color = f"C{i}"
+        ax_r.plot(f, np.asarray(mean) * 100, "o-", color=color, label=label)
+        ax_r.fill_between(f, np.asarray(lo) * 100, np.asarray(hi) * 100, color=color, alpha=0.15)
+        if paper and paper.get(label) is not None:
+            ax_r.axhline(paper[label] * 100, color=color, linestyle=":")
+    if paper and any(v is not None for v in paper.values()):
+        ax_r.plot([], [], color="0.3", linestyle=":", label="paper's value (same colour)")
+    mean, lo, hi = (np.asarray(a, float) * 100 for a in gap)
+    ax_g.plot(f, mean, "o-", color="k", label="mean over seeds")
+    ax_g.fill_between(f, lo, hi, color="k", alpha=0.12, label="5-95 % of seeds")
+    if paper_gap is not None:
+        ax_g.axhline(
+            paper_gap * 100, color="tab:red", linestyle="--", label=f"paper {paper_gap * 100:.1f} points"
+        )
+    ax_g.axhline(0, color="0.5", linewidth=0.8)
+    if unvalidated is not None and np.any(unvalidated):
+        u = np.asarray(unvalidated, bool)
+        for ax in (ax_r, ax_g):
+            ax.axvspan(
+                f[u].min(), f.max(), color="tab:orange", alpha=0.08, label="kinematic rule extrapolated"
+            )
+    for ax in (ax_r, ax_g):
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_xticks(f, [f"{v:g}" for v in f])
+        ax.set_xlabel("factor on every stated error magnitude (mean; band: 5-95 % of seeds)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    ax_r.set(ylabel="success rate (%)", title="Success rates in the new area", ylim=(0, 100))
+    ax_g.set(ylabel="percentage points", title="Improved model: plain minus perturbed")
+    return fig

@@ -1,0 +1,289 @@
+"""The book's figure style and the helpers several chapters share.
+
+What every figure uses is defined here once: the joints' display names, the markers and colours
+that carry one meaning across chapters (demonstrations, self-taught samples, the new area,
+grasped / failed test points), the pixel-plane conventions (:func:`finish_pixel_axes`: image rows
+grow downwards, square pixels; :func:`draw_areas`: the trained and the new area) and the
+figures and tables more than one chapter shows (the sweep panels of chapters 4 and 8, the success
+maps of Figs. 10-12 in chapters 6 and 8, the joint-deviation table of chapters 1 and 3, the
+failure commonality of chapters 6 and 7, the names of the (model, platform) combinations of
+chapters 6 and 7). A helper used by one chapter lives in that chapter's module.
+
+Figure functions take plain arrays, draw on a new :class:`matplotlib.figure.Figure` and return
+it; nothing is shown or saved here, so the notebooks decide how figures are displayed and tests
+can inspect them. Distances are drawn in millimetres, angles in radians, pixels in the sensor's
+coordinates (x right, y down).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+
+from gmm_grasp.data import JOINT_NAMES, SampleSet
+
+JOINT_LABELS = {
+    "base": "base",
+    "shoulder": "shoulder",
+    "elbow": "elbow",
+    "wrist1": "wrist 1",
+    "wrist2": "wrist 2",
+    "wrist3": "wrist 3",
+}
+TRAIN_STYLE = dict(marker="s", color="tab:blue", label="Table 1 (demonstrations)")
+NEW_STYLE = dict(marker="o", color="tab:orange", label="Table 2 (self-taught samples)")
+
+#: How the new area is outlined on every pixel-plane figure.
+NEW_AREA_STYLE = dict(edgecolor="tab:orange", linestyle="--", linewidth=1.6, fill=False)
+
+#: Figs. 10-12's convention: a red solid circle is a successful grasp, a hollow one a failed grasp.
+GRASPED_STYLE = dict(marker="o", s=36, color="tab:red", edgecolors="tab:red")
+FAILED_STYLE = dict(marker="o", s=36, facecolors="none", edgecolors="0.25", linewidths=1.2)
+
+
+def finish_pixel_axes(ax, title: str, *, legend_loc: str = "best", grid: bool = True) -> None:
+    """Label a pixel-plane axes the way every figure does: image rows grow downwards, square pixels."""
+    ax.set(xlabel="pixel x", ylabel="pixel y", title=title)
+    ax.invert_yaxis()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small", loc=legend_loc)
+    if grid:
+        ax.grid(alpha=0.3)
+
+
+def draw_areas(
+    ax,
+    new_area: ArrayLike | None,
+    trained_vertices: ArrayLike | None = None,
+    *,
+    train_pixels: ArrayLike | None = None,
+    label: bool = True,
+) -> None:
+    """Draw the areas of the pixel plane the way every figure does: the trained area (hull of
+    Table 1) filled light blue, the demonstrations as squares (if given), and the new area outlined
+    dashed orange. ``new_area`` is either its bounds (x_min, x_max, y_min, y_max) or its vertices
+    (m, 2); None draws no new area."""
+    from matplotlib.patches import Polygon
+
+    if trained_vertices is not None:
+        ax.add_patch(
+            Polygon(
+                np.asarray(trained_vertices, float),
+                closed=True,
+                facecolor="tab:blue",
+                alpha=0.10,
+                edgecolor="tab:blue",
+                label="trained area (hull of Table 1)" if label else None,
+            )
+        )
+    if train_pixels is not None:
+        t = np.asarray(train_pixels, float)
+        ax.scatter(
+            t[:, 0], t[:, 1], marker="s", s=22, color="tab:blue", label="demonstration" if label else None
+        )
+    if new_area is not None:
+        v = np.asarray(new_area, float)
+        if v.shape == (4,):
+            x0, x1, y0, y1 = v
+            v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        ax.add_patch(Polygon(v, closed=True, label="new area" if label else None, **NEW_AREA_STYLE))
+
+
+def scatter_outcomes(ax, points: ArrayLike, ok: ArrayLike, *, size: float, grasped: str, missed: str) -> None:
+    """Test points on the pixel plane in Fig. 7's convention: hollow green = grasped, solid red =
+    missed (the legend names them; chapter 6's Figs. 10-12 use the paper's opposite convention)."""
+    p, ok = np.asarray(points, float), np.asarray(ok, bool)
+    ax.scatter(
+        p[ok, 0], p[ok, 1], s=size, facecolors="none", edgecolors="tab:green", linewidths=1.5, label=grasped
+    )
+    ax.scatter(p[~ok, 0], p[~ok, 1], s=size, color="tab:red", label=missed)
+
+
+#: Colours of the vertical markers of :func:`sweep_panels` (the chapter's value, the paper's reading).
+_MARKER_COLORS = ("k", "tab:red", "tab:brown")
+
+
+def sweep_panels(
+    sweeps: Sequence[Mapping[str, Any]],
+    *,
+    title: str | None = None,
+    success_ylim: tuple[float, float] | None = None,
+) -> Figure:
+    """Monte Carlo sweeps of one parameter each (one column per sweep): accepted samples to
+    termination (top) and the success rate in the new area (bottom), with the spread across seeds.
+
+    Each sweep is a mapping with ``x`` (values), ``xlabel``, ``samples`` = (median, low, high),
+    ``success`` = (mean, low, high) in %, and optionally ``band_label`` (what low-high is; default
+    "5–95 % of seeds"), ``samples_label`` (default "median"), ``success_label`` (the curve's model,
+    default "improved"), ``baseline`` (the original model's mean
+    success, %), ``markers`` (label -> x, drawn as vertical lines: the default, the paper's
+    reading), ``samples_refs`` / ``success_refs`` (label -> y, horizontal lines: the paper's
+    numbers) and ``log_x``. The success panels share one scale; ``success_ylim`` fixes it (e.g. to
+    compare two figures of sweeps).
+    """
+    fig = Figure(figsize=(4.4 * len(sweeps), 6.2), layout="constrained")
+    axes = np.asarray(fig.subplots(2, len(sweeps), sharex="col", squeeze=False))
+    for ax in axes[1, 1:]:
+        ax.sharey(axes[1, 0])  # one success scale, so the sweeps can be compared
+    for c, sw in enumerate(sweeps):
+        x = np.asarray(sw["x"], float)
+        ax_n, ax_s = axes[0, c], axes[1, c]
+        band = sw.get("band_label", "5–95 % of seeds")
+        what = sw.get("success_label", "improved")
+        med, lo, hi = (np.asarray(a, float) for a in sw["samples"])
+        ax_n.fill_between(x, lo, hi, color="tab:green", alpha=0.2, label=band)
+        ax_n.plot(x, med, marker="o", color="tab:green", label=sw.get("samples_label", "median"))
+        mean, slo, shi = (np.asarray(a, float) for a in sw["success"])
+        ax_s.fill_between(x, slo, shi, color="tab:green", alpha=0.2, label=f"{what}, {band}")
+        ax_s.plot(x, mean, marker="o", color="tab:green", label=f"{what}, mean")
+        if sw.get("baseline") is not None:
+            ax_s.plot(
+                x, np.asarray(sw["baseline"], float), color="0.4", linestyle="-.", label="original, mean"
+            )
+        for ax, refs in ((ax_n, sw.get("samples_refs")), (ax_s, sw.get("success_refs"))):
+            for label, y in (refs or {}).items():
+                ax.axhline(y, color="tab:purple", linestyle=":", linewidth=1.4, label=label)
+        for j, (label, xv) in enumerate((sw.get("markers") or {}).items()):
+            for ax in (ax_n, ax_s):
+                ax.axvline(
+                    xv,
+                    color=_MARKER_COLORS[j % len(_MARKER_COLORS)],
+                    linestyle="--",
+                    linewidth=1,
+                    label=label if ax is ax_n else None,
+                )
+        if sw.get("log_x"):
+            from matplotlib.ticker import NullFormatter
+
+            ax_n.set_xscale("log")
+            ax_s.set_xticks(x, [f"{v:.3g}" for v in x])
+            ax_s.xaxis.set_minor_formatter(NullFormatter())
+        ax_s.set_xlabel(sw["xlabel"])
+        for ax in (ax_n, ax_s):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize="x-small", loc="best")
+    if success_ylim is not None:
+        axes[1, 0].set_ylim(*success_ylim)
+    axes[0, 0].set_ylabel("accepted samples at the end of the run")
+    axes[1, 0].set_ylabel("grasp success in the new area (%)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def success_maps(
+    test_pixels: ArrayLike,
+    success: Mapping[str, ArrayLike],
+    *,
+    trained_vertices: ArrayLike | None = None,
+    new_area_vertices: ArrayLike | None = None,
+    train_pixels: ArrayLike | None = None,
+    ncols: int = 2,
+) -> Figure:
+    """Figs. 10-12: the test points of one draw on the pixel plane, grasped or not, one panel per
+    entry of ``success`` (panel title -> (n,) bool), all panels on the same test points.
+
+    Markers follow Figs. 10-12 (red solid = grasped, hollow = failed), named in each legend.
+    """
+    pix = np.asarray(test_pixels, float)
+    n_panels = len(success)
+    if n_panels == 0:
+        raise ValueError("success must name at least one panel")
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig = Figure(figsize=(5.6 * ncols, 3.9 * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols)).ravel()
+
+    for ax, (title, ok) in zip(axes, success.items()):
+        ok = np.asarray(ok, bool)
+        if ok.shape != (len(pix),):
+            raise ValueError(f"panel {title!r}: {ok.shape} outcomes for {len(pix)} test points")
+        draw_areas(ax, new_area_vertices, trained_vertices, train_pixels=train_pixels)
+        ax.scatter(pix[ok, 0], pix[ok, 1], label="test point, grasped (red solid)", **GRASPED_STYLE)
+        ax.scatter(pix[~ok, 0], pix[~ok, 1], label="test point, failed (hollow)", **FAILED_STYLE)
+        finish_pixel_axes(ax, f"{title}\n{ok.sum()} of {len(ok)} grasped ({ok.mean():.1%})")
+        ax.get_legend().remove()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5), fontsize="small")
+    for ax in axes[n_panels:]:
+        ax.set_visible(False)
+    return fig
+
+
+#: Short names of the (model, platform) combinations in glue keys (``success_rate_<K>``, ...).
+COMBO_KEYS: dict[tuple[str, str], str] = {
+    ("original", "plain"): "original",
+    ("original", "perturbed"): "original_perturbed",
+    ("improved", "plain"): "improved_sim",
+    ("improved", "perturbed"): "improved_perturbed",
+}
+#: How tables and figures name them.
+COMBO_LABELS: dict[tuple[str, str], str] = {
+    ("original", "plain"): "original model, plain sim.",
+    ("original", "perturbed"): "original model, perturbed sim. (Fig. 10)",
+    ("improved", "plain"): "improved model, plain sim. (Fig. 11)",
+    ("improved", "perturbed"): "improved model, perturbed sim. (Fig. 12)",
+}
+
+
+def joint_deviation_table(
+    predicted: ArrayLike, samples: SampleSet, *, column_format: str = "{}", index_name: str = "sample"
+) -> pd.DataFrame:
+    """Predicted minus recorded joint angles (rad), one column per joint, one row per sample.
+
+    ``column_format`` turns a joint name into a column label (e.g. ``"{} (rad)"``).
+    """
+    return pd.DataFrame(
+        np.asarray(predicted, float) - samples.joints,
+        columns=[column_format.format(j) for j in JOINT_NAMES],
+        index=pd.Index(samples.sample, name=index_name),
+    )
+
+
+def commonality_summary(
+    points: pd.DataFrame,
+    *,
+    combo: tuple[str, str] = ("improved", "plain"),
+    prefix: str = "mc_",
+    far_px: float = 200.0,
+    central_deg: float = 10.0,
+) -> dict[str, Any]:
+    """What the failures of one combination have in common, pooled over all rows of ``points``:
+    the median distance from the trained area of failed and of grasped points, the smallest
+    distance at which any failure occurred, the failure rate in the nearest and in the farthest
+    third of the test points (by distance), the range of directions (from the trained area's
+    centroid; 0° = +x, positive = image down) that the test points span, and among the points
+    farther than ``far_px`` the failure rate within ``central_deg`` of the +x axis and outside it
+    (direction at a given distance)."""
+    sel = points[(points.model == combo[0]) & (points.platform == combo[1])]
+    d = sel["distance_px"].to_numpy(float)
+    direction = sel["direction_deg"].to_numpy(float)
+    failed = ~sel["success"].to_numpy(bool)
+    lo, hi = np.percentile(d, [100 / 3, 200 / 3])
+    key = f"{prefix}{COMBO_KEYS[combo]}"
+    far = d > far_px
+    central = np.abs(direction) < central_deg
+
+    def rate(mask) -> float | None:
+        return float(failed[mask].mean()) if mask.any() else None
+
+    return {
+        f"{key}_median_distance_failed_px": float(np.median(d[failed])) if failed.any() else float("nan"),
+        f"{key}_median_distance_grasped_px": float(np.median(d[~failed]))
+        if (~failed).any()
+        else float("nan"),
+        f"{key}_min_distance_failed_px": float(d[failed].min()) if failed.any() else float("nan"),
+        f"{key}_failure_rate_near": rate(d <= lo),
+        f"{key}_failure_rate_far": rate(d >= hi),
+        f"{key}_direction_min_deg": float(direction.min()),
+        f"{key}_direction_max_deg": float(direction.max()),
+        f"{key}_far_px": float(far_px),
+        f"{key}_central_deg": float(central_deg),
+        f"{key}_far_failure_rate_central": rate(far & central),
+        f"{key}_far_failure_rate_outer": rate(far & ~central),
+    }

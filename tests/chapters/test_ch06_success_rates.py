@@ -1,0 +1,209 @@
+"""Chapter 6's reports and figures (gmm_grasp.chapters.ch06_success_rates), computed from real
+experiments on the fast platform: keys, values, agreement with the library's numbers, and the data
+actually drawn."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from bookbuild.results import to_plain
+from gmm_grasp.chapters.ch06_success_rates import (
+    agreement_summary,
+    breakdown_summary,
+    draw_rank_summary,
+    executor_comparison_table,
+    monte_carlo_summary,
+    monte_carlo_table,
+    paper_odds_summary,
+    perturbation_sensitivity,
+    rate_distributions,
+    sample_count_distribution,
+    sensitivity_curves,
+    sensitivity_summary,
+    sensitivity_table,
+    single_draw_summary,
+    single_draw_table,
+)
+from gmm_grasp.chapters.paper import PAPER_RATES
+from gmm_grasp.chapters.style import COMBO_KEYS, COMBO_LABELS
+from gmm_grasp.experiments.monte_carlo import one_error_at_a_time, perturbation_sweep
+from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
+from gmm_grasp.experiments.success import COMBINATIONS
+from gmm_grasp.sim.perturbation import Perturbation
+
+#: the keys later tooling reads from results/06_success_rates.json
+CONTRACT_06 = [
+    "success_rate_original",
+    "success_rate_original_perturbed",
+    "success_rate_improved_sim",
+    "success_rate_improved_perturbed",
+]
+
+
+def _json_ready(values):
+    json.dumps(to_plain(values))  # what Results.record would store: finite, plain
+
+
+def test_single_draw_summary_and_table(draw):
+    values = single_draw_summary(
+        draw.summary(), seed=0, n_tries=draw.run.n_tries, n_new_samples=draw.run.n_new_samples
+    )
+    _json_ready(values)
+    assert (
+        values["n_test"] == 60 and values["seed"] == 0 and values["n_new_samples"] == draw.run.n_new_samples
+    )
+    for key, combo in zip(CONTRACT_06, COMBINATIONS):
+        ev = draw.evaluations[combo]
+        assert values[key] == pytest.approx(ev.success_rate)
+        assert values[f"{key}_ci95"] == pytest.approx(list(wilson_interval(ev.successes, 60)))
+        assert values[f"{key}_ci95_exact"] == pytest.approx(list(clopper_pearson_interval(ev.successes, 60)))
+        assert values[f"{key}_ci95_low"] <= values[key] <= values[f"{key}_ci95_high"]
+        short = key.removeprefix("success_rate_")
+        assert values[f"within_rate_{short}"] == pytest.approx(ev.within_rate)
+    assert values["paper_success_rate_improved_sim"] == 0.817 and "paper_success_rate_original" not in values
+    assert values["paper_in_ci95_improved_sim"] in ("inside", "outside")
+    table = single_draw_table(values)
+    assert len(table) == 4 and table.loc[COMBO_LABELS[("improved", "plain")], "paper"] == "81.7 %"
+
+
+def test_monte_carlo_summary_is_nested_and_flat(mc):
+    values = monte_carlo_summary(mc.table, n_test=60)
+    _json_ready(values)
+    nested = values["monte_carlo"]
+    assert nested["n_seeds"] == len(mc.table) == values["mc_n_seeds"] and nested["n_test"] == 60
+    for short in ("original", "original_perturbed", "improved_sim", "improved_perturbed"):
+        stats = nested[f"success_rate_{short}"]
+        assert {"mean", "p5", "p95"} <= set(stats) and stats["p5"] <= stats["mean"] <= stats["p95"]
+        assert values[f"mc_success_rate_{short}_mean"] == stats["mean"]
+    assert nested["success_rate_improved_sim"]["mean"] == pytest.approx(
+        mc.table.success_improved_plain.mean()
+    )
+    assert 0 <= values["mc_share_new_samples_eq_paper"] <= 1
+    table = monte_carlo_table(values)
+    assert list(table.index) == [COMBO_LABELS[c] for c in COMBINATIONS]
+
+
+def test_paper_odds(mc):
+    values = paper_odds_summary(mc.table, n_test=60)
+    _json_ready(values)
+    rates = mc.table.success_improved_plain.to_numpy()
+    assert values["mc_share_improved_sim_ge_81_7"] == pytest.approx(np.mean(rates >= 49 / 60 - 1e-9))
+    gap = mc.table.success_improved_plain - mc.table.success_improved_perturbed
+    assert values["mc_gap_mean"] == pytest.approx(gap.mean())
+    assert values["mc_share_gap_ge_paper"] == pytest.approx(np.mean(gap >= 4 / 60 - 1e-9))
+    assert 0.3 < values["paper_gap_fisher_p"] <= 1.0  # 49 / 60 against 45 / 60 is no evidence
+    assert values["paper_gap_points"] == pytest.approx(6.7)
+    # a synthetic table: rates of 49, 45 and 11 successes
+    t = pd.DataFrame({f"success_{m}_{p}": [49 / 60, 45 / 60, 11 / 60] for m, p in COMBINATIONS})
+    odd = paper_odds_summary(t, n_test=60)
+    assert odd["mc_share_improved_sim_ge_81_7"] == pytest.approx(1 / 3)
+    assert odd["mc_share_improved_sim_le_18_3"] == pytest.approx(1 / 3)
+    assert odd["mc_share_improved_sim_le_75"] == pytest.approx(2 / 3)
+
+
+def test_draw_rank(mc):
+    row = mc.table.iloc[3]
+    single = {f"success_rate_{COMBO_KEYS[c]}": row[f"success_{c[0]}_{c[1]}"] for c in COMBINATIONS}
+    values = draw_rank_summary(mc.table, single)
+    r = mc.table.success_improved_plain
+    assert values["draw_rank_improved_sim"] == pytest.approx(np.mean(r <= row.success_improved_plain))
+
+
+def test_agreement_summary():
+    agreement = pd.DataFrame(
+        {
+            "true_delta_d_mm": [5.0, 15.0, 20.0, 40.0],
+            "kinematic_success": [True, True, False, False],
+            "physical_success": [True, False, False, False],
+        }
+    )
+    agreement["agree"] = agreement.kinematic_success == agreement.physical_success
+    values = agreement_summary(agreement, boundary_mm=(11.0, 32.0))
+    _json_ready(values)
+    assert (
+        values["agreement_n"] == 4 and values["agreement_n_agree"] == 3 and values["agreement_rate"] == 0.75
+    )
+    assert values["agreement_boundary_n"] == 2 and values["agreement_boundary_rate"] == 0.5
+    assert values["agreement_outside_n"] == 2 and values["agreement_outside_rate"] == 1.0
+    assert values["agreement_ci95"] == pytest.approx(list(wilson_interval(3, 4)))
+
+
+def test_executor_comparison_of_a_draw_with_itself(draw):
+    table, values = executor_comparison_table(draw.points(), draw.points())
+    assert values["e2e_same_outcome_min"] == 1.0 and len(table) == 4
+    assert values["e2e_kinematic_success_rate_improved_sim"] == pytest.approx(
+        draw.evaluations[("improved", "plain")].success_rate
+    )
+
+
+def test_sensitivity_and_breakdown(layout):
+    seeds = range(4)
+    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in (0.0, 1.0, 30.0)}, seeds, layout=layout)
+    sens = sensitivity_table(sweep.table, sweep.unvalidated)
+    assert list(sens.index) == [0.0, 1.0, 30.0] and sens.loc[0.0, "gap_mean"] == 0.0
+    values = sensitivity_summary(sens)
+    _json_ready(values)
+    assert (
+        values["sens_factors"] == [0.0, 1.0, 30.0]
+        and values["sens_gap_at_stated"] == sens.loc[1.0, "gap_mean"]
+    )
+    assert (
+        values["sens_factor_reaching_paper_gap"] == 30.0
+        and values["sens_factor_reaching_paper_gap_text"] == "30×"
+    )
+    factors, curves, gap = sensitivity_curves(sweep.table)
+    np.testing.assert_allclose(gap[0], sens["gap_mean"])
+    assert len(curves) == 3 and all(len(v) == 3 for v in curves.values())
+    bd = perturbation_sweep(one_error_at_a_time(Perturbation(), 20.0), seeds, layout=layout)
+    bvals = breakdown_summary(sensitivity_table(bd.table, bd.unvalidated), factor=20.0)
+    _json_ready(bvals)
+    assert bvals["breakdown_dominant_error"] in one_error_at_a_time()
+    assert bvals["breakdown_dominant_gap"] == max(
+        v for k, v in bvals.items() if k.startswith("breakdown_gap_")
+    )
+
+
+def _render(fig: Figure) -> None:
+    assert isinstance(fig, Figure)
+    fig.canvas.draw()
+    assert fig.canvas.get_width_height()[0] > 100
+
+
+def test_rate_distributions_and_sample_counts(mc, draw):
+    rates = {COMBO_LABELS[c]: mc.table[f"success_{c[0]}_{c[1]}"] for c in COMBO_KEYS}
+    fig = rate_distributions(
+        rates,
+        n_test=60,
+        paper={COMBO_LABELS[c]: PAPER_RATES[c] for c in COMBO_KEYS},
+        single={COMBO_LABELS[c]: draw.evaluations[c].success_rate for c in COMBO_KEYS},
+    )
+    _render(fig)
+    ax = fig.axes[2]  # improved, plain
+    assert sum(p.get_height() for p in ax.patches) == len(mc.table)
+    xs = sorted(ln.get_xdata()[0] for ln in ax.get_lines())
+    assert xs == pytest.approx(sorted([81.7, draw.evaluations[("improved", "plain")].success_rate * 100]))
+    assert len(fig.axes[0].get_lines()) == 1  # no paper value for the original model in simulation
+    fig2 = sample_count_distribution(mc.table.n_new_samples, paper_value=6, single=draw.run.n_new_samples)
+    _render(fig2)
+    assert sum(p.get_height() for p in fig2.axes[0].patches) == len(mc.table)
+
+
+def test_perturbation_sensitivity(layout):
+    factors = [0.0, 1.0, 30.0]
+    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in factors}, range(4), layout=layout)
+    f, curves, gap = sensitivity_curves(sweep.table)
+    np.testing.assert_array_equal(f, factors)
+    fig = perturbation_sensitivity(
+        f, curves, gap, paper={k: 0.5 for k in curves}, paper_gap=0.067, unvalidated=[False, False, True]
+    )
+    _render(fig)
+    ax_r, ax_g = fig.axes
+    mean_line = [ln for ln in ax_g.get_lines() if ln.get_label() == "mean over seeds"][0]
+    np.testing.assert_allclose(mean_line.get_ydata(), gap[0] * 100)
+    assert ax_g.get_xscale() == "symlog"
+    assert len([ln for ln in ax_r.get_lines() if ln.get_label() in curves]) == 3

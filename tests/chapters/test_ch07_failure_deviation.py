@@ -1,0 +1,164 @@
+"""Chapter 7's reports and figures (gmm_grasp.chapters.ch07_failure_deviation), computed from real
+experiments on the fast platform: keys, values, agreement with the library's numbers, and the data
+actually drawn."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from bookbuild.results import to_plain
+from gmm_grasp.chapters.ch07_failure_deviation import (
+    deviation_differences,
+    failure_map,
+    failure_profile,
+    failure_profiles,
+    failure_rate_maps,
+    failure_readings_summary,
+    fig13_failure_deviation,
+    fig13_summary,
+    fig13_table,
+    ordering_summary,
+    tool_offset_summary,
+    worst_joint_counts,
+    worst_joint_summary,
+)
+from gmm_grasp.chapters.style import COMBO_LABELS, commonality_summary
+from gmm_grasp.data import JOINT_NAMES, load_table1
+from gmm_grasp.experiments.success import PAPER_METHODS, deviation_ordering, failed_points, failure_table
+
+
+def _json_ready(values):
+    json.dumps(to_plain(values))  # what Results.record would store: finite, plain
+
+
+def test_failure_readings_and_fig13(layout, draw):
+    failures = failure_table(draw.points(), layout)
+    values = failure_readings_summary(failures)
+    _json_ready(values)
+    assert values["n_failed_all"] <= values["n_failed_fig11"] <= values["n_failed_any"]
+    assert values["n_failed_fig11"] == 60 - draw.evaluations[("improved", "plain")].successes
+    chosen = failed_points(failures, "fig11")
+    fig13 = fig13_summary(chosen)
+    _json_ready(fig13)
+    assert fig13["n_failed_points"] == len(chosen)
+    assert fig13["mean_delta_d_mm_improved_sim"] == pytest.approx(chosen.delta_d_mm_improved_plain.mean())
+    assert fig13["ordering_holds_text"] in ("holds", "does not hold")
+    other = fig13_summary(failed_points(failures, "any"), prefix="any_")
+    assert all(k.startswith("any_") for k in other)
+    table = fig13_table(chosen)
+    assert len(table) == len(chosen) and table.index[0] == 1
+
+
+def test_ordering_profiles_and_commonality(layout, mc):
+    order = deviation_ordering(mc.points, "fig11")
+    values = ordering_summary(order, prefix="mc_")
+    _json_ready(values)
+    defined = order[order.n_failed > 0]
+    assert values["mc_share_ordered"] == pytest.approx(defined.ordered.mean())
+    assert values["mc_share_original_gt_perturbed"] > 0.9  # the robust half of the paper's claim
+    centres, curves, table = failure_profile(mc.points, "distance_px", np.arange(0, 301, 50))
+    assert len(centres) == 6 and set(table.method) == {
+        "original_perturbed",
+        "improved_sim",
+        "improved_perturbed",
+    }
+    near = next(iter(curves.values()))[0]
+    assert near == 0.0  # next to the trained area every method grasps
+    common = commonality_summary(mc.points)
+    _json_ready(common)
+    assert (
+        common["mc_improved_sim_median_distance_failed_px"]
+        > common["mc_improved_sim_median_distance_grasped_px"]
+    )
+    assert common["mc_improved_sim_failure_rate_near"] < common["mc_improved_sim_failure_rate_far"]
+    offsets = tool_offset_summary(mc.points, layout)
+    _json_ready(offsets)
+    assert offsets["mc_improved_sim_tool_offset_px"] > 0
+    counts, worst = worst_joint_summary(failure_table(mc.points, layout), prefix="mc_")
+    _json_ready(worst)
+    assert worst["mc_worst_joint_improved_sim"] in counts[COMBO_LABELS[("improved", "plain")]]
+    assert 0 < worst["mc_worst_joint_share_improved_sim"] <= 1
+
+
+TRAIN = load_table1()
+
+
+def _render(fig: Figure) -> None:
+    assert isinstance(fig, Figure)
+    fig.canvas.draw()
+    assert fig.canvas.get_width_height()[0] > 100
+
+
+def _offsets(ax):
+    return [c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets") and len(c.get_offsets())]
+
+
+def _area_kw(draw):
+    return dict(
+        trained_vertices=draw.trained_area.vertices,
+        new_area_vertices=draw.new_area.vertices,
+        train_pixels=TRAIN.pixels,
+    )
+
+
+def test_fig13_and_the_failure_map(layout, draw):
+    failures = failure_table(draw.points(), layout)
+    chosen = failed_points(failures, "fig11")
+    assert len(chosen) > 0
+    dd = {COMBO_LABELS[c]: chosen[f"delta_d_mm_{c[0]}_{c[1]}"] for c in PAPER_METHODS}
+    fig = fig13_failure_deviation(np.arange(1, len(chosen) + 1), dd, acceptance_mm=10.0)
+    _render(fig)
+    heights = np.array([p.get_height() for p in fig.axes[0].patches])
+    np.testing.assert_allclose(heights, np.concatenate([np.asarray(v) for v in dd.values()]))
+    with pytest.raises(ValueError, match="values"):
+        fig13_failure_deviation([1, 2], {"a": [1.0]})
+    by_point = failures.set_index("point")
+    n_failed = sum(
+        (~by_point[f"success_{m}_{p}"]).reindex(range(60), fill_value=False).astype(int)
+        for m, p in PAPER_METHODS
+    ).to_numpy()
+    fig2 = failure_map(draw.test_pixels, n_failed, labels={0: "1"}, **_area_kw(draw))
+    _render(fig2)
+    ax = fig2.axes[0]
+    assert sum(len(o) for o in _offsets(ax)) == 12 + 60 and len(ax.texts) == 1
+
+
+def test_failure_rate_maps_and_profiles(mc, draw):
+    pts = mc.points
+    sel = {COMBO_LABELS[c]: pts[(pts.model == c[0]) & (pts.platform == c[1])] for c in PAPER_METHODS}
+    fig = failure_rate_maps(
+        {k: v[["pixel_x", "pixel_y"]] for k, v in sel.items()},
+        {k: ~v.success for k, v in sel.items()},
+        trained_vertices=draw.trained_area.vertices,
+        new_area_vertices=draw.new_area.vertices,
+    )
+    _render(fig)
+    mesh = fig.axes[0].collections[0]
+    rates = np.asarray(mesh.get_array())
+    assert np.nanmin(rates) >= 0 and np.nanmax(rates) <= 100
+    centres, curves, table = failure_profile(pts, "distance_px", np.arange(0, 301, 50))
+    fig2 = failure_profiles({"distance (px)": (centres, curves)})
+    _render(fig2)
+    line = fig2.axes[0].get_lines()[0]
+    np.testing.assert_allclose(line.get_xdata(), centres)
+    np.testing.assert_allclose(line.get_ydata(), next(iter(curves.values())) * 100)
+
+
+def test_worst_joint_counts_and_deviation_differences(layout, mc):
+    from gmm_grasp.book.reports import worst_joint_summary
+    from gmm_grasp.experiments.success import deviation_ordering
+
+    counts, _ = worst_joint_summary(failure_table(mc.points, layout))
+    fig = worst_joint_counts(counts)
+    _render(fig)
+    heights = [p.get_height() for p in fig.axes[0].patches]
+    assert heights == [c[j] for c in counts.values() for j in JOINT_NAMES]
+    order = deviation_ordering(mc.points)
+    diff = order.mean_delta_d_mm_improved_perturbed - order.mean_delta_d_mm_improved_plain
+    fig2 = deviation_differences({"perturbed − plain": diff})
+    _render(fig2)
+    assert sum(p.get_height() for p in fig2.axes[0].patches) == np.isfinite(diff).sum()

@@ -1,0 +1,117 @@
+"""Chapter 8's reports and figures (gmm_grasp.chapters.ch08_beyond), on real sweeps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from plot_checks import new_area_outlines  # noqa: F401 - shared helpers stay importable
+
+from gmm_grasp.chapters.ch08_beyond import (
+    MODEL_LABELS,
+    baseline_summary,
+    baseline_table,
+    sample_efficiency,
+    sample_efficiency_curves,
+    sample_efficiency_summary,
+    sensitivity_panels,
+    sensitivity_readings,
+    sweep_run_summary,
+)
+from gmm_grasp.chapters.paper import PAPER_CONSTANTS
+from gmm_grasp.chapters.style import sweep_panels
+from gmm_grasp.experiments.comparison import baseline_task, sample_efficiency_task
+from gmm_grasp.experiments.sweep import (
+    grid,
+    run_sweep,
+    sensitivity_summary,
+    sensitivity_task,
+    sensitivity_tasks,
+)
+
+MODELS = ["improved", "knn", "oracle"]
+
+
+@pytest.fixture(scope="module")
+def baselines():
+    return run_sweep(
+        baseline_task, grid("b", {"model": MODELS}, [0, 1, 2], None), serial=True, progress=False
+    )
+
+
+@pytest.fixture(scope="module")
+def efficiency():
+    tasks = grid("e", {"model": MODELS, "counts": ["0 3 6"]}, [0, 1], None)
+    return run_sweep(sample_efficiency_task, tasks, serial=True, progress=False)
+
+
+@pytest.fixture(scope="module")
+def sensitivity():
+    tasks = sensitivity_tasks("default", sweeps=["kappa", "lam", "new_area_shift_px"], n_seeds=4)
+    return run_sweep(sensitivity_task, tasks, serial=True, progress=False)
+
+
+def test_baseline_summary_pools_the_seeds_per_model_and_platform(baselines):
+    s = baseline_summary(baselines.table, n_test=60)
+    t = baselines.table
+    for m in MODELS:
+        for p in ("plain", "perturbed"):
+            rows = t[(t.model == m) & (t.platform == p)]
+            assert s[f"success_{m}_{p}_pct"] == pytest.approx(100 * rows["success_rate"].mean())
+            lo, hi = s[f"success_{m}_{p}_ci95_pct"]
+            assert lo <= s[f"success_{m}_{p}_pct"] <= hi
+    assert s["success_oracle_plain_pct"] == 100.0 and s["baseline_n_seeds"] == 3
+    assert s["best_learner"] == "improved"  # the oracle is not a learner; k-NN extrapolates poorly
+    table = baseline_table(s, MODELS)
+    assert list(table.index) == [MODEL_LABELS[m] for m in MODELS]
+    assert table.loc[MODEL_LABELS["oracle"], "success, plain (%)"] == 100.0
+
+
+def test_sample_efficiency_curves_and_their_quoted_numbers(efficiency):
+    curves = sample_efficiency_curves(efficiency.table, n_test=60)
+    assert set(curves) == set(MODELS)
+    k, mean, lo, hi = curves["improved"]
+    assert list(k) == [0, 3, 6] and np.all(lo <= mean) and np.all(mean <= hi)
+    s = sample_efficiency_summary(curves, efficiency.table, target_pct=50.0)
+    t = efficiency.table
+    assert s["efficiency_improved_k6_pct"] == pytest.approx(
+        100 * t[(t.model == "improved") & (t.k == 6)].success_rate.mean()
+    )
+    assert s["efficiency_oracle_k_to_target"] == 0
+    assert s["efficiency_knn_k_to_target"] in (None, 0, 3, 6)
+    assert "efficiency_improved_k10_pct" not in s  # not on the grid
+    fig = sample_efficiency(curves, labels=MODEL_LABELS, paper=(6, 81.7))
+    ax = fig.axes[0]
+    assert len(ax.lines) == len(MODELS) + 1 and len(ax.collections) == len(MODELS)
+    with pytest.raises(ValueError, match="at least one model"):
+        sample_efficiency({})
+
+
+def test_sensitivity_panels_and_readings_follow_the_summary(sensitivity):
+    bands = sensitivity_summary(sensitivity.table)
+    sweeps = ["kappa", "lam", "new_area_shift_px"]
+    panels = sensitivity_panels(bands, sweeps)
+    assert [p["xlabel"].split()[0] for p in panels] == ["κ", "reward", "new"]
+    lam = panels[1]
+    assert lam["x"][0] == pytest.approx(1.25) and lam["markers"]["default"] == pytest.approx(
+        5.0
+    )  # half-distance, mm
+    r = sensitivity_readings(bands, sweeps)
+    far = bands[(bands.sweep == "new_area_shift_px") & (bands.quantity == "success_original_plain")]
+    assert r["sens_new_area_shift_px_original_last_pct"] == pytest.approx(100 * far["mean"].iloc[-1])
+    ranges = {s: r[f"sens_{s}_success_range_pct"] for s in sweeps}
+    assert r["sens_largest_lever"] == max(ranges, key=ranges.get)
+    assert r["sens_largest_constant"] in PAPER_CONSTANTS and r["sens_largest_constant"] != "new_area_shift_px"
+    fig = sweep_panels(panels)
+    assert len(fig.axes) == 2 * len(sweeps)
+    labels = fig.axes[len(sweeps)].get_legend_handles_labels()[1]  # the first success panel (row 2)
+    assert "improved, plain, 95 % CI of the mean" in labels
+    with pytest.raises(ValueError, match="no sweep 'acceptance_mm'"):
+        sensitivity_panels(bands, ["acceptance_mm"])
+    assert sweep_run_summary(sensitivity, "s") == {
+        "s_n_tasks": len(sensitivity.tasks),
+        "s_n_failed": 0,
+        "s_n_rows": len(sensitivity.table),
+    }
+    assert not any(isinstance(v, float) and math.isnan(v) for v in r.values())
