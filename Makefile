@@ -33,11 +33,18 @@ book: $(STAMP)
 lab: $(STAMP)
 	$(BIN)/python -m bookbuild.lab $(CHAPTER)
 
+# The tests run in parallel, one pytest-xdist worker per core (`make test WORKERS=1` for one);
+# worksteal lets a worker that is idle, or waiting for the one shared build of the book
+# (tests/conftest.py), take tests still queued on another. test-fast leaves out the tests marked
+# slow (those that execute chapters or build the book).
+WORKERS ?= auto
+PYTEST  := $(BIN)/python -m pytest -n $(WORKERS) --dist worksteal
+
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # ruff (pinned in environment.lock) lints and checks the formatting of the library, the tests, the
 # benchmarks and the notebooks; `make format` rewrites them.
