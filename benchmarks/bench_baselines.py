@@ -61,7 +61,7 @@ def main() -> None:
     config = ExperimentConfig()
     ex = experiment_lanes([0], no_termination(config, 100), layout, demos)
     new = ex.stack.added_samples(0)
-    seen = ex.tests[("improved", "plain")]["block_pixel"][0]
+    seen = ex.trials["plain"].block_pixel[0]
     models = default_models(config, layout)
 
     print("(1) one fit + 60 predictions, best of", repeat, "(ms)")
@@ -78,8 +78,8 @@ def main() -> None:
             cells.append(f"{1e3 * t:10.1f}")
         print(f"    {name:10s}" + "".join(cells))
     plain = ex.platforms["plain"][0]
-    xy = ex.tests[("improved", "plain")]["block_xy"][0]
-    q = ex.tests[("improved", "plain")]["predicted"][0]
+    xy = ex.trials["plain"].block_xy[0]
+    q = ex.predicted[("improved", "plain")]
     t = _best_of(lambda: plain.execute(q, xy, seen, np.random.default_rng(0)), repeat)
     print(f"    plain-platform trials of one (seed, k, model), 60 points: {1e3 * t:.2f} ms")
 

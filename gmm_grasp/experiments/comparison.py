@@ -1,30 +1,29 @@
 """Every model of the registry on chapter 6's test, and the sample-efficiency curve (chapter 8).
 
-:func:`baseline_experiment` tests them on **the same 60 points and the same Monte Carlo seeds as
-chapter 6** (it runs :func:`gmm_grasp.experiments.success.experiment_lanes` and reuses its test
-points, observed pixels, blocks and cells), so its ``"improved"`` rows equal chapter 6's.
-:func:`sample_efficiency` runs the self-taught loop with termination disabled and refits every
-model on Table 1 + the first k accepted samples, k = 0 ... 30.
+:func:`baseline_experiment` tests the models of the registry
+(:mod:`gmm_grasp.experiments.models`) on **the same 60 points and the same Monte Carlo seeds as
+chapter 6**: they are models of the same engine run
+(:func:`~gmm_grasp.experiments.success.experiment_lanes`), so its ``"improved"`` rows are chapter
+6's. :func:`sample_efficiency` runs the self-taught loop with termination disabled and refits every
+model on Table 1 + the first k accepted samples, k = 0 ... 30, each executed on the engine's test
+trials (:class:`~gmm_grasp.experiments.success.SharedTrials`).
 
 Randomness of the test trials
 -----------------------------
 On the plain platform a trial has no randomness. On the perturbed one, execution draws joint
 noise and the tool pixel's detection noise. Every model here draws them from **the same state of
-the seed's stream**: the state in which chapter 6's improved model executed its test grasps (the
-seed's :class:`~numpy.random.SeedSequence` spawned as in ``experiment_lanes``; the perturbed
-platform's test stream, after the placement, the observation and the original model's trials).
-So the result is deterministic, the ``"improved"`` rows reproduce chapter 6's, and all models face
-identical noise (common random numbers: differences between models are the models' doing). The
-replay is checked against the blocks and pixels ``experiment_lanes`` stored.
+the seed's stream** (the engine's "Random streams"): the state in which chapter 6's improved model
+executed its test grasps. So the result is deterministic, the ``"improved"`` rows are chapter
+6's, and all models face identical noise (common random numbers: differences between models are
+the models' doing).
 """
 
 from __future__ import annotations
 
-import copy
 import time
 import warnings
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -39,16 +38,14 @@ from gmm_grasp.experiments.stats import wilson_interval
 from gmm_grasp.experiments.success import (
     PLATFORMS,
     ExperimentConfig,
-    _config,
-    _outcome_arrays,
-    _points_frame,
-    _within,
+    config_with,
     experiment_lanes,
+    points_frame,
+    seed_rates,
 )
 from gmm_grasp.model import _checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.platform import Outcomes
 
 __all__ = [
     "SAMPLE_COUNTS",
@@ -63,102 +60,18 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------- executing on a seed's platforms
-def _setup(config, overrides, platforms, demos, layout, models):
+# --------------------------------------------------------------------------- set-up
+def _setup(config, overrides, demos, layout, models):
     """What :func:`baseline_experiment` and :func:`sample_efficiency` both start from: the
-    configuration, the checked platforms, the demonstrations, the cell and the checked models."""
-    config = _config(config, overrides)
-    names = _check_platforms(platforms)
+    configuration, the demonstrations, the cell and the models (default :func:`default_models`)."""
+    config = config_with(config, overrides)
     demos = load_table1() if demos is None else demos
     layout = Layout.from_demonstrations(demos) if layout is None else layout
-    models = _check_models(default_models(config, layout) if models is None else models)
-    return config, names, demos, layout, models
+    return config, demos, layout, default_models(config, layout) if models is None else models
 
 
-def _check_platforms(platforms: Iterable[str]) -> tuple[str, ...]:
-    names = (platforms,) if isinstance(platforms, str) else tuple(platforms)
-    if not names or any(p not in PLATFORMS for p in names) or len(set(names)) != len(names):
-        raise ValueError(f"platforms must be distinct names among {PLATFORMS}, got {platforms!r}")
-    return names
-
-
-def _check_models(models: Mapping[str, Any]) -> dict[str, Any]:
-    if not isinstance(models, Mapping) or not models:
-        raise ValueError("models must be a non-empty mapping name -> estimator")
-    for name, m in models.items():
-        if not isinstance(name, str) or not hasattr(m, "fit") or not hasattr(m, "predict"):
-            raise ValueError(f"models[{name!r}] must be an estimator with fit and predict, got {m!r}")
-    return dict(models)
-
-
-class _TestTrials:
-    """Execute arbitrary joints at the test points of every seed of an ``experiment_lanes`` run, on
-    one platform, each seed from the stream state its improved model's tests drew from."""
-
-    def __init__(self, ex, platform: str) -> None:
-        self.ex, self.name = ex, platform
-        k = PLATFORMS.index(platform)
-        plats = ex.platforms[platform]
-        t = ex.tests[("original", platform)]
-        self.block_xy, self.seen = t["block_xy"], t["block_pixel"]  # (S, n, 2)
-        self.shared = bool(getattr(plats[0], "is_deterministic", False)) and all(p is plats[0] for p in plats)
-        self.states: list[Any] = []
-        if self.shared:
-            return
-        for i, seed in enumerate(ex.seeds.tolist()):
-            # the stream layout of experiment_lanes: 5 per seed, test trials of platform k at 3 + k
-            gen = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(5)[3 + k])
-            xy = plats[i].place_blocks(ex.test_pixels[i], gen)
-            seen = plats[i].observe_blocks(xy, gen)
-            if not (np.array_equal(xy, self.block_xy[i]) and np.array_equal(seen, self.seen[i])):
-                raise RuntimeError(
-                    f"replaying seed {seed}'s {platform} test stream did not reproduce its blocks: "
-                    "experiment_lanes' stream layout changed; update baselines._TestTrials"
-                )
-            plats[i].execute(t["predicted"][i], xy, seen, gen)
-            self.states.append(copy.deepcopy(gen.bit_generator.state))
-
-    def _gen(self, i: int) -> np.random.Generator:
-        gen = np.random.default_rng()
-        gen.bit_generator.state = copy.deepcopy(self.states[i])
-        return gen
-
-    def execute(self, joints: NDArray[np.float64], index: NDArray[np.intp]) -> dict[str, NDArray]:
-        """Execute ``joints`` (m, n, 6) at the test points of seeds ``index`` (m,) -> outcome arrays (m, n, ...)."""
-        m, n = joints.shape[:2]
-        plats = self.ex.platforms[self.name]
-        xy, seen = self.block_xy[index], self.seen[index]
-        if self.shared:
-            # a deterministic platform draws nothing from its generator (Platform protocol)
-            out = plats[0].execute(
-                joints.reshape(-1, 6), xy.reshape(-1, 2), seen.reshape(-1, 2), np.random.default_rng(0)
-            )
-        else:
-            parts = [
-                plats[i].execute(joints[j], xy[j], seen[j], self._gen(i))
-                for j, i in enumerate(index.tolist())
-            ]
-            out = Outcomes(
-                **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Outcomes)}
-            )
-        return _outcome_arrays(out, joints, m, n)
-
-
+#: The per-seed columns of :func:`~gmm_grasp.experiments.success.seed_rates` in the tables here.
 _RATE_COLUMNS = ("success_rate", "within_rate", "mean_delta_d_mm", "mean_true_delta_d_mm", "n_unreachable")
-
-
-def _rates(t: dict[str, NDArray], acceptance_mm: float) -> dict[str, NDArray]:
-    """Per-row (leading axis) success rate, Δd-within rate, mean observed and true Δd."""
-    dd, tdd = t["delta_d"], t["true_delta_d"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows (every pose unreachable)
-        return {
-            "success_rate": t["success"].mean(axis=1),
-            "within_rate": _within(dd, acceptance_mm).mean(axis=1),
-            "mean_delta_d_mm": np.nanmean(dd, axis=1),
-            "mean_true_delta_d_mm": np.nanmean(tdd, axis=1),
-            "n_unreachable": np.sum(~np.all(np.isfinite(t["predicted"]), axis=-1), axis=1),
-        }
 
 
 def summarize_rates(
@@ -267,50 +180,38 @@ def baseline_experiment(
     BaselineResult
     """
     t0 = time.perf_counter()
-    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
-    ex = experiment_lanes(seeds, config, layout, demos)
+    config, demos, layout, models = _setup(config, overrides, demos, layout, models)
+    ex = experiment_lanes(seeds, config, layout, demos, models=models, platforms=platforms)
     S, n = ex.test_pixels.shape[:2]
-    trials = {p: _TestTrials(ex, p) for p in names}
-    q = ex.stack.n_targets
-    new = [ex.stack.added_samples(i) for i in range(S)]
-    n_new = np.array([len(x) for x in new])
-    fit_seconds, tables, points = {}, [], []
-    every = np.arange(S)
-    for mname, model in models.items():
-        tm = time.perf_counter()
-        pred = {p: np.empty((S, n, 6)) for p in names}
-        with threadpool_limits(1, user_api="blas"):  # tiny matrices: see GPRBaseline.fit
-            for i in range(S):
-                est = fit_on_samples(model, demos.pixels, demos.joints, new[i][:, q:], new[i][:, :q])
-                for p in names:
-                    pred[p][i] = est.predict(trials[p].seen[i])
-        fit_seconds[mname] = time.perf_counter() - tm
-        for p in names:
-            t = trials[p].execute(pred[p], every)
-            tables.append(
-                pd.DataFrame(
-                    {"seed": ex.seeds, "model": mname, "platform": p, "n_samples": len(demos) + n_new}
-                    | {"n_new_samples": n_new}
-                    | _rates(t, ex.acceptance_mm)
+    n_new = ex.lanes.accepted.sum(axis=1)
+    tables, points = [], []
+    for mname, p in ex.combinations:
+        t, q = ex.tests[(mname, p)], ex.predicted[(mname, p)]
+        tables.append(
+            pd.DataFrame(
+                {"seed": ex.seeds, "model": mname, "platform": p, "n_samples": ex.n_samples[mname]}
+                | {"n_new_samples": n_new}
+                | seed_rates(t, S, ex.acceptance_mm, q)
+            )
+        )
+        if keep_points:
+            points.append(
+                points_frame(
+                    mname,
+                    p,
+                    ex.test_pixels,
+                    t,
+                    q,
+                    ex.acceptance_mm,
+                    seeds=ex.seeds,
+                    trained_area=ex.trained_area,
                 )
             )
-            if keep_points:
-                points.append(
-                    _points_frame(
-                        mname,
-                        p,
-                        ex.test_pixels,
-                        t,
-                        ex.acceptance_mm,
-                        seeds=ex.seeds,
-                        trained_area=ex.trained_area,
-                    )
-                )
     table = pd.concat(tables, ignore_index=True)
     return BaselineResult(
         table=table,
         points=pd.concat(points, ignore_index=True) if keep_points else None,
-        fit_seconds=fit_seconds,
+        fit_seconds=ex.fit_seconds,
         n_test=n,
         config=config,
         elapsed_s=time.perf_counter() - t0,
@@ -440,8 +341,13 @@ def sample_efficiency(
     if not ks:
         raise ValueError("n_samples must hold at least one k >= 0")
     _checks.integer_scalar("max_tries", max_tries, 1)
-    config, names, demos, layout, models = _setup(config, overrides, platforms, demos, layout, models)
-    ex = experiment_lanes(seeds, no_termination(config, max_tries), layout, demos)
+    config, demos, layout, models = _setup(config, overrides, demos, layout, models)
+    # the engine's test phase gives the test trials every (seed, k) model below executes on
+    ex = experiment_lanes(
+        seeds, no_termination(config, max_tries), layout, demos, models=("original",), platforms=platforms
+    )
+    trials = ex.trials
+    names = tuple(trials)
     S, n = ex.test_pixels.shape[:2]
     q = ex.stack.n_targets
     new = [ex.stack.added_samples(i) for i in range(S)]
@@ -460,7 +366,6 @@ def sample_efficiency(
     grid_s = np.repeat(np.arange(S), len(ks))
     have = grid_k <= collected[grid_s]
     pair_s, pair_k, rows_of_pairs = grid_s[have], grid_k[have], np.flatnonzero(have)
-    trials = {p: _TestTrials(ex, p) for p in names}
     frames, timings = [], []
     t_exec, n_exec = 0.0, 0
     for mname, model in models.items():
@@ -476,14 +381,14 @@ def sample_efficiency(
                 if idx.size:
                     stack.add(idx, np.stack([new[s][j] for s in pair_s[idx]]))
             for p in names:
-                pred[p][:] = stack.predict(trials[p].seen[pair_s])
+                pred[p][:] = stack.predict(trials[p].block_pixel[pair_s])
             n_fits = 1
         else:
             with threadpool_limits(1, user_api="blas"):  # tiny matrices: see GPRBaseline.fit
                 for j, (s, k) in enumerate(zip(pair_s.tolist(), pair_k.tolist())):
                     est = fit_on_samples(model, demos.pixels, demos.joints, new[s][:k, q:], new[s][:k, :q])
                     for p in names:
-                        pred[p][j] = est.predict(trials[p].seen[s])
+                        pred[p][j] = est.predict(trials[p].block_pixel[s])
             n_fits = len(pair_s)
         dt = time.perf_counter() - tm
         timings.append(
@@ -507,7 +412,7 @@ def sample_efficiency(
                 t = trials[p].execute(pred[p], pair_s)
                 t_exec += time.perf_counter() - te
                 n_exec += len(pair_s)
-                for key, value in _rates(t, ex.acceptance_mm).items():
+                for key, value in seed_rates(t, len(pair_s), ex.acceptance_mm, pred[p]).items():
                     rates[key][rows_of_pairs] = value
             frames.append(table.assign(**rates))
     timings.append(

@@ -32,7 +32,7 @@ import pandas as pd
 from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.experiments.success import (
     ExperimentConfig,
-    _config,
+    config_with,
     experiment_lanes,
     points_table,
     seed_table,
@@ -135,7 +135,7 @@ def monte_carlo(
         Keep the per-point records (4 x n_test rows per seed) in :attr:`MonteCarloResult.points`.
     """
     t0 = time.perf_counter()
-    config = _config(config, overrides)
+    config = config_with(config, overrides)
     ex = experiment_lanes(seeds, config, layout, demos)
     table = seed_table(ex)
     points = points_table(ex) if keep_points else None
@@ -279,7 +279,7 @@ def perturbation_sweep(
     are the same for all of them, so differences between labels are the perturbation's doing.
     """
     t0 = time.perf_counter()
-    config = _config(config, overrides)
+    config = config_with(config, overrides)
     layout = Layout.from_demonstrations(demos) if layout is None else layout
     seeds = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else list(seeds)
     tables, unvalidated = [], {}

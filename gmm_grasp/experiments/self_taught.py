@@ -40,7 +40,6 @@ a run alone and the same run among others give the same tries.
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -56,7 +55,19 @@ from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.platform import Outcomes, Platform
 
-__all__ = ["DEFAULT_MAX_TRIES", "RELABELS", "STOP_REASONS", "SelfTaughtRun", "check_new_area", "self_taught"]
+__all__ = [
+    "DEFAULT_MAX_TRIES",
+    "RELABELS",
+    "STOP_REASONS",
+    "Lanes",
+    "SelfTaughtRun",
+    "check_new_area",
+    "check_run_settings",
+    "lane_call",
+    "lane_run",
+    "run_lanes",
+    "self_taught",
+]
 
 #: The two readings of what an accepted sample pairs (module docstring).
 RELABELS: tuple[str, str] = ("observed", "target")
@@ -106,7 +117,9 @@ def check_new_area(
     return area
 
 
-def _check_common(reward, acceptance_mm, max_tries, relabel) -> tuple[RewardParameters, float, int, str]:
+def check_run_settings(reward, acceptance_mm, max_tries, relabel) -> tuple[RewardParameters, float, int, str]:
+    """The settings of a self-taught run, checked: ``reward`` (None: :meth:`RewardParameters.default`),
+    ``acceptance_mm`` > 0, ``max_tries`` >= 0 and ``relabel`` one of :data:`RELABELS`."""
     reward = RewardParameters.default() if reward is None else reward
     if not isinstance(reward, RewardParameters):
         raise TypeError(f"reward must be a RewardParameters, got {type(reward).__name__}")
@@ -226,13 +239,6 @@ def _shared_deterministic(platforms: Sequence[Platform], lanes: NDArray[np.intp]
     return bool(getattr(first, "is_deterministic", False)) and all(platforms[i] is first for i in lanes)
 
 
-def _concat_outcomes(parts: list[Outcomes]) -> Outcomes:
-    if len(parts) == 1:
-        return parts[0]
-    names = [f.name for f in dataclasses.fields(Outcomes)]
-    return Outcomes(**{f: np.concatenate([getattr(p, f) for p in parts]) for f in names})
-
-
 def lane_call(
     platforms: Sequence[Platform],
     rngs: Sequence[np.random.Generator],
@@ -258,13 +264,16 @@ def lane_call(
         getattr(platforms[i], method)(*(r[a:b] for r in rows), rngs[i])
         for i, a, b in zip(lanes.tolist(), starts, stops)
     ]
-    return _concat_outcomes(parts) if method == "execute" else np.concatenate(parts)
+    return Outcomes.concat(parts) if method == "execute" else np.concatenate(parts)
 
 
 # --------------------------------------------------------------------------- the engine
 @dataclass
-class _Lanes:
-    """Per-try records of S runs, (S, max_tries, ...) arrays filled as the runs proceed."""
+class Lanes:
+    """Per-try records of S self-taught runs side by side (one *lane* per run), (S, max_tries, ...)
+    arrays filled as the runs proceed; fields as :class:`SelfTaughtRun`'s per-try arrays
+    (``sample`` the (S, max_tries, 8) sample vector x = [a, o]), ``n_tries``, ``total`` (R) and
+    ``stop_reason`` per lane."""
 
     target: NDArray
     block_xy: NDArray
@@ -285,7 +294,7 @@ class _Lanes:
     stop_reason: NDArray
 
     @classmethod
-    def empty(cls, S: int, T: int, d: int) -> _Lanes:
+    def empty(cls, S: int, T: int, d: int) -> Lanes:
         nan = np.nan
         return cls(
             target=np.full((S, T, 2), nan),
@@ -317,14 +326,14 @@ def run_lanes(
     acceptance_mm: float,
     max_tries: int,
     relabel: str,
-) -> _Lanes:
+) -> Lanes:
     """Run S self-taught runs side by side (module docstring); ``stack`` is updated in place.
 
     Lane s uses ``platforms[s]`` and draws its targets and the platform's noise from ``rngs[s]``
     in the order: target, placement, observation, execution — the order of a run alone.
     """
     S = len(stack)
-    lanes = _Lanes.empty(S, max_tries, stack.dim)
+    lanes = Lanes.empty(S, max_tries, stack.dim)
     if 0.0 > reward.kappa:  # eq. 23 with no sample: R = 0 > κ
         lanes.stop_reason[:] = "terminated"
         return lanes
@@ -385,7 +394,7 @@ def run_lanes(
 
 
 def lane_run(
-    lanes: _Lanes,
+    lanes: Lanes,
     stack: ImprovedModelStack,
     i: int,
     *,
@@ -478,7 +487,7 @@ def self_taught(
         raise TypeError(f"model must be an ImprovedModel, got {type(model).__name__}")
     setup = platform.layout.setup
     acceptance_mm = setup.acceptance_mm if acceptance_mm is None else acceptance_mm
-    reward, acceptance_mm, max_tries, relabel = _check_common(reward, acceptance_mm, max_tries, relabel)
+    reward, acceptance_mm, max_tries, relabel = check_run_settings(reward, acceptance_mm, max_tries, relabel)
     stack = ImprovedModelStack(model, 1)
     trained = ConvexArea.hull(model.trained_samples_[:, stack.given])
     area = check_new_area(

@@ -30,25 +30,31 @@ selects the points of one reading of that sentence (:data:`FAILURE_READINGS`) an
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import threadpool_limits
 
 from gmm_grasp.areas import ConvexArea
 from gmm_grasp.data import JOINT_NAMES, SampleSet, load_table1
+from gmm_grasp.experiments.baselines import fit_on_samples
+from gmm_grasp.experiments.models import MODELS, PAPER_MODELS, ModelSpec
 from gmm_grasp.experiments.self_taught import (
     DEFAULT_MAX_TRIES,
     RELABELS,
+    Lanes,
     SelfTaughtRun,
-    _check_common,
-    _Lanes,
     check_new_area,
+    check_run_settings,
     lane_call,
     lane_run,
     run_lanes,
@@ -59,31 +65,38 @@ from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.perturbation import CellErrors, Perturbation
-from gmm_grasp.sim.platform import FastPlatform, Outcomes, Platform
+from gmm_grasp.sim.perturbation import Perturbation
+from gmm_grasp.sim.platform import EXECUTORS, Outcomes, Platform, platform_for
 
 __all__ = [
     "COMBINATIONS",
-    "EXECUTORS",
     "FAILURE_READINGS",
-    "PAPER_METHODS",
-    "MODELS",
     "PAPER_FIGURES",
+    "PAPER_METHODS",
     "PLATFORMS",
     "ExperimentConfig",
+    "ExperimentLanes",
     "ExperimentResult",
     "GraspEvaluation",
-    "evaluate_grasps",
+    "SharedTrials",
+    "as_seeds",
+    "config_with",
     "deviation_ordering",
+    "evaluate_grasps",
+    "experiment_lanes",
     "failed_points",
     "failure_table",
+    "points_frame",
+    "points_table",
     "run_experiment",
+    "seed_rates",
+    "seed_table",
 ]
 
-MODELS: tuple[str, str] = ("original", "improved")
+#: The two platforms: the plain simulation (the paper's V-REP) and the perturbed one (its real robot).
 PLATFORMS: tuple[str, str] = ("plain", "perturbed")
-#: Every (model, platform) pair, in the order of the result tables.
-COMBINATIONS: tuple[tuple[str, str], ...] = tuple((m, p) for m in MODELS for p in PLATFORMS)
+#: Every (model, platform) pair of the paper's two models, in the order of the result tables.
+COMBINATIONS: tuple[tuple[str, str], ...] = tuple((m, p) for m in PAPER_MODELS for p in PLATFORMS)
 #: The paper's figure for each combination: the real robot -> the perturbed simulation, V-REP ->
 #: the plain one. The original model in simulation has no figure in the paper.
 PAPER_FIGURES: dict[tuple[str, str], str] = {
@@ -104,8 +117,6 @@ PAPER_METHODS: tuple[tuple[str, str], ...] = (
 #: ``"fig11"`` the points where the improved model failed in simulation (60 × (1 − 81.7 %) = 11),
 #: ``"all"`` where all three methods failed, ``"any"`` where at least one did (the literal text).
 FAILURE_READINGS: tuple[str, str, str] = ("fig11", "all", "any")
-#: The executors a single experiment can run on (:func:`run_experiment`).
-EXECUTORS: tuple[str, str] = ("kinematic", "physical")
 
 
 # --------------------------------------------------------------------------- one model, one platform
@@ -148,9 +159,8 @@ class GraspEvaluation:
 
     @property
     def within(self) -> NDArray[np.bool_]:
-        """(n,) observed Δd below the acceptance radius (NaN counts as not)."""
-        with np.errstate(invalid="ignore"):
-            return np.isfinite(self.outcomes.delta_d_mm) & (self.outcomes.delta_d_mm < self.acceptance_mm)
+        """(n,) observed Δd below the acceptance radius (NaN counts as not; :meth:`Outcomes.within`)."""
+        return self.outcomes.within(self.acceptance_mm)
 
     @property
     def within_rate(self) -> float:
@@ -186,12 +196,13 @@ class GraspEvaluation:
         }
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per test point (see :func:`_points_frame` for the columns)."""
-        return _points_frame(
+        """One row per test point (see :func:`points_frame` for the columns)."""
+        return points_frame(
             self.model,
             self.platform,
             self.target_pixel[None],
-            _outcome_arrays(self.outcomes, self.predicted_joints, 1, self.n),
+            self.outcomes,
+            self.predicted_joints,
             self.acceptance_mm,
             seeds=np.array([0]),
         ).drop(columns="seed")
@@ -303,32 +314,114 @@ class ExperimentConfig:
         return asdict(self)
 
 
-def _config(config: ExperimentConfig | None, overrides: dict[str, Any]) -> ExperimentConfig:
+def config_with(config: ExperimentConfig | None, overrides: Mapping[str, Any]) -> ExperimentConfig:
+    """``config`` (default ``ExperimentConfig()``) with the fields ``overrides`` names replaced."""
     config = ExperimentConfig() if config is None else config
     if not isinstance(config, ExperimentConfig):
         raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
     return replace(config, **overrides) if overrides else config
 
 
+# --------------------------------------------------------------------------- seeds
+def as_seeds(seeds: int | Iterable[int], name: str = "seeds") -> NDArray[np.int64]:
+    """Seeds as an int64 array — the one seeds rule of the experiments: an int n means seeds
+    0 ... n − 1; otherwise a non-empty sequence of distinct integers >= 0, in the order given."""
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ValueError(f"{name} must be >= 1 (or a sequence of seeds), got {seeds}")
+        seeds = range(int(seeds))
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Iterable):
+        raise ValueError(f"{name} must be an int n (seeds 0 ... n - 1) or a sequence of ints, got {seeds!r}")
+    values = list(seeds.tolist() if isinstance(seeds, np.ndarray) else seeds)
+    if not values or np.ndim(values) != 1:
+        raise ValueError(f"{name} must be a non-empty sequence of integers >= 0")
+    for s in values:
+        _checks.integer_scalar("seed", s, 0)
+    if len(set(int(s) for s in values)) != len(values):
+        raise ValueError(f"{name} must be distinct, got {values}")
+    return np.array([int(s) for s in values], dtype=np.int64)
+
+
 # --------------------------------------------------------------------------- the engine
-def _outcome_arrays(out: Outcomes, predicted: NDArray, S: int, n: int) -> dict[str, NDArray]:
-    shape = (S, n)
-    return {
-        "block_xy": out.block_xy.reshape(*shape, 2),
-        "block_pixel": out.block_pixel.reshape(*shape, 2),
-        "predicted": np.asarray(predicted).reshape(*shape, 6),
-        "reached": out.reached_joints.reshape(*shape, 6),
-        "tool_pixel": out.tool_pixel.reshape(*shape, 2),
-        "delta_d": out.delta_d_mm.reshape(shape),
-        "true_delta_d": out.true_delta_d_mm.reshape(shape),
-        "success": out.success.reshape(shape),
-        "reason": out.reason.reshape(shape),
-    }
+@dataclass(eq=False)
+class SharedTrials:
+    """The test trials of one platform for every seed of an engine run, as every model meets them.
+
+    Attributes
+    ----------
+    platforms : list of Platform, one per seed
+    block_xy : (S, n, 2) m
+        Where each seed's test blocks really were.
+    block_pixel : (S, n, 2) px
+        Where the robot saw them (every model predicts from these).
+    states : list of dict, one per seed
+        The state of the seed's test stream after the original model's trials: where every other
+        model's trials start (module :func:`experiment_lanes`, "Random streams").
+    """
+
+    platforms: list[Platform]
+    block_xy: NDArray[np.float64]
+    block_pixel: NDArray[np.float64]
+    states: list[dict[str, Any]]
+
+    def execute(self, joints: ArrayLike, index: ArrayLike | None = None) -> Outcomes:
+        """Execute ``joints`` (m, n, 6) rad at the test points of the seeds ``index`` (m,) (row
+        numbers of the run's seeds, repeats allowed; default every seed) -> Outcomes of m · n
+        trials, seed after seed. Each row of ``joints`` starts from its seed's :attr:`states`."""
+        index = np.arange(len(self.platforms)) if index is None else np.asarray(index, dtype=np.intp)
+        q = np.asarray(joints, dtype=float)
+        m, n = len(index), self.block_xy.shape[1]
+        if q.shape != (m, n, 6):
+            raise ValueError(f"joints must have shape ({m}, {n}, 6), got {q.shape}")
+        gens = []
+        for i in index.tolist():
+            gen = np.random.default_rng()
+            gen.bit_generator.state = copy.deepcopy(self.states[i])
+            gens.append(gen)
+        return lane_call(
+            [self.platforms[i] for i in index.tolist()],
+            gens,
+            np.arange(m),
+            "execute",
+            q.reshape(-1, 6),
+            self.block_xy[index].reshape(-1, 2),
+            self.block_pixel[index].reshape(-1, 2),
+            counts=np.full(m, n),
+        )
 
 
 @dataclass(eq=False)
-class _ExperimentLanes:
-    """The whole experiment for S seeds, as arrays with a leading seed axis."""
+class ExperimentLanes:
+    """The whole experiment for S seeds side by side (:func:`experiment_lanes`).
+
+    Attributes
+    ----------
+    seeds : (S,) int64
+    config : ExperimentConfig
+    layout : Layout
+    area, trained_area : ConvexArea
+        The new area and the hull of the demonstrations.
+    acceptance_mm : float
+    stack : ImprovedModelStack
+        The S self-taught runs' models (their improved models).
+    lanes : Lanes
+        Every try of the S runs.
+    test_pixels : (S, n, 2) px
+        The test points.
+    models : tuple of str
+        The models tested, in order.
+    tests : dict (model, platform) -> Outcomes
+        S · n trials each, seed after seed.
+    predicted : dict (model, platform) -> (S · n, 6) rad
+        The joints each model commanded there.
+    trials : dict platform -> SharedTrials
+    platforms : dict "plain" / "perturbed" -> list of Platform (one per seed)
+    fit_seconds : dict model -> float
+        Wall time fitting and predicting each model over all seeds, s.
+    n_samples : dict model -> (S,) int
+        The samples each model was fitted on per seed (the demonstrations, + the seed's accepted
+        samples unless the model is not self-taught: the original model).
+    """
 
     seeds: NDArray[np.int64]
     config: ExperimentConfig
@@ -337,12 +430,23 @@ class _ExperimentLanes:
     trained_area: ConvexArea
     acceptance_mm: float
     stack: ImprovedModelStack
-    lanes: _Lanes
-    test_pixels: NDArray[np.float64]  # (S, n, 2)
-    tests: dict[tuple[str, str], dict[str, NDArray]]  # (model, platform) -> arrays (S, n, ...)
+    lanes: Lanes
+    test_pixels: NDArray[np.float64]
+    models: tuple[str, ...]
+    tests: dict[tuple[str, str], Outcomes]
+    predicted: dict[tuple[str, str], NDArray[np.float64]]
+    trials: dict[str, SharedTrials]
     platforms: dict[str, list[Platform]]
+    fit_seconds: dict[str, float]
+    n_samples: dict[str, NDArray[np.intp]]
+
+    @property
+    def combinations(self) -> tuple[tuple[str, str], ...]:
+        """Every tested (model, platform), models first (the order of the tables)."""
+        return tuple((m, p) for m in self.models for p in PLATFORMS if (m, p) in self.tests)
 
     def run(self, i: int) -> SelfTaughtRun:
+        """Seed ``i``'s (row number) self-taught run."""
         c = self.config
         return lane_run(
             self.lanes,
@@ -355,48 +459,97 @@ class _ExperimentLanes:
             area=self.area,
         )
 
+    def new_samples(self, i: int) -> NDArray[np.float64]:
+        """(k, 8) the sample vectors x = [a, o] seed ``i``'s run accepted, in order."""
+        return self.stack.added_samples(i)
 
-def _check_seeds(seeds) -> NDArray[np.int64]:
-    """Seeds as an int64 array; an int n means seeds 0 ... n − 1 (every caller of
-    :func:`experiment_lanes` accepts that shorthand through here)."""
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ValueError(f"seeds must be >= 1 (or a sequence of seeds), got {seeds}")
-        seeds = range(int(seeds))
-    arr = np.asarray(list(seeds) if not isinstance(seeds, np.ndarray) else seeds)
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError("seeds must be a non-empty sequence of integers >= 0")
-    for s in arr.tolist():
-        _checks.integer_scalar("seed", s, 0)
-    return arr.astype(np.int64)
+
+def _resolve_models(models: Mapping[str, Any] | Iterable[str]) -> list[tuple[str, Any, bool]]:
+    """(name, unfitted estimator or ModelSpec, self_taught) for the engine's ``models`` argument."""
+    if isinstance(models, Mapping):
+        items = list(models.items())
+    else:
+        items = []
+        for name in models:
+            if name not in MODELS:
+                raise ValueError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
+            items.append((name, MODELS[name]))
+    if not items:
+        raise ValueError("models must be a non-empty mapping name -> estimator (or names of the registry)")
+    out = []
+    for name, m in items:
+        if isinstance(m, ModelSpec):
+            out.append((name, m, m.self_taught))
+        elif isinstance(name, str) and hasattr(m, "fit") and hasattr(m, "predict"):
+            out.append((name, m, True))
+        else:
+            raise ValueError(f"models[{name!r}] must be an estimator with fit and predict, got {m!r}")
+    return out
 
 
 def experiment_lanes(
-    seeds: Sequence[int],
+    seeds: int | Iterable[int],
     config: ExperimentConfig,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
     *,
-    make_platform: Callable[[Layout, Perturbation, CellErrors | None], Platform] | None = None,
-) -> _ExperimentLanes:
-    """The whole experiment for every seed, side by side (batched across seeds and test points).
+    models: Mapping[str, Any] | Iterable[str] = PAPER_MODELS,
+    platforms: Iterable[str] = PLATFORMS,
+    executor: str = "kinematic",
+) -> ExperimentLanes:
+    """The one experiment engine: the whole experiment for every seed, side by side (batched
+    across seeds and test points), every model tested on the same points.
 
-    Used by :func:`run_experiment` (one seed) and :func:`gmm_grasp.experiments.monte_carlo`
-    (many), so that a seed gives the same numbers either way.
+    Used by :func:`run_experiment` (one seed), :func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`
+    (many) and :mod:`~gmm_grasp.experiments.comparison` (the baselines), so that a seed gives the
+    same numbers either way.
 
-    ``make_platform(layout, perturbation, errors)`` builds a platform (default: a
-    :class:`FastPlatform` sharing one kinematic executor); it is called once for the plain
-    platform (``Perturbation.none()``, ``errors=None``) and once per seed for the perturbed one,
-    with that seed's cell errors.
+    Parameters
+    ----------
+    seeds : int or iterable of int
+        :func:`as_seeds`.
+    config : ExperimentConfig
+    layout, demos : optional
+        The cell (default ``Layout.from_demonstrations(demos)``) and the demonstrations (Table 1).
+    models : mapping name -> estimator or ModelSpec, or names of the registry
+        The models tested (default the paper's two, :data:`~gmm_grasp.experiments.models.PAPER_MODELS`).
+        A :class:`~gmm_grasp.experiments.models.ModelSpec` is built for ``config`` and ``layout``;
+        a model that is ``self_taught`` (every estimator given as such) is fitted per seed on the
+        demonstrations and that seed's accepted samples
+        (:func:`~gmm_grasp.experiments.baselines.fit_on_samples`), the original model on the
+        demonstrations only. The paper's improved model with ``config``'s prior (an
+        :class:`ImprovedModel` of the run's hyperparameters) is the self-taught run's own model
+        (its :class:`ImprovedModelStack`), not refitted.
+    platforms : names among ("plain", "perturbed")
+        The platforms tested on (the self-taught run uses ``config.train_on`` regardless).
+    executor : one of :data:`~gmm_grasp.sim.platform.EXECUTORS`
+        How every trial is decided (:func:`~gmm_grasp.sim.platform.platform_for`): one plain
+        platform for all seeds and one perturbed platform per seed, with that seed's cell errors;
+        all of them are closed when the engine returns (a physical one's world; their errors and
+        cameras remain).
+
+    Random streams
+    --------------
+    Each seed's :class:`numpy.random.SeedSequence` is spawned into five independent streams: the
+    perturbed cell's constant errors, the self-taught run, the test points, the plain platform's
+    and the perturbed platform's test trials. On each platform's test stream the blocks are
+    placed and observed, then the original model's trials draw from it (the paper's first test);
+    every other model executes from the state those trials left (:class:`SharedTrials`), so all
+    of them face identical noise (common random numbers: differences between models are the
+    models' doing) and adding or removing a model changes no other model's outcomes.
     """
-    seeds = _check_seeds(seeds)
+    seeds = as_seeds(seeds)
+    names = (platforms,) if isinstance(platforms, str) else tuple(platforms)
+    if not names or any(p not in PLATFORMS for p in names) or len(set(names)) != len(names):
+        raise ValueError(f"platforms must be distinct names among {PLATFORMS}, got {platforms!r}")
+    resolved = _resolve_models(models)
     S = len(seeds)
     demos = load_table1() if demos is None else demos
     layout = Layout.from_demonstrations(demos) if layout is None else layout
     setup = layout.setup
     c = config
     acc = setup.acceptance_mm if c.acceptance_mm is None else c.acceptance_mm
-    reward, acc, max_tries, relabel = _check_common(c.reward, acc, c.max_tries, c.relabel)
+    reward, acc, max_tries, relabel = check_run_settings(c.reward, acc, c.max_tries, c.relabel)
     trained_area = ConvexArea.hull(demos.pixels)
     area = check_new_area(
         setup.new_area_px if c.new_area_px is None else c.new_area_px,
@@ -411,60 +564,134 @@ def experiment_lanes(
     # independent streams per seed: cell, self-taught run, test points, plain trials, perturbed trials
     streams = [np.random.SeedSequence(int(s)).spawn(5) for s in seeds]
     rng = [[np.random.default_rng(ss) for ss in row] for row in streams]
-    if make_platform is None:
-        executor = KinematicExecutor(layout)
+    kinematic = KinematicExecutor(layout) if executor == "kinematic" else None  # its tables, built once
+    with contextlib.ExitStack() as opened:  # every platform closed on return (a physical one's world)
+        plain = opened.enter_context(platform_for(executor, layout, Perturbation.none(), kinematic=kinematic))
+        perturbed = [
+            opened.enter_context(
+                platform_for(
+                    executor, layout, c.perturbation, errors=c.perturbation.realize(r[0]), kinematic=kinematic
+                )
+            )
+            for r in rng
+        ]
+        plats = {"plain": [plain] * S, "perturbed": perturbed}
+        stack = ImprovedModelStack(template, S)
+        lanes = run_lanes(
+            stack, plats[c.train_on], [r[1] for r in rng], area, reward, acc, max_tries, relabel
+        )
 
-        def make_platform(lay: Layout, perturbation: Perturbation, errors: CellErrors | None) -> Platform:
-            return FastPlatform(lay, perturbation, errors=errors, executor=executor)
+        n = c.n_test
+        test_pixels = np.stack([area.sample(n, r[2]) for r in rng])
+        flat = test_pixels.reshape(-1, 2)
+        counts = np.full(S, n)
+        every = np.arange(S)
+        tests: dict[tuple[str, str], Outcomes] = {}
+        predicted: dict[tuple[str, str], NDArray[np.float64]] = {}
+        trials: dict[str, SharedTrials] = {}
+        original: dict[str, tuple[NDArray, Outcomes]] = {}
+        for k, pname in enumerate(PLATFORMS):
+            if pname not in names:
+                continue
+            gens = [r[3 + k] for r in rng]
+            xy = lane_call(plats[pname], gens, every, "place_blocks", flat, counts=counts)
+            seen = lane_call(plats[pname], gens, every, "observe_blocks", xy, counts=counts)
+            q0 = template.predict(seen)
+            original[pname] = (
+                q0,
+                lane_call(plats[pname], gens, every, "execute", q0, xy, seen, counts=counts),
+            )
+            trials[pname] = SharedTrials(
+                plats[pname],
+                xy.reshape(S, n, 2),
+                seen.reshape(S, n, 2),
+                [copy.deepcopy(g.bit_generator.state) for g in gens],
+            )
 
-    plain = make_platform(layout, Perturbation.none(), None)
-    perturbed = [make_platform(layout, c.perturbation, c.perturbation.realize(r[0])) for r in rng]
-    platforms = {"plain": [plain] * S, "perturbed": perturbed}
-
-    stack = ImprovedModelStack(template, S)
-    lanes = run_lanes(
-        stack, platforms[c.train_on], [r[1] for r in rng], area, reward, acc, max_tries, relabel
-    )
-
-    n = c.n_test
-    test_pixels = np.stack([area.sample(n, r[2]) for r in rng])
-    flat = test_pixels.reshape(-1, 2)
-    counts = np.full(S, n)
-    every = np.arange(S)
-    tests: dict[tuple[str, str], dict[str, NDArray]] = {}
-    for k, pname in enumerate(PLATFORMS):
-        plats, gens = platforms[pname], [r[3 + k] for r in rng]
-        xy = lane_call(plats, gens, every, "place_blocks", flat, counts=counts)
-        seen = lane_call(plats, gens, every, "observe_blocks", xy, counts=counts)
-        predicted = {
-            "original": template.predict(seen),
-            "improved": stack.predict(seen.reshape(S, n, 2)).reshape(-1, 6),
-        }
-        for mname in MODELS:
-            out = lane_call(plats, gens, every, "execute", predicted[mname], xy, seen, counts=counts)
-            tests[(mname, pname)] = _outcome_arrays(out, predicted[mname], S, n)
-    return _ExperimentLanes(
-        seeds=seeds,
-        config=c,
-        layout=layout,
-        area=area,
-        trained_area=trained_area,
-        acceptance_mm=acc,
-        stack=stack,
-        lanes=lanes,
-        test_pixels=test_pixels,
-        tests=tests,
-        platforms=platforms,
-    )
+        template_params = template.get_params()
+        fit_seconds: dict[str, float] = {}
+        n_samples: dict[str, NDArray[np.intp]] = {}
+        n_new = lanes.accepted.sum(axis=1)
+        q_dim = stack.n_targets
+        for mname, model, self_taught in resolved:
+            t0 = time.perf_counter()
+            est = model.build(c, layout) if hasattr(model, "build") else model
+            paper_model = isinstance(est, ImprovedModel) and est.get_params() == template_params
+            pred: dict[str, NDArray[np.float64]] = {}
+            if paper_model and not self_taught:
+                pred = {p: original[p][0] for p in trials}
+            elif paper_model:
+                pred = {p: stack.predict(trials[p].block_pixel).reshape(-1, 6) for p in trials}
+            elif not self_taught:
+                fitted = fit_on_samples(est, demos.pixels, demos.joints)
+                pred = {
+                    p: np.asarray(fitted.predict(trials[p].block_pixel.reshape(-1, 2)), float) for p in trials
+                }
+            else:
+                per_seed = {p: np.empty((S, n, 6)) for p in trials}
+                with threadpool_limits(1, user_api="blas"):  # tiny matrices: see GPRBaseline.fit
+                    for i in range(S):
+                        new = stack.added_samples(i)
+                        fitted = fit_on_samples(
+                            est, demos.pixels, demos.joints, new[:, q_dim:], new[:, :q_dim]
+                        )
+                        for p in trials:
+                            per_seed[p][i] = fitted.predict(trials[p].block_pixel[i])
+                pred = {p: v.reshape(-1, 6) for p, v in per_seed.items()}
+            fit_seconds[mname] = time.perf_counter() - t0
+            n_samples[mname] = len(demos) + (n_new if self_taught else np.zeros_like(n_new))
+            for p in trials:
+                predicted[(mname, p)] = pred[p]
+                if paper_model and not self_taught:
+                    tests[(mname, p)] = original[p][1]  # the original model's own trials
+                else:
+                    tests[(mname, p)] = trials[p].execute(pred[p].reshape(S, n, 6))
+        return ExperimentLanes(
+            seeds=seeds,
+            config=c,
+            layout=layout,
+            area=area,
+            trained_area=trained_area,
+            acceptance_mm=acc,
+            stack=stack,
+            lanes=lanes,
+            test_pixels=test_pixels,
+            models=tuple(m for m, _, _ in resolved),
+            tests=tests,
+            predicted=predicted,
+            trials=trials,
+            platforms=plats,
+            fit_seconds=fit_seconds,
+            n_samples=n_samples,
+        )
 
 
 # --------------------------------------------------------------------------- tables
-def _within(delta_d: NDArray, acceptance_mm: float) -> NDArray[np.bool_]:
-    with np.errstate(invalid="ignore"):
-        return np.isfinite(delta_d) & (delta_d < acceptance_mm)
+def seed_rates(
+    outcomes: Outcomes, n_seeds: int, acceptance_mm: float, predicted: ArrayLike | None = None
+) -> dict[str, NDArray]:
+    """Per seed (``outcomes`` holds ``n_seeds`` equal blocks of trials, seed after seed): the
+    success rate, the rate of observed Δd below ``acceptance_mm`` (eq. 22, :meth:`Outcomes.within`),
+    the mean observed and true Δd (mm; NaN for a seed without any) and, given the commanded joints
+    ``predicted``, the number of test points with NaN joints (unreachable)."""
+    S = n_seeds
+    dd = outcomes.delta_d_mm.reshape(S, -1)
+    tdd = outcomes.true_delta_d_mm.reshape(S, -1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows (every pose unreachable)
+        out = {
+            "success_rate": outcomes.success.reshape(S, -1).mean(axis=1),
+            "within_rate": outcomes.within(acceptance_mm).reshape(S, -1).mean(axis=1),
+            "mean_delta_d_mm": np.nanmean(dd, axis=1),
+            "mean_true_delta_d_mm": np.nanmean(tdd, axis=1),
+        }
+    if predicted is not None:
+        q = np.asarray(predicted, dtype=float).reshape(S, -1, 6)
+        out["n_unreachable"] = np.sum(~np.all(np.isfinite(q), axis=-1), axis=1)
+    return out
 
 
-def seed_table(ex: _ExperimentLanes) -> pd.DataFrame:
+def seed_table(ex: ExperimentLanes) -> pd.DataFrame:
     """One row per seed: the self-taught run's outcome and every (model, platform) rate."""
     lanes = ex.lanes
     data: dict[str, Any] = {
@@ -476,30 +703,28 @@ def seed_table(ex: _ExperimentLanes) -> pd.DataFrame:
         "budget_exhausted": lanes.stop_reason == "budget_exhausted",
         "stop_reason": lanes.stop_reason.astype(str),
     }
-    for m, p in COMBINATIONS:
-        t = ex.tests[(m, p)]
-        data[f"success_{m}_{p}"] = t["success"].mean(axis=1)
-        data[f"within_{m}_{p}"] = _within(t["delta_d"], ex.acceptance_mm).mean(axis=1)
-    for m, p in COMBINATIONS:
-        dd = ex.tests[(m, p)]["delta_d"]
-        with np.errstate(invalid="ignore"):
-            data[f"mean_delta_d_mm_{m}_{p}"] = np.where(
-                np.isfinite(dd).any(axis=1), np.nanmean(np.where(np.isfinite(dd), dd, np.nan), axis=1), np.nan
-            )
+    rates = {mp: seed_rates(ex.tests[mp], len(ex.seeds), ex.acceptance_mm) for mp in ex.combinations}
+    for m, p in ex.combinations:
+        data[f"success_{m}_{p}"] = rates[(m, p)]["success_rate"]
+        data[f"within_{m}_{p}"] = rates[(m, p)]["within_rate"]
+    for m, p in ex.combinations:
+        data[f"mean_delta_d_mm_{m}_{p}"] = rates[(m, p)]["mean_delta_d_mm"]
     return pd.DataFrame(data)
 
 
-def _points_frame(
+def points_frame(
     model: str,
     platform: str,
     test_pixels: NDArray,
-    t: dict[str, NDArray],
+    outcomes: Outcomes,
+    predicted: NDArray,
     acceptance_mm: float,
     *,
     seeds: NDArray,
     trained_area: ConvexArea | None = None,
 ) -> pd.DataFrame:
-    """Long per-point records of one (model, platform) over S seeds.
+    """Long per-point records of one (model, platform) over S seeds (``test_pixels`` (S, n, 2),
+    ``outcomes`` and ``predicted`` (S · n, 6) seed after seed).
 
     Columns: seed, point (0-based), pixel_x, pixel_y (the test point), distance_px and
     direction_deg (from the trained area's centroid, image axes: 0° = +x, 90° = +y, i.e. down;
@@ -519,43 +744,46 @@ def _points_frame(
         data["distance_px"] = trained_area.distance(pix)
         rel = pix - trained_area.centroid
         data["direction_deg"] = np.degrees(np.arctan2(rel[:, 1], rel[:, 0]))
+    o = outcomes
     data.update(
         model=model,
         platform=platform,
         paper_figure=PAPER_FIGURES.get((model, platform), ""),
-        success=t["success"].reshape(-1),
-        reason=t["reason"].reshape(-1),
-        delta_d_mm=t["delta_d"].reshape(-1),
-        true_delta_d_mm=t["true_delta_d"].reshape(-1),
-        within=_within(t["delta_d"], acceptance_mm).reshape(-1),
-        block_x_m=t["block_xy"].reshape(-1, 2)[:, 0],
-        block_y_m=t["block_xy"].reshape(-1, 2)[:, 1],
-        seen_x=t["block_pixel"].reshape(-1, 2)[:, 0],
-        seen_y=t["block_pixel"].reshape(-1, 2)[:, 1],
+        success=o.success,
+        reason=o.reason,
+        delta_d_mm=o.delta_d_mm,
+        true_delta_d_mm=o.true_delta_d_mm,
+        within=o.within(acceptance_mm),
+        block_x_m=o.block_xy[:, 0],
+        block_y_m=o.block_xy[:, 1],
+        seen_x=o.block_pixel[:, 0],
+        seen_y=o.block_pixel[:, 1],
     )
-    pred = t["predicted"].reshape(-1, 6)
-    reached = t["reached"].reshape(-1, 6)
+    pred = np.asarray(predicted).reshape(-1, 6)
     for j, name in enumerate(JOINT_NAMES):
         data[f"pred_{name}"] = pred[:, j]
     for j, name in enumerate(JOINT_NAMES):
-        data[f"reached_{name}"] = reached[:, j]
+        data[f"reached_{name}"] = o.reached_joints[:, j]
     return pd.DataFrame(data)
 
 
-def points_table(ex: _ExperimentLanes, index: NDArray[np.intp] | None = None) -> pd.DataFrame:
+def points_table(ex: ExperimentLanes, index: NDArray[np.intp] | None = None) -> pd.DataFrame:
     """Per-point records of every (model, platform) for the seeds ``index`` (default all)."""
     idx = np.arange(len(ex.seeds)) if index is None else np.asarray(index, dtype=np.intp)
+    n = ex.test_pixels.shape[1]
+    rows = (idx[:, None] * n + np.arange(n)).reshape(-1)
     frames = [
-        _points_frame(
+        points_frame(
             m,
             p,
             ex.test_pixels[idx],
-            {k: v[idx] for k, v in ex.tests[(m, p)].items()},
+            ex.tests[(m, p)].take(rows),
+            ex.predicted[(m, p)][rows],
             ex.acceptance_mm,
             seeds=ex.seeds[idx],
             trained_area=ex.trained_area,
         )
-        for m, p in COMBINATIONS
+        for m, p in ex.combinations
     ]
     return pd.concat(frames, ignore_index=True)
 
@@ -611,7 +839,7 @@ class ExperimentResult:
 
     def points(self) -> pd.DataFrame:
         """Per-point records, long format: one row per (test point, model, platform); columns as
-        :func:`_points_frame` (test pixel, distance and direction from the trained area, success,
+        :func:`points_frame` (test pixel, distance and direction from the trained area, success,
         reason, Δd observed and true, predicted and reached joints)."""
         return self._points.copy()
 
@@ -658,30 +886,12 @@ def run_experiment(
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     t0 = time.perf_counter()
-    config = _config(config, overrides)
-    made: list[Any] = []
-    make_platform = None
-    if executor == "physical":
-        from gmm_grasp.sim.physical_platform import PhysicalPlatform
-
-        def make_platform(lay: Layout, perturbation: Perturbation, errors: CellErrors | None) -> Platform:
-            made.append(PhysicalPlatform(lay, perturbation, errors=errors))
-            return made[-1]
-
-    try:
-        ex = experiment_lanes([seed], config, layout, demos, make_platform=make_platform)
-    finally:
-        for platform in made:
-            platform.close()
+    config = config_with(config, overrides)
+    ex = experiment_lanes([seed], config, layout, demos, executor=executor)
     run = ex.run(0)
     evaluations = {
         (m, p): GraspEvaluation(
-            m,
-            p,
-            ex.test_pixels[0],
-            ex.tests[(m, p)]["predicted"][0],
-            _lane_outcomes(ex.tests[(m, p)], 0),
-            ex.acceptance_mm,
+            m, p, ex.test_pixels[0], ex.predicted[(m, p)], ex.tests[(m, p)], ex.acceptance_mm
         )
         for m, p in COMBINATIONS
     }
@@ -700,19 +910,6 @@ def run_experiment(
         elapsed_s=time.perf_counter() - t0,
         _row={k: v.item() if isinstance(v, np.generic) else v for k, v in seed_table(ex).iloc[0].items()},
         _points=points_table(ex),
-    )
-
-
-def _lane_outcomes(t: dict[str, NDArray], i: int) -> Outcomes:
-    return Outcomes(
-        success=t["success"][i],
-        reason=t["reason"][i],
-        block_xy=t["block_xy"][i],
-        block_pixel=t["block_pixel"][i],
-        reached_joints=t["reached"][i],
-        tool_pixel=t["tool_pixel"][i],
-        delta_d_mm=t["delta_d"][i],
-        true_delta_d_mm=t["true_delta_d"][i],
     )
 
 

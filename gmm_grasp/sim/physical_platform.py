@@ -112,13 +112,6 @@ class PhysicalPlatform(ErrorModel):
             world.camera = self.true_camera
         self.world = world
 
-    # ------------------------------------------------------------------ lifecycle
-    def __enter__(self) -> PhysicalPlatform:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
     def close(self) -> None:
         """Close the world if the platform created it (idempotent)."""
         if self._owns_world:

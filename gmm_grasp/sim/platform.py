@@ -22,7 +22,8 @@ in rad; Δd in mm.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
@@ -33,7 +34,20 @@ from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 
-__all__ = ["ErrorModel", "FastPlatform", "Outcomes", "Platform", "observed_delta_d_mm"]
+__all__ = [
+    "EXECUTORS",
+    "ErrorModel",
+    "FastPlatform",
+    "Outcomes",
+    "Platform",
+    "observed_delta_d_mm",
+    "platform_for",
+]
+
+#: How a trial is decided: ``"kinematic"`` (:class:`FastPlatform`: forward kinematics and the
+#: measured capture rule, vectorised) or ``"physical"`` (a pybullet trial and the vision pipeline:
+#: :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`).
+EXECUTORS: tuple[str, str] = ("kinematic", "physical")
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +88,27 @@ class Outcomes:
 
     def __len__(self) -> int:
         return len(self.success)
+
+    @classmethod
+    def concat(cls, parts: Sequence[Outcomes]) -> Outcomes:
+        """The trials of ``parts`` one after the other (rows of the first part first)."""
+        parts = list(parts)
+        if not parts:
+            raise ValueError("concat needs at least one Outcomes")
+        if len(parts) == 1:
+            return parts[0]
+        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)})
+
+    def take(self, index: ArrayLike | slice) -> Outcomes:
+        """The trials ``index`` (an index array, a boolean mask or a slice of rows)."""
+        index = index if isinstance(index, slice) else np.asarray(index)
+        return type(self)(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def within(self, acceptance_mm: float) -> NDArray[np.bool_]:
+        """(n,) observed Δd below ``acceptance_mm`` — the paper's acceptance test (section 3.1);
+        a trial without a Δd (NaN: no motion attempted, tool not seen) is not within."""
+        with np.errstate(invalid="ignore"):
+            return np.isfinite(self.delta_d_mm) & (self.delta_d_mm < acceptance_mm)
 
 
 class Platform(Protocol):
@@ -154,6 +189,16 @@ class ErrorModel:
         self.perturbation = Perturbation.none() if perturbation is None else perturbation
         self.errors = self.perturbation.realize(np.random.default_rng(seed)) if errors is None else errors
         self.true_camera = self.errors.true_camera(layout.camera)
+
+    # ------------------------------------------------------------------ lifecycle
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release what the platform holds (nothing here; a physical platform closes its world)."""
 
     def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         """Block positions (n, 2) m: the target pixels (n, 2) seen by the true camera on the
@@ -274,3 +319,26 @@ class FastPlatform(ErrorModel):
             delta_d_mm=dd,
             true_delta_d_mm=trials.delta_d_mm,
         )
+
+
+def platform_for(
+    executor: str,
+    layout: Layout,
+    perturbation: Perturbation | None = None,
+    *,
+    errors: CellErrors | None = None,
+    seed: int = 0,
+    kinematic: KinematicExecutor | None = None,
+) -> ErrorModel:
+    """The platform whose trials ``executor`` (one of :data:`EXECUTORS`) decides, for ``layout``
+    and ``perturbation`` (arguments as :class:`FastPlatform`; ``kinematic`` is the fast
+    platform's executor, shared between platforms to build its tables once). Use it as a context
+    manager: a physical platform holds a pybullet world until closed."""
+    if executor == "kinematic":
+        return FastPlatform(layout, perturbation, errors=errors, seed=seed, executor=kinematic)
+    if executor == "physical":
+        # imported here: it loads pybullet and OpenCV, which the kinematic executor never needs
+        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+
+        return PhysicalPlatform(layout, perturbation, errors=errors, seed=seed)
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
