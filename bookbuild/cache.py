@@ -1,15 +1,22 @@
 """Which chapters must run again: dependencies between chapters and the build's cache manifest.
 
 A chapter is re-executed only when one of its inputs changed since it last ran into the same
-build: its source notebook, its parameters, the library's source, the lock, the shipped data (or
-a file a ``*_path`` parameter names), or the results of a chapter it reads. Each input is hashed
-(:class:`Fingerprint`); the build keeps the fingerprints of the chapters it executed in a
-manifest (``<book>/_build/state/manifest.json``), together with the hashes of the executed
+build: its source notebook, its parameters, the library modules it loaded, the lock, the shipped
+data (or a file a ``*_path`` parameter names), or the results of a chapter it reads. Each input
+is hashed (:class:`Fingerprint`); the build keeps the fingerprints of the chapters it executed in
+a manifest (``<book>/_build/state/manifest.json``), together with the hashes of the executed
 notebook and the results JSON, so an output removed or edited by hand also counts as changed.
+
+The library part is per chapter: its kernel records the modules of the tracked packages it
+loaded (:mod:`bookbuild.kernel`), the manifest keeps that list, and the fingerprint hashes those
+files and the package data beside them (:func:`library_files`) -- not the whole package. So
+editing a module a chapter never imported does not re-execute it; editing one it loaded does; a
+new import in the notebook is noticed because the notebook changed, and a module that newly
+imports another because its own source changed (the new list is recorded by that run).
 
 A chapter *reads* another when its notebook glues the other's numbers
 (``{glue:text}`01_data.ipynb::key```), opens the other's ``results/<stem>.json``, or declares it
-in its metadata (``"gmm_grasp": {"reads": ["01_data"]}``).
+in its metadata (``"bookbuild": {"reads": ["01_data"]}``).
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ def chapter_reads(notebook: Path, stems: Sequence[str]) -> list[str]:
     """The chapters among ``stems`` that ``notebook`` reads (discovered or declared), sorted."""
     text = notebook.read_text(encoding="utf-8")
     found = {a or b for a, b in _REFERENCE.findall(text)}
-    declared = json.loads(text).get("metadata", {}).get("gmm_grasp", {}).get("reads", [])
+    declared = json.loads(text).get("metadata", {}).get("bookbuild", {}).get("reads", [])
     unknown = sorted(set(declared) - set(stems))
     if unknown:
         raise DependencyError(f"{notebook.name}: declares it reads unknown chapter(s) {', '.join(unknown)}")
@@ -78,12 +85,15 @@ class Fingerprint:
     """The hashes of everything a chapter's execution depends on.
 
     ``parameters`` keeps the values themselves (every declared parameter, as run), so that a
-    change can be reported by name; ``reads`` maps each chapter read to its results' hash.
+    change can be reported by name; ``modules`` the hash of each library file the chapter loaded
+    (:func:`library_files` of its recorded modules), so that a change is reported by file;
+    ``reads`` maps each chapter read to its results' hash.
     """
 
     notebook: str
     parameters: dict[str, Any]
-    library: str
+    #: relative path -> SHA-256 (None: missing) of each library file the chapter depends on
+    modules: dict[str, str | None]
     lock: str | None
     data: str
     reads: dict[str, str | None] = field(default_factory=dict)
@@ -103,8 +113,14 @@ class Fingerprint:
         ]
         if moved:
             why.append("parameters changed: " + ", ".join(moved))
-        if self.library != before.library:
-            why.append("the library's source changed")
+        edited = [
+            path
+            for path in sorted(set(self.modules) | set(before.modules))
+            if self.modules.get(path) != before.modules.get(path)
+        ]
+        if edited:
+            more = f" and {len(edited) - 3} more" if len(edited) > 3 else ""
+            why.append("library source it loaded changed: " + ", ".join(edited[:3]) + more)
         if self.lock != before.lock:
             why.append("environment.lock changed")
         if self.data != before.data:
@@ -137,6 +153,8 @@ class Entry:
     notebook_sha256: str
     results_sha256: str
     seconds: float
+    #: the tracked packages' modules its kernel loaded (relative paths), as recorded
+    loaded: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -144,6 +162,7 @@ class Entry:
             "notebook_sha256": self.notebook_sha256,
             "results_sha256": self.results_sha256,
             "seconds": self.seconds,
+            "loaded": list(self.loaded),
         }
 
     @classmethod
@@ -153,6 +172,7 @@ class Entry:
             data["notebook_sha256"],
             data["results_sha256"],
             float(data["seconds"]),
+            list(data["loaded"]),
         )
 
 
@@ -161,7 +181,7 @@ class Manifest:
     fingerprint of the last HTML build. Unreadable or foreign manifests count as empty (the
     build then simply runs everything)."""
 
-    VERSION = 1
+    VERSION = 2  # 2: per-chapter library modules (a version-1 manifest counts as empty)
 
     def __init__(self, path: Path):
         self.path = Path(path)
@@ -184,11 +204,26 @@ class Manifest:
                 why.append("its executed notebook or results file is missing or was modified")
         return why
 
+    def loaded(self, stem: str) -> list[str]:
+        """The modules ``stem``'s kernel loaded when it last ran into this build (none yet: [])."""
+        entry = self.chapters.get(stem)
+        return list(entry.loaded) if entry is not None else []
+
     def record(
-        self, stem: str, fingerprint: Fingerprint, notebook: Path, results: Path, seconds: float
+        self,
+        stem: str,
+        fingerprint: Fingerprint,
+        notebook: Path,
+        results: Path,
+        seconds: float,
+        loaded: Sequence[str],
     ) -> None:
         self.chapters[stem] = Entry(
-            fingerprint, sha256_file(notebook) or "", sha256_file(results) or "", round(seconds, 3)
+            fingerprint,
+            sha256_file(notebook) or "",
+            sha256_file(results) or "",
+            round(seconds, 3),
+            sorted(loaded),
         )
         self.save()
 
@@ -213,3 +248,56 @@ class Manifest:
 def json_sha256(value: Any) -> str:
     """Hash of a JSON-serialisable value, independent of key order."""
     return sha256_bytes(json.dumps(value, sort_keys=True, ensure_ascii=False).encode())
+
+
+def project_path(root: Path, path: str | Path) -> str:
+    """``path`` relative to ``root`` (POSIX) when it lies inside, else absolute: the manifest's
+    spelling of a file, so a build directory does not depend on where the project is checked out."""
+    path = Path(root) / path  # an absolute path stays as it is
+    try:
+        return path.relative_to(root).as_posix()
+    except ValueError:
+        return path.as_posix()
+
+
+def library_files(root: Path, modules: Sequence[str]) -> list[str]:
+    """What a chapter that loaded ``modules`` depends on in the library: the modules' source files
+    and the package data beside them, as :func:`project_path` spellings, sorted.
+
+    Package data is every other file in a module's folder and in that folder's subfolders that are
+    not packages themselves (``robot/urdf/*.urdf``, ``sim/measured/*.json``); compiled files and
+    ``__pycache__`` are not data.
+    """
+    root = Path(root)
+    files = {project_path(root, m) for m in modules}
+    for folder in {(root / m).parent for m in modules}:
+        files.update(project_path(root, p) for p in _package_data(folder))
+    return sorted(files)
+
+
+def _package_data(folder: Path) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    found = []
+    for path in folder.iterdir():
+        if path.is_file() and path.suffix not in (".py", ".pyc"):
+            found.append(path)
+        elif path.is_dir() and path.name != "__pycache__" and not (path / "__init__.py").exists():
+            found.extend(_package_data(path))
+    return found
+
+
+class SourceHashes:
+    """SHA-256 of files under ``root`` by relative path, each file read once: one build hashes a
+    module shared by several chapters once, and every chapter sees the same state of it."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self._memo: dict[str, str | None] = {}
+
+    def of(self, files: Sequence[str]) -> dict[str, str | None]:
+        """``{path: sha256 or None}`` for ``files`` (relative to ``root``)."""
+        for path in files:
+            if path not in self._memo:
+                self._memo[path] = sha256_file(self.root / path)
+        return {path: self._memo[path] for path in files}

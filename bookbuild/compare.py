@@ -40,25 +40,19 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, TextIO
 
+from bookbuild.config import CONFIG
+
 #: The default book: ``gmm-grasp book`` writes ``results/`` into the repository root.
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = CONFIG.root
 
 #: Moved rows shown per chapter by default (headline numbers are always shown on top).
 DEFAULT_TOP = 15
 
 #: The numbers each chapter's prose leads with, as regular expressions matched against the whole
-#: dotted key. They are listed first in a chapter's changes, in this order, however small the
-#: change, so "did the conclusion move?" is answered in the first lines. Only chapters whose
-#: results name such numbers appear; others are sorted by relative change alone.
-HEADLINES: dict[str, tuple[str, ...]] = {
-    "04_expansion": (r"n_new_samples", r"n_tries"),
-    "06_success_rates": (
-        r"success_rate_(original|original_perturbed|improved_sim|improved_perturbed)",
-        r"monte_carlo\.success_rate_\w+\.mean",
-        r"mc_success_rate_\w+_mean",
-    ),
-    "07_failure_deviation": (r"n_failed_points", r"mean_delta_d_mm_\w+"),
-}
+#: dotted key, declared by the project (``[tool.bookbuild.headlines]``). They are listed first in
+#: a chapter's changes, in this order, however small the change, so "did the conclusion move?" is
+#: answered in the first lines. Chapters without headlines are sorted by relative change alone.
+HEADLINES: dict[str, tuple[str, ...]] = CONFIG.headlines
 
 
 class CompareError(ValueError):

@@ -16,11 +16,14 @@ edits and outputs); when its source has changed since it was copied, a note says
 the copy gets the new version at the next start. The workspace carries its own ``.gitignore``
 (``*``), so git never sees it.
 
-The chapters read their data through the package (``gmm_grasp.data``, paths relative to the
-package, not to the working directory), so a copy runs start to finish from the workspace.
+The chapters read their data through the library (paths relative to the package, not to the
+working directory), so a copy runs start to finish from the workspace.
 
-The server is bound to 127.0.0.1, starts kernels with the project's ``gmm-grasp`` kernel by
-default, and needs no network: the news feed and the update check are off on the server
+The server is bound to 127.0.0.1 and starts kernels with the project's kernel by default, set
+up as the book's executor sets up its own (:mod:`bookbuild.kernel`): the workspace holds a copy of
+the registered kernelspec whose command line adds the set-up line (:func:`write_kernel_spec`),
+found first because the server's ``JUPYTER_PATH`` starts with the workspace's ``.jupyterlab/``.
+It needs no network: the news feed and the update check are off on the server
 (``LabApp.news_url=None``, ``NeverCheckForUpdate``) and the announcements plugin is disabled in the
 page config, so no "get notified about Jupyter news?" prompt appears; the extension manager is
 read-only (it does not query PyPI). A browser is opened only where a display exists; the
@@ -39,6 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from bookbuild import kernel
 from bookbuild.pipeline import (
     BOOK_DIR,
     KERNEL_NAME,
@@ -55,6 +59,9 @@ SOURCES_FILE = ".sources.json"
 #: The lab's application settings folder inside the workspace (page config; hidden from the
 #: file browser by its leading dot).
 SETTINGS_DIR = ".jupyterlab/settings"
+#: The lab's own Jupyter data folder (first on the server's ``JUPYTER_PATH``): its
+#: ``kernels/<name>/`` holds the project's kernelspec with the kernel set-up added.
+DATA_DIR = ".jupyterlab"
 #: Layouts the lab restores, kept with the workspace rather than in ~/.jupyter: its paths are
 #: relative to this workspace and mean nothing to any other server root.
 WORKSPACES_DIR = ".jupyterlab/workspaces"
@@ -131,6 +138,23 @@ def write_lab_settings(lab_dir: Path) -> Path:
     page_config = {"disabledExtensions": [ANNOUNCEMENTS_PLUGIN]}
     (settings / "page_config.json").write_text(json.dumps(page_config, indent=1) + "\n", encoding="utf-8")
     return settings
+
+
+def write_kernel_spec(lab_dir: Path) -> Path:
+    """Write the project's kernelspec as the lab starts it; return the folder for ``JUPYTER_PATH``.
+
+    The registered spec's command line plus :func:`bookbuild.kernel.kernel_arguments` (set-up
+    only: a lab kernel records nothing), so a chapter worked through in the lab displays what the
+    book shows (Styler ids, no pybullet banner).
+    """
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    spec = KernelSpecManager().get_kernel_spec(KERNEL_NAME).to_dict()
+    spec["argv"] = [*spec["argv"], *kernel.kernel_arguments()]
+    folder = Path(lab_dir) / DATA_DIR / "kernels" / KERNEL_NAME
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "kernel.json").write_text(json.dumps(spec, indent=1) + "\n", encoding="utf-8")
+    return Path(lab_dir) / DATA_DIR
 
 
 def display_available(environ: dict[str, str] | None = None, platform: str | None = None) -> bool:
@@ -248,6 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "the copy (with your edits) is kept: delete it for the new version"
                 )
         write_lab_settings(lab_dir)
+        data_dir = write_kernel_spec(lab_dir)
     except (LabError, PipelineError) as exc:
         print(f"lab: error: {exc}", file=sys.stderr)
         return 2
@@ -256,6 +281,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # A kernel started without a notebook path (a console) inherits the server's working
     # directory: make that the workspace too. exec, so Ctrl-C and signals reach the server itself.
     os.chdir(lab_dir)
+    os.environ["JUPYTER_PATH"] = os.pathsep.join(
+        filter(None, [str(data_dir), os.environ.get("JUPYTER_PATH")])
+    )
     os.execv(command[0], command)
     return 0  # pragma: no cover  (execv does not return)
 

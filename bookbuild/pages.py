@@ -15,9 +15,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from bookbuild.config import CONFIG
 from bookbuild.parameters import Parameter
 
-BOX_TAG = "gmm-grasp-parameters"
+BOX_TAG = f"{CONFIG.command}-parameters"
 REPRODUCING_PAGE = "reproducing.md"
 
 
@@ -49,8 +50,8 @@ def parameter_box(stem: str, declared: Mapping[str, Parameter], values: Mapping[
         f'<p class="gmm-parameters-title">Parameters of this run: {summary}</p>\n'
         f'<p class="gmm-parameters-list">{" ".join(items)}</p>\n'
         f'<p class="gmm-parameters-howto">Re-run this chapter with other values: '
-        f"<code>gmm-grasp run {html.escape(stem)} -p NAME VALUE</code> (list them with "
-        f"<code>gmm-grasp params {html.escape(stem)}</code>); work through it interactively with "
+        f"<code>{CONFIG.command} run {html.escape(stem)} -p NAME VALUE</code> (list them with "
+        f"<code>{CONFIG.command} params {html.escape(stem)}</code>); work through it interactively with "
         f"<code>make lab CHAPTER={html.escape(stem)}</code> (a copy in JupyterLab, writing "
         f"<code>lab/results/{html.escape(stem)}.json</code>, the book untouched); the download button "
         f"at the top of the page gives this executed notebook.</p>\n"
@@ -104,6 +105,7 @@ def reproducing_page(
 ) -> str:
     """The Markdown of the "Reproducing this book" page."""
     commit = provenance.get("git_commit") or "not a git checkout"
+    cmd = CONFIG.command
     lines = [
         "# Reproducing this book",
         "",
@@ -125,14 +127,14 @@ def reproducing_page(
         "```bash",
         "make book                      # the whole book, default parameters (re-runs only what changed)",
         "make test                      # the test suite",
-        ".venv/bin/gmm-grasp book --params my-params.yml --out builds/mine   # another build, elsewhere",
-        ".venv/bin/gmm-grasp run 06_success_rates -p acceptance_mm 5 --output-dir runs/ch6",
-        ".venv/bin/gmm-grasp compare runs/ch6          # what moved against this book",
+        f".venv/bin/{cmd} book --params my-params.yml --out builds/mine   # another build, elsewhere",
+        f".venv/bin/{cmd} run {CONFIG.example_run} --output-dir runs/ch6",
+        f".venv/bin/{cmd} compare runs/ch6          # what moved against this book",
         "```",
         "",
         "A parameter file holds book-wide names at the top level and chapter-scoped ones under the "
         "chapter's name; `-p CHAPTER.NAME VALUE` does the same on the command line and wins over the file. "
-        "`gmm-grasp book --force` re-executes every chapter; `--jobs N` runs independent chapters in "
+        f"`{cmd} book --force` re-executes every chapter; `--jobs N` runs independent chapters in "
         "parallel.",
         "",
         "## The chapters of this build",

@@ -33,29 +33,33 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from bookbuild import kernel, pages, provenance, staging
 from bookbuild import overrides as ov
-from bookbuild import pages, provenance, staging
 from bookbuild.cache import (
     DependencyError,
     Fingerprint,
     Manifest,
+    SourceHashes,
     dependency_graph,
     execution_order,
     json_sha256,
+    library_files,
+    project_path,
 )
+from bookbuild.config import CONFIG
 from bookbuild.parameters import Parameter, ParameterError, notebook_parameters
 
-REPO_ROOT = provenance.REPO_ROOT
-NOTEBOOK_DIR = REPO_ROOT / "notebooks"
-BOOK_DIR = REPO_ROOT / "book"
-RESULTS_DIR = REPO_ROOT / "results"
+REPO_ROOT = CONFIG.root
+NOTEBOOK_DIR = CONFIG.notebooks
+BOOK_DIR = CONFIG.book
+RESULTS_DIR = CONFIG.results
 #: The Jupyter kernel the Makefile registers inside .venv, so papermill always runs the
 #: notebooks with the project's interpreter, never a user-level "python3" kernel.
-KERNEL_NAME = "gmm-grasp"
+KERNEL_NAME = CONFIG.kernel
 #: What a separate build (``--out``) copies of the book's sources.
 _NOT_SOURCES = ("_build", "chapters", ".staging-*", ".old-*", staging.LOCK_NAME, pages.REPRODUCING_PAGE)
 
@@ -102,13 +106,20 @@ class _KnownParameters(logging.Filter):
 
 
 def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> None:
-    """Run ``notebook`` with papermill inside ``staging_dir`` (its working directory)."""
+    """Run ``notebook`` with papermill inside ``staging_dir`` (its working directory).
+
+    The kernel is set up by its command line (:func:`bookbuild.kernel.kernel_arguments`, passed
+    through papermill to nbclient's ``extra_arguments``) and records the library modules it
+    loaded in ``staging_dir`` (:data:`bookbuild.kernel.RECORD_NAME`); a kernel that wrote no
+    record was not set up, and the run fails rather than give a book that differs.
+    """
     import papermill as pm
 
     logger = logging.getLogger("papermill")
     if not any(isinstance(f, _KnownParameters) for f in logger.filters):
         logger.addFilter(_KnownParameters())
     target = staging_dir / notebook.name
+    record = staging_dir / kernel.RECORD_NAME
     try:
         pm.execute_notebook(
             str(notebook),
@@ -119,6 +130,7 @@ def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> N
             progress_bar=False,
             log_output=False,
             report_mode=False,
+            extra_arguments=kernel.kernel_arguments(record),
         )
     except pm.PapermillExecutionError as exc:
         raise PipelineError(
@@ -127,6 +139,8 @@ def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> N
     results = staging_dir / "results" / f"{notebook.stem}.json"
     if not results.is_file():
         raise PipelineError(f"{notebook.name} ran but wrote no results/{notebook.stem}.json")
+    if not record.is_file():
+        raise PipelineError(f"{notebook.name}: its kernel was not set up (no {kernel.RECORD_NAME} written)")
 
 
 def _execute_timed(notebook: str, parameters: dict[str, Any], staging_dir: str) -> float:
@@ -354,7 +368,7 @@ class BookLayout:
         out = Path(out).resolve()
         if out == REPO_ROOT:
             return cls(BOOK_DIR, RESULTS_DIR)
-        for inside in (BOOK_DIR, NOTEBOOK_DIR, RESULTS_DIR, REPO_ROOT / "gmm_grasp"):
+        for inside in (BOOK_DIR, NOTEBOOK_DIR, RESULTS_DIR, *provenance.PACKAGE_DIRS):
             if out == inside or inside in out.parents:
                 raise PipelineError(f"--out {out} is inside {inside}: choose a directory of its own")
         if out.exists() and not out.is_dir():
@@ -480,19 +494,21 @@ def execute_book(
     for d in (layout.book_dir, layout.chapters_dir, layout.results_dir):
         staging.sweep_stale(d)
     manifest = Manifest(layout.manifest)
-    library, lock, shipped = provenance.library_sha256(), provenance.lock_sha256(), provenance.data_sha256()
+    sources = SourceHashes(REPO_ROOT)
+    lock, shipped = provenance.lock_sha256(), provenance.data_sha256()
     timing: dict[str, float] = {}
     done: set[str] = set()
     failed: list[str] = []
     running: dict[cf.Future, tuple[_Chapter, Fingerprint, Path]] = {}
     pending = list(order)
 
-    def fingerprint(ch: _Chapter) -> Fingerprint:
+    def fingerprint(ch: _Chapter, loaded: Sequence[str]) -> Fingerprint:
+        """The chapter's inputs now, its library part for the modules ``loaded`` (recorded)."""
         reads = {s: provenance.sha256_file(layout.results_dir / f"{s}.json") for s in graph[ch.stem]}
         return Fingerprint(
             provenance.sha256_file(ch.notebook) or "",
             ch.values,
-            library,
+            sources.of(library_files(REPO_ROOT, loaded)),
             lock,
             _data_hash(ch.values, shipped),
             reads,
@@ -501,10 +517,13 @@ def execute_book(
     def commit(future: cf.Future, ch: _Chapter, fp: Fingerprint, stage: Path) -> None:
         try:
             seconds = future.result()
+            loaded = [project_path(REPO_ROOT, m) for m in kernel.read_record(stage / kernel.RECORD_NAME)]
+            # the fingerprint it ran with, its library part now for what this run loaded
+            fp = replace(fp, modules=sources.of(library_files(REPO_ROOT, loaded)))
             staged = _finish(ch.notebook, ch.declared, ch.values, stage)
             out_nb, out_json = layout.chapters_dir / ch.notebook.name, layout.results_dir / f"{ch.stem}.json"
             _move_pair(staged, out_nb, out_json, layout.results_dir)
-            manifest.record(ch.stem, fp, out_nb, out_json, seconds)
+            manifest.record(ch.stem, fp, out_nb, out_json, seconds, loaded)
             timing[ch.stem] = seconds
             done.add(ch.stem)
             log(f"  {ch.notebook.name}: {seconds:.1f} s")
@@ -525,7 +544,7 @@ def execute_book(
                         continue
                     pending.remove(stem)
                     ch = chapters[stem]
-                    fp = fingerprint(ch)
+                    fp = fingerprint(ch, manifest.loaded(stem))
                     out_nb, out_json = (
                         layout.chapters_dir / ch.notebook.name,
                         layout.results_dir / f"{stem}.json",
@@ -636,7 +655,7 @@ def build_book(
     force: bool = False,
     jobs: int = 1,
     cwd: Path | None = None,
-    command: str = "gmm-grasp book",
+    command: str = f"{CONFIG.command} book",
     log: Log = print,
 ) -> BookTiming:
     """Execute what changed (:func:`execute_book`), then build ``<book_dir>/_build/html`` with
@@ -696,7 +715,7 @@ def _sphinx_build(book_dir: Path) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="gmm-grasp", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=CONFIG.command, description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     param_help = (
         "override a parameter (repeatable); CHAPTER.NAME scopes it to one chapter; wins over --params"
@@ -760,7 +779,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 results_dir=layout.results_dir,
                 force=args.force,
                 jobs=args.jobs,
-                command="gmm-grasp " + " ".join(sys.argv[1:] if argv is None else argv),
+                command=f"{CONFIG.command} " + " ".join(sys.argv[1:] if argv is None else argv),
             )
             ran = ", ".join(timing.notebooks) or "none"
             print(f"book built in {time.perf_counter() - start:.1f} s (executed: {ran})")
@@ -772,14 +791,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             for p in notebook_parameters(resolve_notebook(args.notebook)).values():
                 print(f"{p.name}: {p.annotation} = {p.default!r}  # {p.doc}")
     except (ParameterError, PipelineError, DependencyError, CompareError) as exc:
-        print(f"gmm-grasp: error: {exc}", file=sys.stderr)
+        print(f"{CONFIG.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         where = f" {exc.filename}" if exc.filename else ""
-        print(f"gmm-grasp: error:{where} {exc.strerror or exc}", file=sys.stderr)
+        print(f"{CONFIG.command}: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
     except staging.Terminated:
-        print("gmm-grasp: terminated by SIGTERM; staging folders removed", file=sys.stderr)
+        print(f"{CONFIG.command}: terminated by SIGTERM; staging folders removed", file=sys.stderr)
         return 128 + 15
     return 0
 

@@ -1,4 +1,4 @@
-"""Where a build came from: the git commit, the lock's hash, the library's source, the machine.
+"""Where a build came from: the git commit, the lock's hash, the shipped data, the machine.
 
 Everything here is a fact about the inputs of a run, recorded in each results JSON
 (:func:`provenance`) and on the book's "Reproducing this book" page; nothing depends on the time.
@@ -14,13 +14,12 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_DIR = REPO_ROOT / "gmm_grasp"
-LOCK_FILE = REPO_ROOT / "environment.lock"
-DATA_DIR = REPO_ROOT / "data"
+from bookbuild.config import CONFIG
 
-#: The package files whose content can change what a chapter computes.
-_SOURCE_SUFFIXES = (".py", ".json", ".urdf")
+REPO_ROOT = CONFIG.root
+PACKAGE_DIRS = tuple(REPO_ROOT / name for name in CONFIG.packages)
+LOCK_FILE = CONFIG.lock
+DATA_DIR = CONFIG.data
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -42,16 +41,6 @@ def sha256_tree(root: Path, files: Iterable[Path]) -> str:
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
     return digest.hexdigest()
-
-
-def library_sha256(package_dir: Path = PACKAGE_DIR) -> str:
-    """Hash of the library's source and package data (``__pycache__`` excluded)."""
-    files = [
-        p
-        for p in package_dir.rglob("*")
-        if p.is_file() and p.suffix in _SOURCE_SUFFIXES and "__pycache__" not in p.parts
-    ]
-    return sha256_tree(package_dir, files)
 
 
 def data_sha256(data_dir: Path = DATA_DIR) -> str:

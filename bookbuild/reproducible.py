@@ -16,7 +16,7 @@ difference; each is removed where it arises:
   :func:`configure_kernel` makes the kernel's display formatters render a Styler with an id derived
   from the table's content (:func:`styler_html`) and as text with ``Styler.to_string``.
 * **meshcat scene objects** (chapter 5's 3-D view) carry ``uuid.uuid1()`` ids (time and MAC
-  address): :mod:`gmm_grasp.book.viz3d` gives every object, geometry and material an id derived
+  address): the project's 3-D view module gives every object, geometry and material an id derived
   from its scene path.
 * **pybullet's import banner** (``pybullet build time: <date>``, written by its C code to file
   descriptor 2) became a stderr output of the cell that first imported pybullet -- but only when the
@@ -33,9 +33,9 @@ other text output, the cell ids of the source notebooks, and the floating-point 
 builds agree to the last bit, and so did a build with one BLAS thread (``OPENBLAS_NUM_THREADS=1``)
 and one with two (OpenBLAS 0.3.31, Haswell kernels; another CPU may select other BLAS kernels).
 
-The kernel side needs no notebook change: :mod:`gmm_grasp.book.plots` and
-:mod:`gmm_grasp.book.reports`, which every chapter imports, call :func:`configure_kernel` on
-import; outside IPython it does nothing.
+The kernel side needs no notebook change and happens on no import: the executor runs
+:func:`configure_kernel` in every kernel it starts (:mod:`bookbuild.kernel`); outside IPython it
+does nothing.
 """
 
 from __future__ import annotations
@@ -52,6 +52,8 @@ from collections.abc import Mapping
 from pathlib import Path, PurePath
 from typing import IO, Any
 
+from bookbuild.config import CONFIG
+
 #: papermill's per-notebook and per-cell timing keys (``metadata.papermill``).
 PAPERMILL_TIMING_KEYS = ("start_time", "end_time", "duration")
 #: papermill's per-notebook keys that hold absolute paths (kept as file names only).
@@ -60,7 +62,7 @@ PAPERMILL_PATH_KEYS = ("input_path", "output_path")
 INJECTED_CELL_ID = "injected-parameters"
 
 #: The salt of Matplotlib's SVG element ids (``svg.hashsalt``); any fixed string will do.
-SVG_HASHSALT = "gmm-grasp"
+SVG_HASHSALT = CONFIG.command
 #: File metadata per format for :func:`save_figure`: no dates and no software version, so a figure
 #: file depends only on what is drawn. (``None`` removes a key Matplotlib would otherwise write.)
 FIGURE_METADATA: dict[str, dict[str, None]] = {
@@ -244,7 +246,7 @@ def configure_kernel(shell: Any = None) -> bool:
 
 #: C extensions that write a banner to the process's stderr when imported; :func:`configure_kernel`
 #: imports them with :func:`import_quietly` before any chapter does.
-QUIET_IMPORTS = ("pybullet",)
+QUIET_IMPORTS = CONFIG.quiet_imports
 
 
 def import_quietly(module: str) -> None:

@@ -22,10 +22,12 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from bookbuild.config import CONFIG
+
 PREFIXES = (".staging-", ".old-")
 #: A staging folder without a readable pid is swept only once it is this old (seconds).
 LEGACY_AGE_S = 3600.0
-LOCK_NAME = ".gmm-grasp.lock"
+LOCK_NAME = f".{CONFIG.command}.lock"
 
 
 class Terminated(SystemExit):
@@ -83,7 +85,7 @@ def sweep_stale(directory: Path) -> list[Path]:
 
 @contextlib.contextmanager
 def exclusive(directory: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``directory`` (through ``directory/.gmm-grasp.lock``)."""
+    """Hold an exclusive lock on ``directory`` (through ``directory/`` :data:`LOCK_NAME`)."""
     directory.mkdir(parents=True, exist_ok=True)
     with open(directory / LOCK_NAME, "a") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)

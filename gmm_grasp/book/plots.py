@@ -15,13 +15,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from bookbuild.reproducible import configure_kernel
 from gmm_grasp.cell import SENSOR_SIZE_PX
 from gmm_grasp.data import JOINT_NAMES, SampleSet
-
-# Every chapter imports this module: in the book's kernel its Styler tables and figures then render
-# the same bytes on every build (nothing happens outside IPython).
-configure_kernel()
 
 JOINT_LABELS = {
     "base": "base",

@@ -20,7 +20,6 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from bookbuild.reproducible import configure_kernel
 from gmm_grasp.cell import NEW_AREA_PX, PIXEL_DIMS, CellSetup
 from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.model.reward import RewardParameters
@@ -37,10 +36,6 @@ if TYPE_CHECKING:  # chapters 1 and 3 need no simulator: sim/ is imported only w
     from gmm_grasp.sim.layout import Layout
     from gmm_grasp.sim.platform import Platform
     from gmm_grasp.sim.trial import TrialResult
-
-# The chapters display this module's tables, some as pandas Stylers: in the book's kernel a Styler
-# then renders the same HTML on every build (nothing happens outside IPython).
-configure_kernel()
 
 # ------------------------------------------------------------------------------------ any chapter
 

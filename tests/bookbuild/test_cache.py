@@ -1,6 +1,8 @@
-"""Tests for bookbuild.cache: which chapters read which, their order, and when one is stale."""
+"""Tests for bookbuild.cache: which chapters read which, their order, and when one is stale --
+in particular that a chapter's library part covers the modules it loaded, not the package."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -8,9 +10,12 @@ from bookbuild.cache import (
     DependencyError,
     Fingerprint,
     Manifest,
+    SourceHashes,
     chapter_reads,
     dependency_graph,
     execution_order,
+    library_files,
+    project_path,
 )
 from bookbuild.pipeline import NOTEBOOK_DIR, book_notebooks
 
@@ -41,9 +46,9 @@ def test_reads_are_discovered_from_glue_and_results_paths_and_declared_in_metada
     stems = ["a", "b", "c", "d"]
     nb = _nb(tmp_path / "d.ipynb", "{glue:text}`a.ipynb::x` and results/b.json and results/d.json")
     assert chapter_reads(nb, stems) == ["a", "b"]  # itself excluded
-    nb = _nb(tmp_path / "d.ipynb", "", {"gmm_grasp": {"reads": ["c"]}})
+    nb = _nb(tmp_path / "d.ipynb", "", {"bookbuild": {"reads": ["c"]}})
     assert chapter_reads(nb, stems) == ["c"]
-    nb = _nb(tmp_path / "d.ipynb", "", {"gmm_grasp": {"reads": ["zz"]}})
+    nb = _nb(tmp_path / "d.ipynb", "", {"bookbuild": {"reads": ["zz"]}})
     with pytest.raises(DependencyError, match="d.ipynb: declares it reads unknown chapter"):
         chapter_reads(nb, stems)
 
@@ -62,7 +67,7 @@ def test_order_keeps_reading_order_where_it_can():
     ]
 
 
-FP = Fingerprint("nb1", {"k": 10.0, "s": "x"}, "lib1", "lock1", "data1", {"01_data": "r1"})
+FP = Fingerprint("nb1", {"k": 10.0, "s": "x"}, {"lib/a.py": "a1"}, "lock1", "data1", {"01_data": "r1"})
 
 
 @pytest.mark.parametrize(
@@ -71,7 +76,9 @@ FP = Fingerprint("nb1", {"k": 10.0, "s": "x"}, "lib1", "lock1", "data1", {"01_da
         ({"notebook": "nb2"}, "its notebook changed"),
         ({"parameters": {"k": 5.0, "s": "x"}}, "parameters changed: k 10.0 → 5.0"),
         ({"parameters": {"k": 10.0, "s": "y"}}, 'parameters changed: s "x" → "y"'),
-        ({"library": "lib2"}, "the library's source changed"),
+        ({"modules": {"lib/a.py": "a2"}}, "library source it loaded changed: lib/a.py"),
+        ({"modules": {"lib/a.py": None}}, "library source it loaded changed: lib/a.py"),
+        ({"modules": {"lib/a.py": "a1", "lib/b.py": "b1"}}, "library source it loaded changed: lib/b.py"),
         ({"lock": "lock2"}, "environment.lock changed"),
         ({"data": "data2"}, "its input data changed"),
         ({"reads": {"01_data": "r2"}}, "it reads 01_data, whose results changed"),
@@ -90,10 +97,12 @@ def test_the_manifest_remembers_and_notices_edited_outputs(tmp_path):
     res.write_text("{}")
     manifest = Manifest(tmp_path / "state" / "manifest.json")
     assert manifest.stale("c", FP, nb, res) == ["never executed into this build"]
-    manifest.record("c", FP, nb, res, 1.5)
+    assert manifest.loaded("c") == []
+    manifest.record("c", FP, nb, res, 1.5, ["lib/b.py", "lib/a.py"])
     again = Manifest(tmp_path / "state" / "manifest.json")  # read back from disk
     assert again.stale("c", FP, nb, res) == []
     assert again.chapters["c"].seconds == 1.5
+    assert again.loaded("c") == ["lib/a.py", "lib/b.py"]
     res.write_text('{"edited": 1}')
     assert again.stale("c", FP, nb, res) == [
         "its executed notebook or results file is missing or was modified"
@@ -108,9 +117,150 @@ def test_an_unreadable_manifest_counts_as_empty(tmp_path):
     assert Manifest(path).chapters == {}
     path.write_text(json.dumps({"version": 999, "chapters": {"x": 1}}))
     assert Manifest(path).chapters == {}
+    path.write_text(json.dumps({"version": 1, "chapters": {}, "html": "h"}))  # before per-chapter modules
+    assert Manifest(path).html is None
 
 
 def test_every_stored_notebook_parses_for_dependencies():
     stems = [p.stem for p in NOTEBOOK_DIR.glob("*.ipynb")]
     for path in NOTEBOOK_DIR.glob("*.ipynb"):
         assert set(chapter_reads(path, stems)) <= set(stems)
+
+
+# --- the library part: the modules a chapter loaded ----------------------------------------------
+
+
+def _package(root: Path) -> Path:
+    """A tiny library: ``lib/`` with modules a (imports b), b, c, a package ``lib/sub`` and data."""
+    lib = root / "lib"
+    (lib / "sub").mkdir(parents=True)
+    (lib / "__pycache__").mkdir()
+    (lib / "data").mkdir()
+    files = {
+        "__init__.py": "",
+        "a.py": "from lib import b\n",
+        "b.py": "X = 1\n",
+        "c.py": "Y = 2\n",
+        "table.json": "{}",
+        "data/arm.urdf": "<robot/>",
+        "sub/__init__.py": "",
+        "sub/d.py": "Z = 3\n",
+        "sub/d.json": "[]",
+        "__pycache__/a.cpython-311.pyc": "compiled",
+    }
+    for name, text in files.items():
+        (lib / name).write_text(text, encoding="utf-8")
+    return lib
+
+
+def test_library_files_are_the_modules_and_the_package_data_beside_them(tmp_path):
+    _package(tmp_path)
+    assert library_files(tmp_path, ["lib/a.py", "lib/__init__.py"]) == [
+        "lib/__init__.py",
+        "lib/a.py",
+        "lib/data/arm.urdf",  # a data folder (not a package) belongs to the package beside it
+        "lib/table.json",
+    ]  # not b.py or c.py (not loaded), not sub/ (a package of its own), not __pycache__
+    assert library_files(tmp_path, ["lib/sub/d.py"]) == ["lib/sub/d.json", "lib/sub/d.py"]
+    assert library_files(tmp_path, []) == []
+
+
+def test_project_paths_are_relative_inside_the_project_and_absolute_outside(tmp_path):
+    assert project_path(tmp_path, tmp_path / "lib" / "a.py") == "lib/a.py"
+    assert project_path(tmp_path, "lib/a.py") == "lib/a.py"
+    assert project_path(tmp_path / "x", tmp_path / "lib" / "a.py") == (tmp_path / "lib" / "a.py").as_posix()
+
+
+def test_source_hashes_read_each_file_once(tmp_path):
+    _package(tmp_path)
+    hashes = SourceHashes(tmp_path)
+    first = hashes.of(["lib/b.py", "lib/missing.py"])
+    assert first["lib/missing.py"] is None and len(first["lib/b.py"]) == 64
+    (tmp_path / "lib" / "b.py").write_text("X = 2\n")
+    assert hashes.of(["lib/b.py"]) == {"lib/b.py": first["lib/b.py"]}  # the build's view is fixed
+    assert SourceHashes(tmp_path).of(["lib/b.py"]) != {"lib/b.py": first["lib/b.py"]}
+
+
+class _Book:
+    """The cache as the pipeline drives it, on a fake package and fake notebooks in ``root``:
+    chapter ``p`` loaded lib/a.py and lib/b.py (a imports b), chapter ``q`` only lib/c.py."""
+
+    LOADED = {"p": ["lib/__init__.py", "lib/a.py", "lib/b.py"], "q": ["lib/__init__.py", "lib/c.py"]}
+
+    def __init__(self, root: Path):
+        self.root = root
+        _package(root)
+        for stem in self.LOADED:
+            _nb(root / f"{stem}.ipynb", f"import of {stem}")
+        self.manifest = Manifest(root / "manifest.json")
+
+    def fingerprint(self, stem: str, loaded, hashes: SourceHashes) -> Fingerprint:
+        notebook = SourceHashes(self.root).of([f"{stem}.ipynb"])[f"{stem}.ipynb"]
+        return Fingerprint(notebook, {}, hashes.of(library_files(self.root, loaded)), "lock", "data")
+
+    def build(self) -> list[str]:
+        """One build: the chapters that ran (each "records" what its kernel loaded)."""
+        hashes, ran = SourceHashes(self.root), []
+        for stem, loaded in self.LOADED.items():
+            out = self.root / f"{stem}.out"
+            before = self.fingerprint(stem, self.manifest.loaded(stem), hashes)
+            if self.manifest.stale(stem, before, out, out):
+                out.write_text(stem)
+                after = self.fingerprint(stem, loaded, hashes)
+                self.manifest.record(stem, after, out, out, 1.0, loaded)
+                ran.append(stem)
+        return ran
+
+    def why(self, stem: str) -> list[str]:
+        fp = self.fingerprint(stem, self.manifest.loaded(stem), SourceHashes(self.root))
+        return self.manifest.stale(stem, fp, self.root / f"{stem}.out", self.root / f"{stem}.out")
+
+
+def test_a_first_build_runs_every_chapter_and_a_second_none(tmp_path):
+    book = _Book(tmp_path)
+    assert book.build() == ["p", "q"]
+    assert book.build() == []
+
+
+def test_editing_a_module_a_chapter_never_loaded_does_not_rerun_it(tmp_path):
+    book = _Book(tmp_path)
+    book.build()
+    (tmp_path / "lib" / "c.py").write_text("Y = 3  # only q loaded this\n")
+    assert book.why("p") == []
+    assert book.why("q") == ["library source it loaded changed: lib/c.py"]
+    assert book.build() == ["q"]
+    (tmp_path / "lib" / "sub" / "d.py").write_text("Z = 4\n")  # loaded by nobody
+    assert book.build() == []
+
+
+def test_editing_a_module_a_chapter_loaded_reruns_it(tmp_path):
+    book = _Book(tmp_path)
+    book.build()
+    (tmp_path / "lib" / "b.py").write_text("X = 2\n")  # p loaded it through a
+    assert book.why("p") == ["library source it loaded changed: lib/b.py"]
+    assert book.build() == ["p"]
+    (tmp_path / "lib" / "table.json").write_text('{"k": 1}')  # package data beside what both loaded
+    assert book.build() == ["p", "q"]
+
+
+def test_a_new_import_in_a_notebook_is_noticed_by_the_notebooks_hash(tmp_path):
+    book = _Book(tmp_path)
+    book.build()
+    _nb(tmp_path / "q.ipynb", "import of q, and now from lib import a")
+    book.LOADED = {**book.LOADED, "q": ["lib/__init__.py", "lib/a.py", "lib/b.py", "lib/c.py"]}
+    assert book.why("q") == ["its notebook changed"]
+    assert book.build() == ["q"]
+    assert book.manifest.loaded("q") == book.LOADED["q"]  # the run recorded its new modules ...
+    (tmp_path / "lib" / "a.py").write_text("from lib import b  # edited\n")
+    assert book.build() == ["p", "q"]  # ... so an edit of one of them now reruns it too
+
+
+def test_a_module_that_newly_imports_another_is_noticed_by_its_own_hash(tmp_path):
+    book = _Book(tmp_path)
+    book.build()
+    (tmp_path / "lib" / "b.py").write_text("from lib import c\nX = 1\n")
+    book.LOADED = {**book.LOADED, "p": [*book.LOADED["p"], "lib/c.py"]}
+    assert book.why("p") == ["library source it loaded changed: lib/b.py"]
+    assert book.build() == ["p"]
+    (tmp_path / "lib" / "c.py").write_text("Y = 5\n")  # now loaded by p (through b) and q
+    assert book.build() == ["p", "q"]

@@ -90,12 +90,28 @@ def test_workspace_with_a_corrupt_record_is_refused_by_name(tmp_path):
         lab.prepare_workspace(ws, sources)
 
 
+def test_the_lab_kernel_is_the_registered_one_set_up_as_the_books(tmp_path, monkeypatch):
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    from bookbuild.kernel import kernel_arguments
+
+    registered = KernelSpecManager().get_kernel_spec(KERNEL_NAME)
+    data_dir = lab.write_kernel_spec(tmp_path / "lab")
+    monkeypatch.setenv("JUPYTER_PATH", str(data_dir))  # as main() starts the server
+    spec = KernelSpecManager().get_kernel_spec(KERNEL_NAME)
+    assert Path(spec.resource_dir).parent.parent == data_dir  # the workspace's copy comes first
+    assert spec.argv == [*registered.argv, *kernel_arguments()]
+    assert "setup()" in spec.argv[-1]  # set-up only: a lab kernel records nothing
+    assert spec.display_name == registered.display_name and spec.env == registered.env
+
+
 def test_git_ignores_the_workspace_wherever_it_is(tmp_path):
     repo = tmp_path / "repo"
     subprocess.run(["git", "init", "-q", str(repo)], check=True)
     ws = repo / "lab"
     lab.prepare_workspace(ws, _sources(tmp_path))
     lab.write_lab_settings(ws)
+    lab.write_kernel_spec(ws)
     (ws / "results").mkdir()
     (ws / "results" / "01_a.json").write_text("{}", encoding="utf-8")
     status = subprocess.run(

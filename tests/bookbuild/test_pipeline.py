@@ -326,7 +326,7 @@ def _tiny_book(tmp_path: Path) -> tuple[Path, Path, Path]:
         src / "b.ipynb",
         body.format(stem="b"),
         params="x: int = 1  # s",
-        metadata={"gmm_grasp": {"reads": ["a"]}},
+        metadata={"bookbuild": {"reads": ["a"]}},
     )
     _notebook(src / "c.ipynb", body.format(stem="c"), params="x: int = 1  # s")
     return src, _toc(tmp_path / "book", ["a", "b", "c"]), tmp_path / "results"
@@ -392,7 +392,7 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
         "Results('{stem}', glue=False).record_many({{'start': start, 'end': time.time()}})\n"
     )
     for stem in "pqr":
-        meta = {"gmm_grasp": {"reads": ["p"]}} if stem == "r" else None
+        meta = {"bookbuild": {"reads": ["p"]}} if stem == "r" else None
         _notebook(src / f"{stem}.ipynb", body.format(stem=stem), metadata=meta)
     book = _toc(tmp_path / "book", ["p", "q", "r"])
     results = tmp_path / "results"

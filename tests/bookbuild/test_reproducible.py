@@ -1,8 +1,9 @@
 """Tests for bookbuild.reproducible: two builds with the same parameters give the same bytes.
 
-A tiny notebook is executed twice by papermill in the project's kernel: the raw executed notebooks
-differ (timing metadata), the normalised ones are equal, including a pandas Styler table, a figure
-and the import of pybullet. The slow test builds the whole book a second time and compares it with
+A tiny notebook is executed twice by papermill in the project's kernel, set up as the pipeline sets
+up every kernel it starts (``bookbuild.kernel.kernel_arguments``; the notebook imports nothing of
+the project): the raw executed notebooks differ (timing metadata), the normalised ones are equal,
+including a pandas Styler table, a figure and the import of pybullet. The slow test builds the whole book a second time and compares it with
 the session's build."""
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
+from bookbuild.kernel import kernel_arguments
 from bookbuild.pages import REPRODUCING_PAGE
 from bookbuild.pipeline import BOOK_DIR, KERNEL_NAME, book_notebooks, build_book
 from bookbuild.reproducible import (
@@ -35,17 +37,12 @@ from bookbuild.reproducible import (
     save_figure,
     styler_html,
 )
-from gmm_grasp.book import plots
-from gmm_grasp.book.reports import joint_deviation_table
-from gmm_grasp.data import load_table1, load_table2
 
 BODY = """\
 %matplotlib inline
 import pandas as pd
 from IPython.display import display
 from matplotlib.figure import Figure
-
-from gmm_grasp.book import reports  # noqa: F401 -- importing it configures the kernel's displays
 
 table = pd.DataFrame({"a": [x, 2.5], "b": [0.125, -0.25]}, index=["r0", "r1"])
 display(table.style.format("{:+.3f}").background_gradient(cmap="RdBu", vmin=-3, vmax=3))
@@ -106,6 +103,7 @@ def _papermill(pm, source: Path, where: Path):
         kernel_name=KERNEL_NAME,
         cwd=str(where),
         progress_bar=False,
+        extra_arguments=kernel_arguments(),
     )
     return nbformat.read(target, as_version=4)  # multi-line strings joined
 
@@ -256,8 +254,9 @@ def test_configure_kernel_does_nothing_outside_ipython():
 
 
 def _deviation_styler():
-    new = load_table2()
-    table = joint_deviation_table(new.joints + 0.001, new, index_name="Table 2 sample")
+    values = np.linspace(-0.003, 0.003, 12 * 6).reshape(12, 6)
+    table = pd.DataFrame(values, columns=[f"q{j}" for j in range(1, 7)])
+    table.index.name = "sample"
     return table.style.format("{:+.4f}").background_gradient(cmap="RdBu", vmin=-0.003, vmax=0.003)
 
 
@@ -281,19 +280,26 @@ def test_styler_html_respects_pandas_repr_option():
 
 
 @pytest.fixture(scope="module")
-def fig6():
+def figure():
     def make():
-        return plots.fig6_joint_angles(load_table1(), load_table2())
+        """Six panels of lines, markers and text: a figure of the book's kind and size."""
+        fig = Figure(figsize=(10, 6))
+        x = np.linspace(0.0, 1.0, 12)
+        for j, ax in enumerate(fig.subplots(2, 3).ravel()):
+            ax.plot(x, np.sin(x * (j + 1)), "o-", label=f"q{j + 1}")
+            ax.set(title=f"joint {j + 1}", xlabel="sample", ylabel="angle (rad)")
+            ax.legend()
+        return fig
 
     return make
 
 
 @pytest.mark.parametrize("fmt", ["png", "svg", "pdf"])
-def test_a_figure_saved_twice_gives_identical_bytes(fig6, fmt, tmp_path):
-    data = figure_bytes(fig6(), fmt)
+def test_a_figure_saved_twice_gives_identical_bytes(figure, fmt, tmp_path):
+    data = figure_bytes(figure(), fmt)
     assert len(data) > 10_000
-    assert figure_bytes(fig6(), fmt) == data  # a fresh figure
-    path = save_figure(fig6(), tmp_path / f"fig6.{fmt}")
+    assert figure_bytes(figure(), fmt) == data  # a fresh figure
+    path = save_figure(figure(), tmp_path / f"figure.{fmt}")
     assert path.read_bytes() == data
     assert b"Matplotlib v" not in data  # no version string: the bytes depend on the drawing only
     if fmt == "svg":
@@ -302,9 +308,9 @@ def test_a_figure_saved_twice_gives_identical_bytes(fig6, fmt, tmp_path):
         assert b"/CreationDate" not in data
 
 
-def test_without_the_fixes_an_svg_differs_between_saves(fig6):
+def test_without_the_fixes_an_svg_differs_between_saves(figure):
     """What save_figure removes: Matplotlib's SVG ids are random without svg.hashsalt."""
-    fig = fig6()
+    fig = figure()
     with matplotlib.rc_context({"svg.hashsalt": None}):
         saves = []
         for _ in range(2):
