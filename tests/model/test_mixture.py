@@ -740,11 +740,11 @@ def test_bad_mode_and_wrong_feature_count():
 
 def test_history_has_the_layout_the_em_figure_expects():
     pytest.importorskip("matplotlib")
-    from gmm_grasp.book import plots
+    from gmm_grasp.chapters.ch02_em import em_iterations
 
     X, K, _ = DATASETS["2d-three-blobs"]
     model = _fit_quiet(GaussianMixture(K, max_iter=5, tol=0.0, random_state=0), X, record_history=True)
-    fig = plots.em_iterations(X, model.history_, [0, 1, 5])
+    fig = em_iterations(X, model.history_, [0, 1, 5])
     assert [ax.get_title() for ax in fig.axes] == ["initialisation", "after iteration 1", "after iteration 5"]
 
 
