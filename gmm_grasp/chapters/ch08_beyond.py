@@ -23,15 +23,8 @@ from gmm_grasp.chapters.paper import (
     PAPER_CONSTANTS,
     PAPER_SUCCESS_IMPROVED_SIM_PCT,
 )
+from gmm_grasp.experiments.models import MODELS
 
-#: Display names of chapter 8's models (:func:`gmm_grasp.experiments.baselines.default_models`).
-MODEL_LABELS: dict[str, str] = {
-    "improved": "improved model (the paper's)",
-    "gpr": "Gaussian process",
-    "gmr": "GMR, K by BIC",
-    "knn": "k nearest neighbours",
-    "oracle": "oracle: camera + analytic IK",
-}
 #: The self-taught sample counts whose success chapter 8 quotes.
 QUOTED_COUNTS: tuple[int, ...] = (0, 3, 6, 10, 20, 30)
 
@@ -59,9 +52,9 @@ def baseline_summary(table: pd.DataFrame, *, n_test: int) -> dict[str, Any]:
             f"n_samples_{key}": r.n_samples_mean,
         }
     best = s[s["platform"] == "plain"].sort_values("success_mean", ascending=False, kind="stable")
-    learners = best[best["model"] != "oracle"]
+    learners = best[[MODELS[m].learns for m in best["model"]]]
     out["best_learner"] = str(learners["model"].iloc[0])
-    out["best_learner_label"] = MODEL_LABELS.get(out["best_learner"], out["best_learner"])
+    out["best_learner_label"] = MODELS[out["best_learner"]].label
     return out
 
 
@@ -72,7 +65,7 @@ def baseline_table(summary: Mapping[str, Any], models: Sequence[str]) -> pd.Data
     the seeds' shared samples)."""
     rows = []
     for m in models:
-        row: dict[str, Any] = {"model": MODEL_LABELS.get(m, m)}
+        row: dict[str, Any] = {"model": MODELS[m].label}
         for platform in ("plain", "perturbed"):
             key = f"{m}_{platform}"
             row[f"success, {platform} (%)"] = round(summary[f"success_{key}_pct"], 1)
@@ -152,7 +145,7 @@ def _quantity(summary: pd.DataFrame, sweep: str, quantity: str) -> pd.DataFrame:
 
 def sensitivity_panels(summary: pd.DataFrame, sweeps: Sequence[str]) -> list[dict[str, Any]]:
     """Columns of :func:`gmm_grasp.chapters.style.sweep_panels` from a
-    :func:`~gmm_grasp.experiments.sweep.sensitivity_summary`: per sweep, accepted samples at the
+    :func:`~gmm_grasp.experiments.sweep.sensitivity_bands`: per sweep, accepted samples at the
     end of the run and the improved model's success (mean and the 95 % interval of the mean),
     the original model's success; the perturbation sweep shows the perturbed platform (the one
     it perturbs), the others the plain one. The default value of each parameter is marked."""
@@ -235,23 +228,14 @@ def sweep_run_summary(result: Any, name: str) -> dict[str, Any]:
     }
 
 
-MODEL_COLORS = {
-    "improved": "tab:green",
-    "gpr": "tab:blue",
-    "gmr": "tab:orange",
-    "knn": "tab:purple",
-    "oracle": "0.3",
-}
-
-
 def sample_efficiency(
     curves: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
     *,
-    labels: Mapping[str, str] | None = None,
     paper: tuple[int, float] | None = None,
 ) -> Figure:
     """Success in the new area against the number of self-taught samples, one line per model
-    (model -> (k, mean, low, high), success in %) with its band across seeds; ``paper`` = (the
+    (model -> (k, mean, low, high), success in %) with its band across seeds, in the model's colour
+    and under its label from :data:`gmm_grasp.experiments.models.MODELS`; ``paper`` = (the
     paper's sample count, its success in %) is drawn as a point."""
     if not curves:
         raise ValueError("curves must name at least one model")
@@ -261,8 +245,8 @@ def sample_efficiency(
         k, mean, lo, hi = (np.asarray(a, float) for a in (k, mean, lo, hi))
         if not (k.shape == mean.shape == lo.shape == hi.shape):
             raise ValueError(f"model {model!r}: k, mean, low and high must have the same shape")
-        color = MODEL_COLORS.get(model)
-        label = (labels or {}).get(model, model)
+        spec = MODELS[model]  # a model missing from the registry is an error, not an uncoloured line
+        color, label = spec.colour, spec.label
         ax.fill_between(k, lo, hi, color=color, alpha=0.15, linewidth=0)
         ax.plot(k, mean, marker="o", markersize=3, color=color, label=f"{label}: mean, 5–95 % of seeds")
     if paper is not None:

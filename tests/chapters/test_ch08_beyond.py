@@ -6,10 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from plot_checks import new_area_outlines  # noqa: F401 - shared helpers stay importable
+from matplotlib.colors import to_hex
 
 from gmm_grasp.chapters.ch08_beyond import (
-    MODEL_LABELS,
     baseline_summary,
     baseline_table,
     sample_efficiency,
@@ -22,6 +21,7 @@ from gmm_grasp.chapters.ch08_beyond import (
 from gmm_grasp.chapters.paper import PAPER_CONSTANTS
 from gmm_grasp.chapters.style import sweep_panels
 from gmm_grasp.experiments.comparison import baseline_task, sample_efficiency_task
+from gmm_grasp.experiments.models import MODELS
 from gmm_grasp.experiments.sweep import (
     grid,
     run_sweep,
@@ -30,19 +30,19 @@ from gmm_grasp.experiments.sweep import (
     sensitivity_tasks,
 )
 
-MODELS = ["improved", "knn", "oracle"]
+TESTED = ["improved", "knn", "oracle"]  # models of the registry the sweeps here run
 
 
 @pytest.fixture(scope="module")
 def baselines():
     return run_sweep(
-        baseline_task, grid("b", {"model": MODELS}, [0, 1, 2], None), serial=True, progress=False
+        baseline_task, grid("b", {"model": TESTED}, [0, 1, 2], None), serial=True, progress=False
     )
 
 
 @pytest.fixture(scope="module")
 def efficiency():
-    tasks = grid("e", {"model": MODELS, "counts": ["0 3 6"]}, [0, 1], None)
+    tasks = grid("e", {"model": TESTED, "counts": ["0 3 6"]}, [0, 1], None)
     return run_sweep(sample_efficiency_task, tasks, serial=True, progress=False)
 
 
@@ -55,7 +55,7 @@ def sensitivity():
 def test_baseline_summary_pools_the_seeds_per_model_and_platform(baselines):
     s = baseline_summary(baselines.table, n_test=60)
     t = baselines.table
-    for m in MODELS:
+    for m in TESTED:
         for p in ("plain", "perturbed"):
             rows = t[(t.model == m) & (t.platform == p)]
             assert s[f"success_{m}_{p}_pct"] == pytest.approx(100 * rows["success_rate"].mean())
@@ -63,14 +63,14 @@ def test_baseline_summary_pools_the_seeds_per_model_and_platform(baselines):
             assert lo <= s[f"success_{m}_{p}_pct"] <= hi
     assert s["success_oracle_plain_pct"] == 100.0 and s["baseline_n_seeds"] == 3
     assert s["best_learner"] == "improved"  # the oracle is not a learner; k-NN extrapolates poorly
-    table = baseline_table(s, MODELS)
-    assert list(table.index) == [MODEL_LABELS[m] for m in MODELS]
-    assert table.loc[MODEL_LABELS["oracle"], "success, plain (%)"] == 100.0
+    table = baseline_table(s, TESTED)
+    assert list(table.index) == [MODELS[m].label for m in TESTED]
+    assert table.loc[MODELS["oracle"].label, "success, plain (%)"] == 100.0
 
 
 def test_sample_efficiency_curves_and_their_quoted_numbers(efficiency):
     curves = sample_efficiency_curves(efficiency.table, n_test=60)
-    assert set(curves) == set(MODELS)
+    assert set(curves) == set(TESTED)
     k, mean, lo, hi = curves["improved"]
     assert list(k) == [0, 3, 6] and np.all(lo <= mean) and np.all(mean <= hi)
     s = sample_efficiency_summary(curves, efficiency.table, target_pct=50.0)
@@ -81,9 +81,15 @@ def test_sample_efficiency_curves_and_their_quoted_numbers(efficiency):
     assert s["efficiency_oracle_k_to_target"] == 0
     assert s["efficiency_knn_k_to_target"] in (None, 0, 3, 6)
     assert "efficiency_improved_k10_pct" not in s  # not on the grid
-    fig = sample_efficiency(curves, labels=MODEL_LABELS, paper=(6, 81.7))
+    fig = sample_efficiency(curves, paper=(6, 81.7))
     ax = fig.axes[0]
-    assert len(ax.lines) == len(MODELS) + 1 and len(ax.collections) == len(MODELS)
+    assert len(ax.lines) == len(TESTED) + 1 and len(ax.collections) == len(TESTED)
+    # each model drawn in its registry colour, under its registry label
+    for line, m in zip(ax.lines, curves):
+        assert to_hex(line.get_color()) == to_hex(MODELS[m].colour)
+        assert line.get_label().startswith(MODELS[m].label)
+    with pytest.raises(KeyError, match="unregistered"):
+        sample_efficiency({"unregistered": curves["improved"]})
     with pytest.raises(ValueError, match="at least one model"):
         sample_efficiency({})
 
