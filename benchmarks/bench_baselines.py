@@ -27,7 +27,8 @@ from gmm_grasp.data import load_table1
 from gmm_grasp.experiments.baselines import GPRBaseline, default_gpr_kernels, fit_on_samples
 from gmm_grasp.experiments.comparison import no_termination, sample_efficiency
 from gmm_grasp.experiments.models import default_models
-from gmm_grasp.experiments.success import ExperimentConfig, experiment_lanes
+from gmm_grasp.experiments.success import experiment_lanes
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 
@@ -58,7 +59,7 @@ def main() -> None:
 
     layout = Layout.from_demonstrations()
     demos = load_table1()
-    config = ExperimentConfig()
+    config = Scenario()
     ex = experiment_lanes([0], no_termination(config, 100), layout, demos)
     new = ex.stack.added_samples(0)
     seen = ex.trials["plain"].block_pixel[0]

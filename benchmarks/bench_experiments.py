@@ -31,8 +31,9 @@ import numpy as np
 from gmm_grasp.areas import ConvexArea
 from gmm_grasp.data import load_table1
 from gmm_grasp.experiments.monte_carlo import monte_carlo
-from gmm_grasp.experiments.success import ExperimentConfig, run_experiment
+from gmm_grasp.experiments.success import run_experiment
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
@@ -47,12 +48,12 @@ def one_core() -> None:
         pass
 
 
-def naive_experiment(seed: int, layout: Layout, demos, config: ExperimentConfig) -> dict[str, float]:
+def naive_experiment(seed: int, layout: Layout, demos, config: Scenario) -> dict[str, float]:
     """The whole experiment written query by query (the peer of (2a)); same random streams."""
     rng = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
     executor = KinematicExecutor(layout)
     plain = FastPlatform(layout, Perturbation.none(), executor=executor)
-    p = config.perturbation
+    p = config.errors
     perturbed = FastPlatform(layout, p, errors=p.realize(rng[0]), executor=executor)
     original = ImprovedModel().fit(demos.pixels, demos.joints)
     model = ImprovedModel().fit(demos.pixels, demos.joints)
@@ -100,7 +101,7 @@ def main() -> None:
 
     demos = load_table1()
     layout = Layout.from_demonstrations(demos)
-    config = ExperimentConfig()
+    config = Scenario()
     monte_carlo(2, layout=layout)  # warm-up (imports, first calls)
 
     print(

@@ -187,6 +187,12 @@ class CellSetup:
         An unknown name raises ``TypeError`` naming it, so that a misspelt parameter cannot
         silently fall back to a default.
         """
+        return cls().replace_parameters(**parameters)
+
+    def replace_parameters(self, **parameters: Any) -> CellSetup:
+        """This cell with the fields that chapter parameters name replaced (names and units as
+        :meth:`from_parameters`; an unknown name raises ``TypeError``). Only the names given are
+        converted, so every other field keeps its value exactly."""
         unknown = sorted(set(parameters) - set(_PARAMETERS))
         if unknown:
             raise TypeError(f"CellSetup.from_parameters: unknown parameter(s) {', '.join(unknown)}")
@@ -196,7 +202,7 @@ class CellSetup:
             target, attr, per_unit = _PARAMETERS[name]
             converted = value if per_unit is None else value / per_unit
             (block_kwargs if target == "block" else cell_kwargs)[attr] = converted
-        return cls(block=replace(BlockSpec(), **block_kwargs), **cell_kwargs)
+        return replace(self, block=replace(self.block, **block_kwargs), **cell_kwargs)
 
     def to_parameters(self) -> dict[str, Any]:
         """This cell as chapter parameters (the inverse of :meth:`from_parameters`).

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -41,14 +40,11 @@ if TYPE_CHECKING:  # sim/ and experiments/ are imported only where a function us
     from gmm_grasp.areas import ConvexArea
     from gmm_grasp.experiments.monte_carlo import MonteCarloResult
     from gmm_grasp.experiments.self_taught import SelfTaughtRun
-    from gmm_grasp.experiments.success import ExperimentConfig, GraspEvaluation
+    from gmm_grasp.experiments.success import GraspEvaluation
     from gmm_grasp.model.improved import ImprovedModel
+    from gmm_grasp.scenario import Scenario
     from gmm_grasp.sim.layout import Layout
     from gmm_grasp.sim.platform import Platform
-
-
-#: Parameters of :func:`monte_carlo_sweep` that live in ``ExperimentConfig.reward``.
-REWARD_FIELDS: tuple[str, ...] = ("s_r", "lam", "s_r_prime", "kappa")
 
 
 def _none_if_empty(values: NDArray[np.float64], fn) -> float | None:
@@ -432,24 +428,14 @@ def joint_change_summary(
 _NO_CHANGE_MRAD = 1e-6
 
 
-#: The executors a chapter can run the self-taught loop on.
-EXECUTORS: tuple[str, str] = ("physical", "kinematic")
-
-
 def expansion_platform(executor: str, layout: Layout) -> Platform:
-    """The plain platform (no perturbation) of the named executor: ``"physical"`` — pybullet
-    trials and rendered images (:class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`; it
-    owns a world: call its ``close()``) — or ``"kinematic"`` — the fast executor
-    (:class:`~gmm_grasp.sim.platform.FastPlatform`)."""
-    if executor == "physical":
-        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+    """The plain platform (no perturbation) whose trials ``executor`` decides
+    (:data:`~gmm_grasp.sim.platform.EXECUTORS`, :func:`~gmm_grasp.sim.platform.platform_for`):
+    ``"physical"`` — pybullet trials and rendered images (it holds a world: use it in a ``with``
+    block) — or ``"kinematic"`` — the fast executor."""
+    from gmm_grasp.sim.platform import platform_for
 
-        return PhysicalPlatform(layout)
-    if executor == "kinematic":
-        from gmm_grasp.sim.platform import FastPlatform
-
-        return FastPlatform(layout)
-    raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    return platform_for(executor, layout)
 
 
 # ------------------------------------------------------------------------------ relabelling
@@ -566,7 +552,7 @@ SWEEP_COLUMNS: tuple[str, ...] = (
 def monte_carlo_sweep(
     parameter: str,
     values: Iterable[float],
-    config: ExperimentConfig,
+    scenario: Scenario,
     *,
     seeds: Iterable[int],
     layout: Layout | None = None,
@@ -574,24 +560,20 @@ def monte_carlo_sweep(
 ) -> pd.DataFrame:
     """The Monte Carlo (fast platform) of the whole experiment, once per value of one parameter.
 
-    ``parameter`` is one of :data:`REWARD_FIELDS` (replaced in ``config.reward``) or a field of
-    :class:`~gmm_grasp.experiments.success.ExperimentConfig` (e.g. ``prior_cov_strength``); every
-    other setting is ``config``'s. Returns one row per (value, seed): ``value`` and the columns
+    ``parameter`` is a flat parameter of the :class:`~gmm_grasp.scenario.Scenario` (e.g.
+    ``kappa``, ``lam``, ``prior_cov_strength``: :meth:`Scenario.parameter_names`); every other
+    setting is ``scenario``'s. Returns one row per (value, seed): ``value`` and the columns
     :data:`SWEEP_COLUMNS` of :attr:`MonteCarloResult.table`.
     """
     from gmm_grasp.experiments.monte_carlo import monte_carlo
 
-    config_fields = {f.name for f in fields(config)}
-    if parameter not in REWARD_FIELDS and parameter not in config_fields:
-        raise ValueError(f"cannot sweep {parameter!r}: not a reward parameter nor an ExperimentConfig field")
+    if parameter not in scenario.parameter_names():
+        raise ValueError(f"cannot sweep {parameter!r}: not a parameter of the Scenario")
     seeds = list(seeds)
     frames = []
     for value in values:
-        if parameter in REWARD_FIELDS:
-            cfg = replace(config, reward=replace(config.reward, **{parameter: float(value)}))
-        else:
-            cfg = replace(config, **{parameter: value})
-        table = monte_carlo(seeds, cfg, layout=layout, demos=demos, keep_points=False).table
+        s = scenario.replace(**{parameter: float(value)})
+        table = monte_carlo(seeds, s, layout=layout, demos=demos, keep_points=False).table
         frame = table[list(SWEEP_COLUMNS)].copy()
         frame.insert(0, "value", float(value))
         frames.append(frame)

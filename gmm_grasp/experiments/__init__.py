@@ -15,7 +15,6 @@ from gmm_grasp.experiments.monte_carlo import MonteCarloResult, monte_carlo
 from gmm_grasp.experiments.self_taught import RELABELS, SelfTaughtRun, self_taught
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.experiments.success import (
-    ExperimentConfig,
     ExperimentResult,
     GraspEvaluation,
     evaluate_grasps,
@@ -25,7 +24,6 @@ from gmm_grasp.experiments.success import (
 
 __all__ = [
     "RELABELS",
-    "ExperimentConfig",
     "ExperimentResult",
     "GraspEvaluation",
     "MonteCarloResult",

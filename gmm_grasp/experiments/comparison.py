@@ -23,7 +23,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,17 +34,17 @@ from threadpoolctl import threadpool_limits
 from gmm_grasp.data import SampleSet, load_table1
 from gmm_grasp.experiments.baselines import fit_on_samples
 from gmm_grasp.experiments.models import default_models
-from gmm_grasp.experiments.stats import wilson_interval
+from gmm_grasp.experiments.stats import bands, wilson_interval
 from gmm_grasp.experiments.success import (
     PLATFORMS,
-    ExperimentConfig,
-    config_with,
     experiment_lanes,
     points_frame,
+    scenario_with,
     seed_rates,
 )
 from gmm_grasp.model import _checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 __all__ = [
@@ -61,13 +61,13 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- set-up
-def _setup(config, overrides, demos, layout, models):
+def _setup(scenario, overrides, demos, layout, models):
     """What :func:`baseline_experiment` and :func:`sample_efficiency` both start from: the
     configuration, the demonstrations, the cell and the models (default :func:`default_models`)."""
-    config = config_with(config, overrides)
+    scenario = scenario_with(scenario, overrides)
     demos = load_table1() if demos is None else demos
     layout = Layout.from_demonstrations(demos) if layout is None else layout
-    return config, demos, layout, default_models(config, layout) if models is None else models
+    return scenario, demos, layout, default_models(scenario, layout) if models is None else models
 
 
 #: The per-seed columns of :func:`~gmm_grasp.experiments.success.seed_rates` in the tables here.
@@ -81,30 +81,35 @@ def summarize_rates(
     confidence: float = 0.95,
     pct: tuple[float, float] = (5.0, 95.0),
 ) -> pd.DataFrame:
-    """Mean, percentiles over seeds and a pooled Wilson interval of the success rate per group
-    (e.g. ``by=["model", "platform"]``) of a table with ``success_rate``, ``within_rate``,
-    ``mean_delta_d_mm`` and ``n_samples`` per seed; seeds with a NaN rate are left out."""
+    """Per group (e.g. ``by=["model", "platform"]``) of a table with ``success_rate``,
+    ``within_rate``, ``mean_delta_d_mm`` and ``n_samples`` per seed: the bands over seeds
+    (:func:`~gmm_grasp.experiments.stats.bands`: mean and percentiles of the success rate, means of
+    the rest) and the Wilson interval of all the group's test trials pooled; seeds with a NaN rate
+    are left out. One row per group: the ``by`` columns, n_seeds, success_mean, success_p<lo>,
+    success_p<hi>, success_pooled_wilson_low / high, within_mean, mean_delta_d_mm, n_samples_mean."""
     lo, hi = pct
+    kept = table[np.isfinite(table["success_rate"])]
+    cols = ["success_rate", "within_rate", "mean_delta_d_mm", "n_samples"]
+    b = bands(kept, cols, by, percentiles=pct, confidence=confidence)
     rows = []
-    for key, g in table.groupby(by, sort=False):
-        g = g[np.isfinite(g["success_rate"])]
-        if g.empty:
-            continue
-        k = int(round(float((g["success_rate"] * n_test).sum())))
-        n = n_test * len(g)
-        w = wilson_interval(k, n, confidence)
+    for key, g in b.groupby(by, sort=False):
+        q = g.set_index("quantity")
+        success = q.loc["success_rate"]
+        n_seeds = int(success["n"])
+        k = int(round(float(success["mean"]) * n_seeds * n_test))
+        w = wilson_interval(k, n_test * n_seeds, confidence)
         rows.append(
             dict(zip(by, key if isinstance(key, tuple) else (key,)))
             | {
-                "n_seeds": len(g),
-                "success_mean": g["success_rate"].mean(),
-                f"success_p{lo:g}": g["success_rate"].quantile(lo / 100),
-                f"success_p{hi:g}": g["success_rate"].quantile(hi / 100),
+                "n_seeds": n_seeds,
+                "success_mean": success["mean"],
+                f"success_p{lo:g}": success[f"p{lo:g}"],
+                f"success_p{hi:g}": success[f"p{hi:g}"],
                 "success_pooled_wilson_low": float(w[0]),
                 "success_pooled_wilson_high": float(w[1]),
-                "within_mean": g["within_rate"].mean(),
-                "mean_delta_d_mm": g["mean_delta_d_mm"].mean(),
-                "n_samples_mean": g["n_samples"].mean(),
+                "within_mean": q.loc["within_rate", "mean"],
+                "mean_delta_d_mm": q.loc["mean_delta_d_mm", "mean"],
+                "n_samples_mean": q.loc["n_samples", "mean"],
             }
         )
     return pd.DataFrame(rows)
@@ -127,7 +132,7 @@ class BaselineResult:
     fit_seconds : dict model -> float
         Wall time fitting and predicting each model over all seeds.
     n_test : int
-    config : ExperimentConfig
+    scenario : Scenario
     elapsed_s : float
     """
 
@@ -135,7 +140,7 @@ class BaselineResult:
     points: pd.DataFrame | None
     fit_seconds: dict[str, float]
     n_test: int
-    config: ExperimentConfig
+    scenario: Scenario
     elapsed_s: float
 
     def summary(
@@ -148,7 +153,7 @@ class BaselineResult:
 
 def baseline_experiment(
     seeds: int | Iterable[int],
-    config: ExperimentConfig | None = None,
+    scenario: Scenario | None = None,
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
@@ -163,12 +168,12 @@ def baseline_experiment(
     ----------
     seeds : int or iterable of int
         An int n means seeds 0 ... n − 1, as :func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`.
-    config : ExperimentConfig, optional
+    scenario : Scenario, optional
         As chapter 6 (keyword ``overrides`` replace fields).
     layout, demos : optional
         The cell and the demonstrations (default: derived from Table 1).
     models : mapping name -> estimator, optional
-        Default :func:`default_models` (``config``'s improved model, GPR, GMR, k-NN, the oracle).
+        Default :func:`default_models` (``scenario``'s improved model, GPR, GMR, k-NN, the oracle).
         Each is fitted per seed by :func:`fit_on_samples` on the demonstrations + that seed's
         accepted self-taught samples, and predicts from the observed block pixels.
     platforms : names among ("plain", "perturbed")
@@ -180,8 +185,8 @@ def baseline_experiment(
     BaselineResult
     """
     t0 = time.perf_counter()
-    config, demos, layout, models = _setup(config, overrides, demos, layout, models)
-    ex = experiment_lanes(seeds, config, layout, demos, models=models, platforms=platforms)
+    scenario, demos, layout, models = _setup(scenario, overrides, demos, layout, models)
+    ex = experiment_lanes(seeds, scenario, layout, demos, models=models, platforms=platforms)
     S, n = ex.test_pixels.shape[:2]
     n_new = ex.lanes.accepted.sum(axis=1)
     tables, points = [], []
@@ -213,7 +218,7 @@ def baseline_experiment(
         points=pd.concat(points, ignore_index=True) if keep_points else None,
         fit_seconds=ex.fit_seconds,
         n_test=n,
-        config=config,
+        scenario=scenario,
         elapsed_s=time.perf_counter() - t0,
     )
 
@@ -239,7 +244,7 @@ class SampleEfficiencyResult:
         ``"execute"``: the trials of one (seed, k, model, platform) each.
     max_tries : int
     n_test : int
-    config : ExperimentConfig
+    scenario : Scenario
         The configuration as given (chapter 6's); the run used ``max_tries`` and an unreachable κ.
     elapsed_s : float
     """
@@ -249,7 +254,7 @@ class SampleEfficiencyResult:
     timings: pd.DataFrame
     max_tries: int
     n_test: int
-    config: ExperimentConfig
+    scenario: Scenario
     elapsed_s: float
 
     def summary(
@@ -259,23 +264,23 @@ class SampleEfficiencyResult:
         return summarize_rates(self.table, ["model", "platform", "k"], self.n_test, confidence, percentiles)
 
 
-def no_termination(config: ExperimentConfig, max_tries: int) -> ExperimentConfig:
-    """``config`` with a try budget of ``max_tries`` and a κ no run can exceed before its last try.
+def no_termination(scenario: Scenario, max_tries: int) -> Scenario:
+    """``scenario`` with a try budget of ``max_tries`` and a κ no run can exceed before its last try.
 
     R after t tries is at most t · (S_r + S_r'); with κ = (max_tries − ½)(S_r + S_r') eq. 23 can
     fire only on try max_tries — where the budget ends the run anyway — so termination is disabled
     while ``run_lanes`` still sees a reachable κ (it refuses to start with an unreachable one).
     """
-    r = config.reward
+    r = scenario.reward
     if not r.max_reward > 0:
         raise ValueError(f"the reward's S_r + S_r' must be > 0 to collect samples, got {r.max_reward}")
-    return replace(config, max_tries=max_tries, reward=replace(r, kappa=(max_tries - 0.5) * r.max_reward))
+    return scenario.replace(max_tries=max_tries, kappa=(max_tries - 0.5) * r.max_reward)
 
 
-def _chapter6_samples(ex, config: ExperimentConfig) -> NDArray[np.intp]:
-    """(S,) accepted samples after which chapter 6's run (``config``'s κ and try budget) stopped,
+def _chapter6_samples(ex, scenario: Scenario) -> NDArray[np.intp]:
+    """(S,) accepted samples after which chapter 6's run (``scenario``'s κ and try budget) stopped,
     read off the non-terminating run ``ex``: both runs draw the same tries until chapter 6's stops."""
-    r, T = config.reward, config.max_tries
+    r, T = scenario.reward, scenario.max_tries
     out = np.zeros(len(ex.seeds), dtype=np.intp)
     if r.kappa < 0 or T == 0 or not r.can_terminate(T):
         return out  # terminated before the first try, no budget, or refused as unreachable
@@ -291,7 +296,7 @@ def sample_efficiency(
     seeds: int | Iterable[int],
     n_samples: Iterable[int] = range(0, 31),
     models: Mapping[str, Any] | None = None,
-    config: ExperimentConfig | None = None,
+    scenario: Scenario | None = None,
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
@@ -322,7 +327,7 @@ def sample_efficiency(
         The k values (default 0 ... 30).
     models : mapping name -> estimator, optional
         Default :func:`default_models`.
-    config : ExperimentConfig, optional
+    scenario : Scenario, optional
         Chapter 6's configuration (its κ and try budget are replaced; keyword ``overrides``
         replace other fields).
     layout, demos : optional
@@ -341,10 +346,10 @@ def sample_efficiency(
     if not ks:
         raise ValueError("n_samples must hold at least one k >= 0")
     _checks.integer_scalar("max_tries", max_tries, 1)
-    config, demos, layout, models = _setup(config, overrides, demos, layout, models)
+    scenario, demos, layout, models = _setup(scenario, overrides, demos, layout, models)
     # the engine's test phase gives the test trials every (seed, k) model below executes on
     ex = experiment_lanes(
-        seeds, no_termination(config, max_tries), layout, demos, models=("original",), platforms=platforms
+        seeds, no_termination(scenario, max_tries), layout, demos, models=("original",), platforms=platforms
     )
     trials = ex.trials
     names = tuple(trials)
@@ -428,7 +433,7 @@ def sample_efficiency(
             "seed": ex.seeds,
             "n_tries": ex.lanes.n_tries.copy(),
             "n_collected": collected,
-            "chapter6_n_new": _chapter6_samples(ex, config),
+            "chapter6_n_new": _chapter6_samples(ex, scenario),
         }
     )
     return SampleEfficiencyResult(
@@ -437,7 +442,7 @@ def sample_efficiency(
         timings=pd.DataFrame(timings),
         max_tries=max_tries,
         n_test=n,
-        config=config,
+        scenario=scenario,
         elapsed_s=time.perf_counter() - t0,
     )
 
@@ -448,15 +453,15 @@ def sample_efficiency(
 SAMPLE_COUNTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
 
 
-def _task_setup(params: Mapping[str, Any]) -> tuple[ExperimentConfig, Layout, Any]:
-    """The config, the cell and the one model a task's parameters name."""
+def _task_setup(params: Mapping[str, Any]) -> tuple[Scenario, Layout, Any]:
+    """The scenario, the cell and the one model a task's parameters name."""
     from gmm_grasp.experiments.sweep import cell
 
     layout, _ = cell(params.get("focal_length_mm"), params.get("pixel_pitch_um"))
-    acceptance = params.get("acceptance_mm")
-    config = ExperimentConfig(acceptance_mm=None if acceptance is None else float(acceptance))
+    lens = ("focal_length_mm", "pixel_pitch_um", "acceptance_mm")
+    scenario = Scenario.from_parameters(**{k: float(params[k]) for k in lens if params.get(k) is not None})
     name = params["model"]
-    return config, layout, default_models(config, layout, names=[name])
+    return scenario, layout, default_models(scenario, layout, names=[name])
 
 
 def baseline_task(task) -> list[dict[str, Any]]:
@@ -466,8 +471,8 @@ def baseline_task(task) -> list[dict[str, Any]]:
     Optional parameters ``focal_length_mm``, ``pixel_pitch_um`` (the cell's lens) and
     ``acceptance_mm``. One row per seed and platform: the columns of
     :attr:`BaselineResult.table`."""
-    config, layout, model = _task_setup(task.params)
-    result = baseline_experiment(task.seeds, config, layout=layout, models=model, keep_points=False)
+    scenario, layout, model = _task_setup(task.params)
+    result = baseline_experiment(task.seeds, scenario, layout=layout, models=model, keep_points=False)
     return result.table.drop(columns=["model"]).to_dict("records")
 
 
@@ -480,12 +485,12 @@ def sample_efficiency_task(task) -> list[dict[str, Any]]:
     :data:`SAMPLE_COUNTS`) for the task's seeds, on the plain platform. Optional parameters as
     :func:`baseline_task`. One row per seed and count: the columns of
     :attr:`SampleEfficiencyResult.table`."""
-    config, layout, model = _task_setup(task.params)
+    scenario, layout, model = _task_setup(task.params)
     counts = [int(k) for k in str(task.params.get("counts", " ".join(map(str, SAMPLE_COUNTS)))).split()]
     with warnings.catch_warnings():
         # a seed that collected fewer than k samples is reported by its NaN rows (``available``)
         warnings.simplefilter("ignore", UserWarning)
-        result = sample_efficiency(task.seeds, counts, model, config, layout=layout)
+        result = sample_efficiency(task.seeds, counts, model, scenario, layout=layout)
     return result.table.drop(columns=["model", "platform"]).to_dict("records")
 
 

@@ -23,6 +23,7 @@ from typing import Any
 
 from gmm_grasp.experiments.baselines import GMRBaseline, GPRBaseline, KNNBaseline, OracleIK
 from gmm_grasp.model.improved import ImprovedModel
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 __all__ = ["BASELINE_MODELS", "MODELS", "PAPER_MODELS", "ModelSpec", "default_models"]
@@ -45,9 +46,9 @@ class ModelSpec:
         Whether it learns the pixel → joint map from samples. False for the oracle, which only
         reads the joints' branch and tool yaw from them: chapter 8's "best learner" is the best
         model with ``learns`` True.
-    factory : callable (config, layout) -> estimator
-        A fresh, unfitted estimator; ``config`` carries the improved model's prior strengths and
-        mode (:class:`~gmm_grasp.experiments.success.ExperimentConfig`), ``layout`` the cell
+    factory : callable (scenario, layout) -> estimator
+        A fresh, unfitted estimator; ``scenario`` carries the improved model's prior strengths and
+        mode (:class:`~gmm_grasp.scenario.Scenario`), ``layout`` the cell
         (:class:`~gmm_grasp.sim.layout.Layout`, for the oracle's camera).
     self_taught : bool
         Whether the experiments give it the self-taught run's accepted samples besides the
@@ -58,21 +59,19 @@ class ModelSpec:
     label: str
     colour: str
     learns: bool
-    factory: Callable[[Any, Layout], Any]
+    factory: Callable[[Scenario, Layout], Any]
     self_taught: bool = True
 
-    def build(self, config: Any = None, layout: Layout | None = None) -> Any:
-        """A fresh estimator for ``config`` (default ``ExperimentConfig()``) and ``layout``
+    def build(self, scenario: Scenario | None = None, layout: Layout | None = None) -> Any:
+        """A fresh estimator for ``scenario`` (default ``Scenario()``) and ``layout``
         (default :meth:`Layout.from_demonstrations`)."""
-        if config is None:
-            from gmm_grasp.experiments.success import ExperimentConfig
-
-            config = ExperimentConfig()
-        return self.factory(config, Layout.from_demonstrations() if layout is None else layout)
+        scenario = Scenario() if scenario is None else scenario
+        layout = Layout.from_demonstrations(None, scenario.cell) if layout is None else layout
+        return self.factory(scenario, layout)
 
 
-def _paper_model(config: Any, layout: Layout) -> ImprovedModel:
-    return ImprovedModel(config.prior_mean_strength, config.prior_cov_strength, config.mode)
+def _paper_model(scenario: Scenario, layout: Layout) -> ImprovedModel:
+    return scenario.model()
 
 
 #: Every model, in the order tables list them.
@@ -81,11 +80,11 @@ MODELS: dict[str, ModelSpec] = {
     for spec in (
         ModelSpec("original", "original model", "0.4", True, _paper_model, self_taught=False),
         ModelSpec("improved", "improved model (the paper's)", "tab:green", True, _paper_model),
-        ModelSpec("gpr", "Gaussian process", "tab:blue", True, lambda config, layout: GPRBaseline()),
-        ModelSpec("gmr", "GMR, K by BIC", "tab:orange", True, lambda config, layout: GMRBaseline()),
-        ModelSpec("knn", "k nearest neighbours", "tab:purple", True, lambda config, layout: KNNBaseline()),
+        ModelSpec("gpr", "Gaussian process", "tab:blue", True, lambda scenario, layout: GPRBaseline()),
+        ModelSpec("gmr", "GMR, K by BIC", "tab:orange", True, lambda scenario, layout: GMRBaseline()),
+        ModelSpec("knn", "k nearest neighbours", "tab:purple", True, lambda scenario, layout: KNNBaseline()),
         ModelSpec(
-            "oracle", "oracle: camera + analytic IK", "0.3", False, lambda config, layout: OracleIK(layout)
+            "oracle", "oracle: camera + analytic IK", "0.3", False, lambda scenario, layout: OracleIK(layout)
         ),
     )
 }
@@ -96,13 +95,13 @@ BASELINE_MODELS: tuple[str, ...] = tuple(name for name, spec in MODELS.items() i
 
 
 def default_models(
-    config: Any = None, layout: Layout | None = None, names: Iterable[str] = BASELINE_MODELS
+    scenario: Scenario | None = None, layout: Layout | None = None, names: Iterable[str] = BASELINE_MODELS
 ) -> dict[str, Any]:
     """Fresh estimators of the registry's models ``names`` (default :data:`BASELINE_MODELS`:
-    ``"improved"`` with ``config``'s prior strengths and mode, as in chapter 6, ``"gpr"``,
+    ``"improved"`` with ``scenario``'s prior strengths and mode, as in chapter 6, ``"gpr"``,
     ``"gmr"``, ``"knn"`` and ``"oracle"`` on ``layout``), keyed by name."""
     names = tuple(names)
     for n in names:
         if n not in MODELS:
             raise ValueError(f"unknown model {n!r}; known: {', '.join(MODELS)}")
-    return {n: MODELS[n].build(config, layout) for n in names}
+    return {n: MODELS[n].build(scenario, layout) for n in names}

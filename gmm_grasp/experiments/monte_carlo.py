@@ -30,13 +30,15 @@ import numpy as np
 import pandas as pd
 
 from gmm_grasp.data import JOINT_NAMES, SampleSet
+from gmm_grasp.experiments.stats import bands
 from gmm_grasp.experiments.success import (
-    ExperimentConfig,
-    config_with,
+    as_seeds,
     experiment_lanes,
     points_table,
+    scenario_with,
     seed_table,
 )
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
 
@@ -49,34 +51,10 @@ __all__ = [
     "monte_carlo",
     "one_error_at_a_time",
     "perturbation_sweep",
-    "summarize",
 ]
 
 #: Default number of seeds.
 DEFAULT_N_SEEDS: int = 200
-
-
-def summarize(table: pd.DataFrame, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
-    """Mean, standard deviation, low percentile, median and high percentile of every numeric or
-    boolean column of ``table`` except ``seed`` (booleans as fractions); one row per column."""
-    cols = [
-        c
-        for c in table.columns
-        if c != "seed" and (table[c].dtype == bool or np.issubdtype(table[c].dtype, np.number))
-    ]
-    values = table[cols].astype(float)
-    lo, hi = percentiles
-    out = pd.DataFrame(
-        {
-            "mean": values.mean(),
-            "std": values.std(ddof=1) if len(values) > 1 else np.nan,
-            f"p{lo:g}": values.quantile(lo / 100.0),
-            "median": values.median(),
-            f"p{hi:g}": values.quantile(hi / 100.0),
-        }
-    )
-    out.index.name = "quantity"
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,14 +71,14 @@ class MonteCarloResult:
         (plain, perturbed).
     points : DataFrame or None
         Per-point records of every seed (as :meth:`ExperimentResult.points`), if kept.
-    config : ExperimentConfig
+    scenario : Scenario
     elapsed_s : float
         Wall time of the whole Monte Carlo.
     """
 
     table: pd.DataFrame
     points: pd.DataFrame | None
-    config: ExperimentConfig
+    scenario: Scenario
     elapsed_s: float
 
     @property
@@ -108,13 +86,23 @@ class MonteCarloResult:
         return len(self.table)
 
     def summary(self, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
-        """:func:`summarize` of :attr:`table`: mean, std, 5th / 50th / 95th percentile per column."""
-        return summarize(self.table, percentiles)
+        """Bands over the seeds (:func:`~gmm_grasp.experiments.stats.bands`) of every numeric or
+        boolean column of :attr:`table` but ``seed`` (booleans as fractions), one row per column
+        (index ``quantity``): mean, std, the low percentile, median, the high percentile."""
+        t = self.table
+        cols = [
+            c
+            for c in t.columns
+            if c != "seed" and (t[c].dtype == bool or np.issubdtype(t[c].dtype, np.number))
+        ]
+        lo, hi = percentiles
+        b = bands(t, cols, percentiles=percentiles).set_index("quantity")
+        return b[["mean", "std", f"p{lo:g}", "median", f"p{hi:g}"]]
 
 
 def monte_carlo(
     seeds: int | Iterable[int] = DEFAULT_N_SEEDS,
-    config: ExperimentConfig | None = None,
+    scenario: Scenario | None = None,
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
@@ -127,7 +115,7 @@ def monte_carlo(
     ----------
     seeds : int or iterable of int
         An int n means seeds 0 ... n − 1 (default 200).
-    config : ExperimentConfig, optional
+    scenario : Scenario, optional
         As :func:`run_experiment`; keyword ``overrides`` replace its fields.
     layout, demos : optional
         The cell and the demonstrations (default: derived from Table 1).
@@ -135,11 +123,11 @@ def monte_carlo(
         Keep the per-point records (4 x n_test rows per seed) in :attr:`MonteCarloResult.points`.
     """
     t0 = time.perf_counter()
-    config = config_with(config, overrides)
-    ex = experiment_lanes(seeds, config, layout, demos)
+    scenario = scenario_with(scenario, overrides)
+    ex = experiment_lanes(seeds, scenario, layout, demos)
     table = seed_table(ex)
     points = points_table(ex) if keep_points else None
-    return MonteCarloResult(table=table, points=points, config=config, elapsed_s=time.perf_counter() - t0)
+    return MonteCarloResult(table=table, points=points, scenario=scenario, elapsed_s=time.perf_counter() - t0)
 
 
 # --------------------------------------------------------------------------- physical check
@@ -189,19 +177,15 @@ def executor_agreement(
     pred = rows[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(float)
     reached = rows[[f"reached_{j}" for j in JOINT_NAMES]].to_numpy(float)
     xy = rows[["block_x_m", "block_y_m"]].to_numpy(float)
+    from gmm_grasp.sim.physical_platform import grasp_trials  # pybullet: only for this check
+
     own = world is None
     if own:
         from gmm_grasp.sim.world import GraspWorld
 
         world = GraspWorld(layout=Layout.from_demonstrations() if layout is None else layout)
-    success = np.zeros(len(rows), dtype=bool)
-    reason = np.full(len(rows), None, dtype=object)
-    true_dd = np.full(len(rows), np.nan)
     try:
-        for i in range(len(rows)):
-            world.place_cube(xy[i])
-            r = world.grasp(pred[i], joint_error=reached[i] - pred[i])
-            success[i], reason[i], true_dd[i] = r.success, r.reason, r.delta_d_mm
+        success, reason, _, _, true_dd = grasp_trials(world, pred, xy, reached - pred)
     finally:
         if own:
             world.close()
@@ -247,12 +231,9 @@ class SweepResult:
 
     def summary(self, columns: Iterable[str], percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
         """Mean, std, percentiles and median of ``columns`` per label (one row per label and column)."""
-        cols = list(columns)
-        parts = {
-            label: summarize(group[cols], percentiles).reset_index()
-            for label, group in self.table.groupby("label", sort=False)
-        }
-        return pd.concat(parts, names=["label", None]).reset_index(level=1, drop=True).reset_index()
+        lo, hi = percentiles
+        b = bands(self.table, columns, ["label"], percentiles=percentiles)
+        return b[["label", "quantity", "mean", "std", f"p{lo:g}", "median", f"p{hi:g}"]]
 
 
 def one_error_at_a_time(base: Perturbation | None = None, factor: float = 1.0) -> dict[str, Perturbation]:
@@ -266,7 +247,7 @@ def one_error_at_a_time(base: Perturbation | None = None, factor: float = 1.0) -
 def perturbation_sweep(
     perturbations: Mapping[Any, Perturbation],
     seeds: int | Iterable[int] = DEFAULT_N_SEEDS,
-    config: ExperimentConfig | None = None,
+    scenario: Scenario | None = None,
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
@@ -279,16 +260,16 @@ def perturbation_sweep(
     are the same for all of them, so differences between labels are the perturbation's doing.
     """
     t0 = time.perf_counter()
-    config = config_with(config, overrides)
+    scenario = scenario_with(scenario, overrides)
     layout = Layout.from_demonstrations(demos) if layout is None else layout
-    seeds = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else list(seeds)
+    seeds = as_seeds(seeds)
     tables, unvalidated = [], {}
     for label, perturbation in perturbations.items():
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", UserWarning)
             mc = monte_carlo(
                 seeds,
-                replace(config, perturbation=perturbation),
+                scenario.replace(errors=perturbation),
                 layout=layout,
                 demos=demos,
                 keep_points=False,

@@ -53,6 +53,7 @@ from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.model import _checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.scenario import DEFAULT_MAX_TRIES, RELABELS
 from gmm_grasp.sim.platform import Outcomes, Platform
 
 __all__ = [
@@ -69,15 +70,8 @@ __all__ = [
     "self_taught",
 ]
 
-#: The two readings of what an accepted sample pairs (module docstring).
-RELABELS: tuple[str, str] = ("observed", "target")
 #: Why a run stopped: eq. 23 fired; the try budget ran out; no run of that budget could fire eq. 23.
 STOP_REASONS: tuple[str, str, str] = ("terminated", "budget_exhausted", "unreachable")
-#: Default try budget. Under the default reward every accepted sample earns more than 1/4, so eq. 23
-#: fires after at most 12 accepted samples; 100 tries exhaust only if fewer than one try in eight is
-#: accepted — an area the original model rarely reaches within the acceptance radius, which is not
-#: "adjacent" in the paper's sense and is better reported than forced.
-DEFAULT_MAX_TRIES: int = 100
 
 
 # --------------------------------------------------------------------------- validation

@@ -1,4 +1,4 @@
-"""Binomial confidence intervals for success rates: k successes in n trials.
+"""Binomial confidence intervals for success rates, and bands over Monte Carlo seeds.
 
 Two standard 95 % intervals, vectorised over arrays of k and n:
 
@@ -12,16 +12,77 @@ Two standard 95 % intervals, vectorised over arrays of k and n:
 
 For the paper's 60 test points, a measured 75 % (45 of 60) has a Wilson interval of about
 [63 %, 84 %]: differences of a few points between success rates are within the noise.
+
+:func:`bands` is the one summary over seeds used by every table of the experiments: per group,
+the mean, the spread across seeds (standard deviation, percentiles, median) and a confidence
+interval of the mean.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtri
 from scipy.stats import beta
 
-__all__ = ["clopper_pearson_interval", "wilson_interval"]
+__all__ = ["bands", "clopper_pearson_interval", "wilson_interval"]
+
+
+def bands(
+    table: pd.DataFrame,
+    columns: Iterable[str],
+    by: Iterable[str] = (),
+    *,
+    percentiles: tuple[float, float] = (5.0, 95.0),
+    confidence: float = 0.95,
+) -> pd.DataFrame:
+    """Bands over seeds: per group of ``by`` (rows of ``table`` are seeds) and column of ``columns``.
+
+    Returns
+    -------
+    DataFrame, long, one row per group and column (groups in the order they first appear,
+    columns in the order given): the ``by`` columns, ``quantity`` (the column), ``n`` (seeds with a
+    value: NaN is left out, booleans count as 0 / 1), ``mean``, ``std`` (across seeds, ddof 1),
+    ``p<lo>``, ``median``, ``p<hi>`` (the ``percentiles``, linear interpolation) and ``low`` /
+    ``high``: the normal-approximation ``confidence`` interval of the mean, mean ± z · std / √n.
+    """
+    cols, keys = list(columns), list(by)
+    missing = [c for c in cols + keys if c not in table.columns]
+    if missing:
+        raise ValueError(f"the table has no column(s) {', '.join(missing)}")
+    if isinstance(confidence, bool) or not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    lo, hi = percentiles
+    z = float(ndtri(0.5 + confidence / 2))
+    values = table[keys + cols].astype({c: float for c in cols})
+    if not keys:  # one group: the whole table
+        values = values.assign(_all=0)
+    grouped = values.groupby(keys or ["_all"], sort=False)
+    parts = []
+    for i, c in enumerate(cols):
+        g = grouped[c]
+        part = pd.DataFrame(
+            {
+                "n": g.count(),
+                "mean": g.mean(),
+                "std": g.std(ddof=1),
+                f"p{lo:g}": g.quantile(lo / 100.0),
+                "median": g.median(),
+                f"p{hi:g}": g.quantile(hi / 100.0),
+            }
+        )
+        half = z * part["std"] / np.sqrt(part["n"])
+        part["low"], part["high"] = part["mean"] - half, part["mean"] + half
+        part = part.reset_index()
+        parts.append(part.assign(quantity=c, _group=np.arange(len(part)), _column=i))
+    out = pd.concat(parts, ignore_index=True).sort_values(["_group", "_column"], kind="stable")
+    head = keys + ["quantity"]
+    return out[head + [c for c in out.columns if c not in head and not c.startswith("_")]].reset_index(
+        drop=True
+    )
 
 
 def _check(k: ArrayLike, n: ArrayLike, confidence: float):

@@ -36,7 +36,7 @@ import math
 import time
 import warnings
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -49,8 +49,6 @@ from gmm_grasp.data import JOINT_NAMES, SampleSet, load_table1
 from gmm_grasp.experiments.baselines import fit_on_samples
 from gmm_grasp.experiments.models import MODELS, PAPER_MODELS, ModelSpec
 from gmm_grasp.experiments.self_taught import (
-    DEFAULT_MAX_TRIES,
-    RELABELS,
     Lanes,
     SelfTaughtRun,
     check_new_area,
@@ -62,7 +60,7 @@ from gmm_grasp.experiments.self_taught import (
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.model import _checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
-from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
@@ -74,13 +72,11 @@ __all__ = [
     "PAPER_FIGURES",
     "PAPER_METHODS",
     "PLATFORMS",
-    "ExperimentConfig",
     "ExperimentLanes",
     "ExperimentResult",
     "GraspEvaluation",
     "SharedTrials",
     "as_seeds",
-    "config_with",
     "deviation_ordering",
     "evaluate_grasps",
     "experiment_lanes",
@@ -89,6 +85,7 @@ __all__ = [
     "points_frame",
     "points_table",
     "run_experiment",
+    "scenario_with",
     "seed_rates",
     "seed_table",
 ]
@@ -105,7 +102,6 @@ PAPER_FIGURES: dict[tuple[str, str], str] = {
     ("improved", "plain"): "Fig. 11",
     ("improved", "perturbed"): "Fig. 12",
 }
-TRAIN_ON: tuple[str, str] = ("plain", "perturbed")
 #: The paper's three methods (Figs. 10, 11, 12): the original model on the real robot, the improved
 #: model in V-REP and the improved model on the real robot -> perturbed, plain, perturbed here.
 PAPER_METHODS: tuple[tuple[str, str], ...] = (
@@ -251,95 +247,38 @@ def evaluate_grasps(
     return out
 
 
-# --------------------------------------------------------------------------- configuration
-@dataclass(frozen=True)
-class ExperimentConfig:
-    """Everything the whole experiment depends on besides the seed, the cell and the demonstrations.
-
-    Attributes
-    ----------
-    n_test : int >= 1
-        Test points in the new area (the paper's 60).
-    max_tries : int >= 0
-        The self-taught run's try budget.
-    relabel : {"observed", "target"}
-        What an accepted sample pairs (:mod:`gmm_grasp.experiments.self_taught`).
-    reward : RewardParameters
-        Eqs. 22-23 (default :meth:`RewardParameters.default`).
-    prior_mean_strength, prior_cov_strength, mode
-        The :class:`ImprovedModel`'s parameters.
-    perturbation : Perturbation
-        The perturbed platform's error magnitudes (each seed draws its own cell from them).
-    train_on : {"plain", "perturbed"}
-        Platform of the self-taught run (default plain: the paper's new samples came from its
-        simulation model, section 3.1).
-    new_area_px : (x_min, x_max, y_min, y_max) or None
-        Default: the layout's ``CellSetup.new_area_px``.
-    acceptance_mm : float or None
-        Default: the layout's ``CellSetup.acceptance_mm``.
-    allow_overlap : bool
-        Allow a new area that overlaps the trained one.
-    """
-
-    n_test: int = 60
-    max_tries: int = DEFAULT_MAX_TRIES
-    relabel: str = "observed"
-    reward: RewardParameters = field(default_factory=RewardParameters.default)
-    prior_mean_strength: float = 1.0
-    prior_cov_strength: float = 12.0
-    mode: str = "max"
-    perturbation: Perturbation = field(default_factory=Perturbation)
-    train_on: str = "plain"
-    new_area_px: tuple[float, float, float, float] | None = None
-    acceptance_mm: float | None = None
-    allow_overlap: bool = False
-
-    def __post_init__(self) -> None:
-        _checks.integer_scalar("n_test", self.n_test, 1)
-        _checks.integer_scalar("max_tries", self.max_tries, 0)
-        if self.relabel not in RELABELS:
-            raise ValueError(f"relabel must be one of {RELABELS}, got {self.relabel!r}")
-        if not isinstance(self.reward, RewardParameters):
-            raise TypeError(f"reward must be a RewardParameters, got {type(self.reward).__name__}")
-        if not isinstance(self.perturbation, Perturbation):
-            raise TypeError(f"perturbation must be a Perturbation, got {type(self.perturbation).__name__}")
-        if self.train_on not in TRAIN_ON:
-            raise ValueError(f"train_on must be one of {TRAIN_ON}, got {self.train_on!r}")
-        ImprovedModel(self.prior_mean_strength, self.prior_cov_strength, self.mode)._check_hyperparameters()
-        if self.new_area_px is not None:
-            object.__setattr__(self, "new_area_px", tuple(float(v) for v in self.new_area_px))
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain values (for a results JSON)."""
-        return asdict(self)
-
-
-def config_with(config: ExperimentConfig | None, overrides: Mapping[str, Any]) -> ExperimentConfig:
-    """``config`` (default ``ExperimentConfig()``) with the fields ``overrides`` names replaced."""
-    config = ExperimentConfig() if config is None else config
-    if not isinstance(config, ExperimentConfig):
-        raise TypeError(f"config must be an ExperimentConfig, got {type(config).__name__}")
-    return replace(config, **overrides) if overrides else config
+# --------------------------------------------------------------------------- the scenario
+def scenario_with(scenario: Scenario | None, overrides: Mapping[str, Any]) -> Scenario:
+    """``scenario`` (default ``Scenario()``) with the flat parameters ``overrides`` names replaced
+    (:meth:`Scenario.replace`)."""
+    scenario = Scenario() if scenario is None else scenario
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    return scenario.replace(**overrides) if overrides else scenario
 
 
 # --------------------------------------------------------------------------- seeds
 def as_seeds(seeds: int | Iterable[int], name: str = "seeds") -> NDArray[np.int64]:
-    """Seeds as an int64 array — the one seeds rule of the experiments: an int n means seeds
-    0 ... n − 1; otherwise a non-empty sequence of distinct integers >= 0, in the order given."""
+    """Seeds as an int64 array — the one seeds rule of the experiments and the sweeps: an int n
+    means seeds 0 ... n − 1; otherwise a non-empty sequence of distinct ints >= 0, in the order
+    given (a repeated seed would give the same row twice). ``name`` opens the error messages."""
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
         if seeds < 1:
-            raise ValueError(f"{name} must be >= 1 (or a sequence of seeds), got {seeds}")
-        seeds = range(int(seeds))
+            raise ValueError(f"{name}: the number of seeds must be >= 1, got {seeds}")
+        return np.arange(int(seeds), dtype=np.int64)
     if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Iterable):
-        raise ValueError(f"{name} must be an int n (seeds 0 ... n - 1) or a sequence of ints, got {seeds!r}")
-    values = list(seeds.tolist() if isinstance(seeds, np.ndarray) else seeds)
-    if not values or np.ndim(values) != 1:
-        raise ValueError(f"{name} must be a non-empty sequence of integers >= 0")
-    for s in values:
-        _checks.integer_scalar("seed", s, 0)
-    if len(set(int(s) for s in values)) != len(values):
-        raise ValueError(f"{name} must be distinct, got {values}")
-    return np.array([int(s) for s in values], dtype=np.int64)
+        raise TypeError(f"{name} must be an int or a sequence of ints, got {type(seeds).__name__}")
+    out = []
+    for s in seeds.tolist() if isinstance(seeds, np.ndarray) else seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ValueError(f"{name}: every seed must be an int >= 0, got {s!r}")
+        out.append(int(s))
+    if not out:
+        raise ValueError(f"{name} is empty: at least one seed is needed")
+    if len(set(out)) != len(out):
+        dup = sorted({s for s in out if out.count(s) > 1})
+        raise ValueError(f"{name} repeats seed(s) {dup}: each seed would give the same row twice")
+    return np.array(out, dtype=np.int64)
 
 
 # --------------------------------------------------------------------------- the engine
@@ -397,7 +336,7 @@ class ExperimentLanes:
     Attributes
     ----------
     seeds : (S,) int64
-    config : ExperimentConfig
+    scenario : Scenario
     layout : Layout
     area, trained_area : ConvexArea
         The new area and the hull of the demonstrations.
@@ -424,7 +363,7 @@ class ExperimentLanes:
     """
 
     seeds: NDArray[np.int64]
-    config: ExperimentConfig
+    scenario: Scenario
     layout: Layout
     area: ConvexArea
     trained_area: ConvexArea
@@ -447,7 +386,7 @@ class ExperimentLanes:
 
     def run(self, i: int) -> SelfTaughtRun:
         """Seed ``i``'s (row number) self-taught run."""
-        c = self.config
+        c = self.scenario
         return lane_run(
             self.lanes,
             self.stack,
@@ -489,7 +428,7 @@ def _resolve_models(models: Mapping[str, Any] | Iterable[str]) -> list[tuple[str
 
 def experiment_lanes(
     seeds: int | Iterable[int],
-    config: ExperimentConfig,
+    scenario: Scenario,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
     *,
@@ -508,20 +447,23 @@ def experiment_lanes(
     ----------
     seeds : int or iterable of int
         :func:`as_seeds`.
-    config : ExperimentConfig
+    scenario : Scenario
+        The world and the sizes (its cell's acceptance radius and new area, its errors, reward,
+        prior strengths, relabel, train_on, n_test, max_tries).
     layout, demos : optional
-        The cell (default ``Layout.from_demonstrations(demos)``) and the demonstrations (Table 1).
+        The cell's geometry as calibrated (default ``Layout.from_demonstrations(demos,
+        scenario.cell)``) and the demonstrations (Table 1).
     models : mapping name -> estimator or ModelSpec, or names of the registry
         The models tested (default the paper's two, :data:`~gmm_grasp.experiments.models.PAPER_MODELS`).
-        A :class:`~gmm_grasp.experiments.models.ModelSpec` is built for ``config`` and ``layout``;
+        A :class:`~gmm_grasp.experiments.models.ModelSpec` is built for ``scenario`` and ``layout``;
         a model that is ``self_taught`` (every estimator given as such) is fitted per seed on the
         demonstrations and that seed's accepted samples
         (:func:`~gmm_grasp.experiments.baselines.fit_on_samples`), the original model on the
-        demonstrations only. The paper's improved model with ``config``'s prior (an
+        demonstrations only. The paper's improved model with ``scenario``'s prior (an
         :class:`ImprovedModel` of the run's hyperparameters) is the self-taught run's own model
         (its :class:`ImprovedModelStack`), not refitted.
     platforms : names among ("plain", "perturbed")
-        The platforms tested on (the self-taught run uses ``config.train_on`` regardless).
+        The platforms tested on (the self-taught run uses ``scenario.train_on`` regardless).
     executor : one of :data:`~gmm_grasp.sim.platform.EXECUTORS`
         How every trial is decided (:func:`~gmm_grasp.sim.platform.platform_for`): one plain
         platform for all seeds and one perturbed platform per seed, with that seed's cell errors;
@@ -545,21 +487,16 @@ def experiment_lanes(
     resolved = _resolve_models(models)
     S = len(seeds)
     demos = load_table1() if demos is None else demos
-    layout = Layout.from_demonstrations(demos) if layout is None else layout
-    setup = layout.setup
-    c = config
-    acc = setup.acceptance_mm if c.acceptance_mm is None else c.acceptance_mm
-    reward, acc, max_tries, relabel = check_run_settings(c.reward, acc, c.max_tries, c.relabel)
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    c = scenario
+    layout = Layout.from_demonstrations(demos, c.cell) if layout is None else layout
+    reward, acc, max_tries, relabel = check_run_settings(c.reward, c.acceptance_mm, c.max_tries, c.relabel)
     trained_area = ConvexArea.hull(demos.pixels)
     area = check_new_area(
-        setup.new_area_px if c.new_area_px is None else c.new_area_px,
-        trained_area,
-        setup.sensor_size_px,
-        allow_overlap=c.allow_overlap,
+        c.new_area_px, trained_area, layout.setup.sensor_size_px, allow_overlap=c.allow_overlap
     )
-    template = ImprovedModel(c.prior_mean_strength, c.prior_cov_strength, c.mode).fit(
-        demos.pixels, demos.joints
-    )
+    template = c.model().fit(demos.pixels, demos.joints)
 
     # independent streams per seed: cell, self-taught run, test points, plain trials, perturbed trials
     streams = [np.random.SeedSequence(int(s)).spawn(5) for s in seeds]
@@ -569,9 +506,7 @@ def experiment_lanes(
         plain = opened.enter_context(platform_for(executor, layout, Perturbation.none(), kinematic=kinematic))
         perturbed = [
             opened.enter_context(
-                platform_for(
-                    executor, layout, c.perturbation, errors=c.perturbation.realize(r[0]), kinematic=kinematic
-                )
+                platform_for(executor, layout, c.errors, errors=c.errors.realize(r[0]), kinematic=kinematic)
             )
             for r in rng
         ]
@@ -648,7 +583,7 @@ def experiment_lanes(
                     tests[(mname, p)] = trials[p].execute(pred[p].reshape(S, n, 6))
         return ExperimentLanes(
             seeds=seeds,
-            config=c,
+            scenario=c,
             layout=layout,
             area=area,
             trained_area=trained_area,
@@ -796,7 +731,7 @@ class ExperimentResult:
     Attributes
     ----------
     seed : int
-    config : ExperimentConfig
+    scenario : Scenario
     run : SelfTaughtRun
         The self-taught run (its ``model`` is the improved model tested here).
     test_pixels : (n_test, 2) px
@@ -818,7 +753,7 @@ class ExperimentResult:
     """
 
     seed: int
-    config: ExperimentConfig
+    scenario: Scenario
     run: SelfTaughtRun
     test_pixels: NDArray[np.float64]
     evaluations: dict[tuple[str, str], GraspEvaluation]
@@ -850,7 +785,7 @@ class ExperimentResult:
 
 def run_experiment(
     seed: int,
-    config: ExperimentConfig | None = None,
+    scenario: Scenario | None = None,
     *,
     layout: Layout | None = None,
     demos: SampleSet | None = None,
@@ -862,11 +797,11 @@ def run_experiment(
     Parameters
     ----------
     seed : int >= 0
-    config : ExperimentConfig, optional
-        Default ``ExperimentConfig()``; keyword ``overrides`` replace its fields
+    scenario : Scenario, optional
+        Default ``Scenario()``; keyword ``overrides`` replace its fields by flat name
         (e.g. ``run_experiment(3, relabel="target", n_test=100)``).
     layout : Layout, optional
-        The cell; default ``Layout.from_demonstrations(demos)``.
+        The cell; default ``Layout.from_demonstrations(demos, scenario.cell)``.
     demos : SampleSet, optional
         The demonstrations; default Table 1.
     executor : {"kinematic", "physical"}
@@ -886,8 +821,8 @@ def run_experiment(
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     t0 = time.perf_counter()
-    config = config_with(config, overrides)
-    ex = experiment_lanes([seed], config, layout, demos, executor=executor)
+    scenario = scenario_with(scenario, overrides)
+    ex = experiment_lanes([seed], scenario, layout, demos, executor=executor)
     run = ex.run(0)
     evaluations = {
         (m, p): GraspEvaluation(
@@ -897,7 +832,7 @@ def run_experiment(
     }
     return ExperimentResult(
         seed=int(seed),
-        config=config,
+        scenario=scenario,
         run=run,
         test_pixels=ex.test_pixels[0].copy(),
         evaluations=evaluations,

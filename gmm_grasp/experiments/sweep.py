@@ -30,7 +30,7 @@ The second half of the module is chapter 8's sensitivity analysis built on this 
 :data:`SENSITIVITY_AXES` (what can be varied, and the default grid of each),
 :data:`SENSITIVITY_SIZES` (``"default"`` for ``make book``, ``"full"`` for the documented long run),
 :func:`sensitivity_task` (the task function: one :func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`
-per task, batched over its seeds) and :func:`sensitivity_summary` (Monte Carlo bands per grid point).
+per task, batched over its seeds) and :func:`sensitivity_bands` (Monte Carlo bands per grid point).
 ``python -m gmm_grasp.experiments.sweep --help`` runs it from the command line.
 """
 
@@ -48,7 +48,7 @@ import traceback
 import uuid
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -60,7 +60,9 @@ from threadpoolctl import threadpool_limits
 from gmm_grasp.cell import CellSetup
 from gmm_grasp.data import SampleSet, load_table1
 from gmm_grasp.experiments.monte_carlo import FAST_PLATFORM_ERRORS, monte_carlo, one_error_at_a_time
-from gmm_grasp.experiments.success import ExperimentConfig
+from gmm_grasp.experiments.stats import bands
+from gmm_grasp.experiments.success import as_seeds
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
 
@@ -68,6 +70,7 @@ __all__ = [
     "OUTCOMES",
     "RESERVED_COLUMNS",
     "SENSITIVITY_AXES",
+    "SCENARIO_PARAMETERS",
     "SENSITIVITY_DEFAULTS",
     "SENSITIVITY_SIZES",
     "SweepSize",
@@ -79,10 +82,11 @@ __all__ = [
     "estimate_run_time",
     "grid",
     "load_sweep",
+    "local_cluster_options",
     "main",
     "per_run_seconds",
     "run_sweep",
-    "sensitivity_summary",
+    "sensitivity_bands",
     "sensitivity_task",
     "sensitivity_tasks",
 ]
@@ -109,27 +113,6 @@ def _scalar(name: str, value: Any) -> bool | int | float | str:
     raise TypeError(
         f"{name} must be a number, a string or a bool (one column of the table), got {type(value).__name__}"
     )
-
-
-def _seed_tuple(name: str, seeds: int | Iterable[int]) -> tuple[int, ...]:
-    """Seeds as a tuple of distinct ints >= 0; an int n means 0 ... n - 1."""
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ValueError(f"{name}: the number of seeds must be >= 1, got {seeds}")
-        return tuple(range(int(seeds)))
-    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Iterable):
-        raise TypeError(f"{name} must be an int or a sequence of ints, got {type(seeds).__name__}")
-    out = []
-    for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-            raise ValueError(f"{name}: every seed must be an int >= 0, got {s!r}")
-        out.append(int(s))
-    if not out:
-        raise ValueError(f"{name} is empty: a task needs at least one seed")
-    if len(set(out)) != len(out):
-        dup = sorted({s for s in out if out.count(s) > 1})
-        raise ValueError(f"{name} repeats seed(s) {dup}: each seed would give the same row twice")
-    return tuple(out)
 
 
 def _seeds_text(seeds: Sequence[int], limit: int = 8) -> str:
@@ -176,7 +159,9 @@ class Task:
                 )
             params[name] = _scalar(f"sweep {self.sweep!r}: parameter {name!r}", value)
         object.__setattr__(self, "params", params)
-        object.__setattr__(self, "seeds", _seed_tuple(f"sweep {self.sweep!r}: Task.seeds", self.seeds))
+        object.__setattr__(
+            self, "seeds", tuple(as_seeds(self.seeds, f"sweep {self.sweep!r}: Task.seeds").tolist())
+        )
 
     def __hash__(self) -> int:
         return hash((self.sweep, tuple(sorted(self.params.items())), self.seeds))
@@ -232,7 +217,7 @@ def grid(
         if len(set(vals)) != len(vals):
             raise ValueError(f"sweep {sweep!r}: axis {name!r} repeats a value: {vals}")
         values[name] = vals
-    seeds = _seed_tuple(f"sweep {sweep!r}: seeds", seeds)
+    seeds = tuple(as_seeds(seeds, f"sweep {sweep!r}: seeds").tolist())
     if seeds_per_task is None:
         seeds_per_task = len(seeds)
     if (
@@ -595,6 +580,25 @@ def client(scheduler: Any = None, n_workers: int | None = None) -> Iterator[Any]
         yield c
 
 
+def local_cluster_options(n_workers: int | None = None) -> dict[str, Any]:
+    """The :class:`distributed.LocalCluster` keywords of the sweeps' own cluster: ``n_workers``
+    single-threaded worker processes (default one per core) on loopback, no dashboard and no fixed
+    port, its logs silenced."""
+    return dict(
+        n_workers=_n_cores() if n_workers is None else n_workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",  # loopback: nothing listens on or connects to the network
+        scheduler_port=0,  # any free port: a fixed one may be taken (another cluster, a notebook's)
+        dashboard_address=None,  # no dashboard
+        # The scheduler serves its HTTP routes (health, metrics) even without a dashboard, by
+        # default on port 8787: when that port is taken Dask warns "Port 8787 is already in use"
+        # into the notebook and the book differs from a build on a quiet machine. Port 0 instead.
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        silence_logs=logging.CRITICAL,
+    )
+
+
 @contextlib.contextmanager
 def _connect(scheduler: Any, n_workers: int | None) -> Iterator[tuple[Any, str]]:
     """A client for the sweep and the mode: a LocalCluster of our own (closed afterwards), a
@@ -622,19 +626,7 @@ def _connect(scheduler: Any, n_workers: int | None) -> Iterator[tuple[Any, str]]
             f"scheduler must be None, an address 'tcp://host:port' or a distributed.Client, "
             f"got {type(scheduler).__name__}"
         )
-    cluster = LocalCluster(
-        n_workers=_n_cores() if n_workers is None else n_workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",  # loopback: nothing listens on or connects to the network
-        scheduler_port=0,  # any free port: a fixed one may be taken (another cluster, a notebook's)
-        dashboard_address=None,  # no dashboard
-        # The scheduler serves its HTTP routes (health, metrics) even without a dashboard, by
-        # default on port 8787: when that port is taken Dask warns "Port 8787 is already in use"
-        # into the notebook and the book differs from a build on a quiet machine. Port 0 instead.
-        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-        silence_logs=logging.CRITICAL,
-    )
+    cluster = LocalCluster(**local_cluster_options(n_workers))
     try:
         client = Client(cluster, set_as_default=False)
         try:
@@ -792,20 +784,34 @@ def _in_kernel() -> bool:
 
 
 # =========================================================================== chapter 8: sensitivity
+#: The sensitivity parameters that are flat parameters of the scenario (:meth:`Scenario.replace`);
+#: the others (perturbation_scale, perturbation_only, new_area_shift_px, n_demos) are how a grid
+#: point derives the scenario's errors, new area and demonstrations.
+SCENARIO_PARAMETERS: tuple[str, ...] = (
+    "kappa",
+    "lam",
+    "acceptance_mm",
+    "prior_mean_strength",
+    "prior_cov_strength",
+    "focal_length_mm",
+    "pixel_pitch_um",
+)
+
+
 def _defaults() -> dict[str, Any]:
-    c = ExperimentConfig()
+    s = Scenario().to_parameters()
     return {
-        "kappa": float(c.reward.kappa),
-        "lam": float(c.reward.lam),
-        "acceptance_mm": float(CellSetup().acceptance_mm),
-        "prior_mean_strength": float(c.prior_mean_strength),
-        "prior_cov_strength": float(c.prior_cov_strength),
+        "kappa": float(s["kappa"]),
+        "lam": float(s["lam"]),
+        "acceptance_mm": float(s["acceptance_mm"]),
+        "prior_mean_strength": float(s["prior_mean_strength"]),
+        "prior_cov_strength": float(s["prior_cov_strength"]),
         "perturbation_scale": 1.0,
         "perturbation_only": "all",
         "new_area_shift_px": 0.0,
         "n_demos": len(load_table1()),
-        "focal_length_mm": float(CellSetup().focal_length_mm),
-        "pixel_pitch_um": float(CellSetup().to_parameters()["pixel_pitch_um"]),
+        "focal_length_mm": float(s["focal_length_mm"]),
+        "pixel_pitch_um": float(s["pixel_pitch_um"]),
     }
 
 
@@ -970,14 +976,14 @@ def _cell(p: Mapping[str, Any] | None = None) -> tuple[Layout, SampleSet]:
     return cell(p["focal_length_mm"], p["pixel_pitch_um"])
 
 
-def _experiment_config(p: Mapping[str, Any], layout: Layout) -> ExperimentConfig:
-    """The ExperimentConfig of a grid point (raises with the parameter's name if a value is bad)."""
+def _scenario(p: Mapping[str, Any], layout: Layout) -> Scenario:
+    """The scenario of a grid point (raises with the parameter's name if a value is bad): its flat
+    parameters (:data:`SCENARIO_PARAMETERS`), the errors scaled, the new area shifted."""
     scale, only = p["perturbation_scale"], p["perturbation_only"]
     if scale < 0:
         raise ValueError(f"perturbation_scale must be >= 0 (a factor on the error magnitudes), got {scale}")
     if only == "all":
-        base = Perturbation()
-        perturbation = replace(base, **{f.name: getattr(base, f.name) * scale for f in fields(Perturbation)})
+        perturbation = Perturbation().scaled(scale)
     elif only in FAST_PLATFORM_ERRORS:
         perturbation = one_error_at_a_time(Perturbation(), scale)[only]
     else:
@@ -1002,15 +1008,11 @@ def _experiment_config(p: Mapping[str, Any], layout: Layout) -> ExperimentConfig
             f"n_demos must be in {MIN_DEMOS} ... {SENSITIVITY_DEFAULTS['n_demos']} (below "
             f"{MIN_DEMOS} = d + 1 the Gaussian's covariance is singular), got {m}"
         )
+    _positive("acceptance_mm", p["acceptance_mm"])
     try:
-        return ExperimentConfig(
-            reward=replace(ExperimentConfig().reward, kappa=p["kappa"], lam=p["lam"]),
-            prior_mean_strength=p["prior_mean_strength"],
-            prior_cov_strength=p["prior_cov_strength"],
-            perturbation=perturbation,
-            new_area_px=(x0 + shift, x1 + shift, y0, y1),
-            acceptance_mm=_positive("acceptance_mm", p["acceptance_mm"]),
-        )
+        return Scenario.from_parameters(
+            **{k: p[k] for k in SCENARIO_PARAMETERS}, new_area_px=(x0 + shift, x1 + shift, y0, y1)
+        ).replace(errors=perturbation)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"sensitivity parameters {dict(p)}: {exc}") from None
 
@@ -1033,7 +1035,7 @@ def demo_subset(seed: int, m: int) -> np.ndarray:
     return np.sort(rng.permutation(n)[:m])
 
 
-#: The outcome columns :func:`sensitivity_summary` summarises by default (besides the rates of
+#: The outcome columns :func:`sensitivity_bands` summarises by default (besides the rates of
 #: the four model x platform combinations).
 OUTCOMES: tuple[str, ...] = (
     "success_original_plain",
@@ -1072,7 +1074,7 @@ def sensitivity_task(task: Task) -> list[dict[str, Any]]:
     """
     p = _effective(task.params)
     layout, demos = _cell(p)
-    config = _experiment_config(p, layout)
+    scenario = _scenario(p, layout)
     groups: dict[tuple[int, ...], list[int]] = {}
     for s in task.seeds:
         groups.setdefault(tuple(demo_subset(s, p["n_demos"]).tolist()), []).append(s)
@@ -1086,7 +1088,7 @@ def sensitivity_task(task: Task) -> list[dict[str, Any]]:
                 if len(idx) == len(demos)
                 else SampleSet(sample=demos.sample[idx], pixels=demos.pixels[idx], joints=demos.joints[idx])
             )
-            t = monte_carlo(seeds, config, layout=layout, demos=sub, keep_points=False).table
+            t = monte_carlo(seeds, scenario, layout=layout, demos=sub, keep_points=False).table
             tables.append(t.assign(demo_samples=" ".join(map(str, demos.sample[idx]))))
     unvalidated = any("unvalidated" in str(w.message) for w in caught)
     for w in caught:
@@ -1098,7 +1100,7 @@ def sensitivity_task(task: Task) -> list[dict[str, Any]]:
         seed = int(rec.pop("seed"))
         demo_samples = rec.pop("demo_samples")
         row = {**p, "demo_samples": demo_samples, "seed": seed, **rec}
-        row["n_trials"] = int(rec["n_tries"]) + 4 * config.n_test
+        row["n_trials"] = int(rec["n_tries"]) + 4 * scenario.n_test
         row["samples_to_termination"] = float(rec["n_new_samples"]) if rec["terminated"] else math.nan
         row["unvalidated"] = unvalidated
         rows.append(row)
@@ -1159,54 +1161,28 @@ def sensitivity_tasks(
         coerced = {a: [_coerce(a, v) for v in values] for a, values in axes.items()}
         for task in grid(name, coerced, n, spt, allowed=SENSITIVITY_DEFAULTS):
             task = Task(task.sweep, {**base, **task.params}, task.seeds)
-            _experiment_config(_effective(task.params), layout)
+            _scenario(_effective(task.params), layout)
             tasks.append(task)
     return tasks
 
 
-def sensitivity_summary(
+def sensitivity_bands(
     table: pd.DataFrame, columns: Iterable[str] = OUTCOMES, confidence: float = 0.95
 ) -> pd.DataFrame:
-    """Monte Carlo bands of a sensitivity table: per sweep and grid point, for every column of
-    ``columns``, the number of seeds with a value, the mean, the standard deviation across seeds,
-    and a normal-approximation confidence interval of the mean (mean ± z · std / √n; ``low`` and
-    ``high``). NaN values (``samples_to_termination`` of runs that did not terminate) are left out.
+    """Monte Carlo bands of a sensitivity table (:func:`~gmm_grasp.experiments.stats.bands`): per
+    sweep and grid point, for every column of ``columns``, the number of seeds with a value, the
+    mean, the standard deviation across seeds, and a normal-approximation confidence interval of
+    the mean (mean ± z · std / √n; ``low`` and ``high``). NaN values (``samples_to_termination``
+    of runs that did not terminate) are left out.
 
     Returns
     -------
     DataFrame, long: sweep, the parameter columns, quantity, n, mean, std, low, high; grid points
     in the table's order.
     """
-    from scipy.stats import norm
-
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
-    cols = list(columns)
-    missing = [c for c in cols if c not in table.columns]
-    if missing:
-        raise ValueError(f"the table has no column(s) {', '.join(missing)}")
-    params = [c for c in SENSITIVITY_DEFAULTS if c in table.columns]
-    keys = ["sweep", *params]
-    z = float(norm.ppf(0.5 + confidence / 2))
-    values = table[keys + cols].copy()
-    for c in cols:
-        values[c] = values[c].astype(float)
-    grouped = values.groupby(keys, sort=False)
-    parts = []
-    for c in cols:
-        g = grouped[c]
-        part = pd.DataFrame({"n": g.count(), "mean": g.mean(), "std": g.std(ddof=1)})
-        half = z * part["std"] / np.sqrt(part["n"])
-        part["low"], part["high"] = part["mean"] - half, part["mean"] + half
-        parts.append(part.assign(quantity=c).reset_index())
-    out = pd.concat(parts, ignore_index=True)
-    order = {k: i for i, k in enumerate(dict.fromkeys(map(tuple, table[keys].itertuples(index=False))))}
-    out["_point"] = [order[tuple(r)] for r in out[keys].itertuples(index=False)]
-    out["_q"] = out["quantity"].map({c: i for i, c in enumerate(cols)})
-    out = (
-        out.sort_values(["_point", "_q"], kind="stable").drop(columns=["_point", "_q"]).reset_index(drop=True)
-    )
-    return out[[*keys, "quantity", "n", "mean", "std", "low", "high"]]
+    keys = ["sweep", *(c for c in SENSITIVITY_DEFAULTS if c in table.columns)]
+    b = bands(table, columns, keys, confidence=confidence)
+    return b[[*keys, "quantity", "n", "mean", "std", "low", "high"]]
 
 
 def per_run_seconds(result: SweepTable) -> dict[str, float]:

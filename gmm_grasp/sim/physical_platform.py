@@ -50,7 +50,7 @@ from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 from gmm_grasp.sim.platform import ErrorModel, Outcomes
 from gmm_grasp.sim.world import GraspWorld
 
-__all__ = ["PhysicalPlatform", "add_sensor_noise"]
+__all__ = ["PhysicalPlatform", "add_sensor_noise", "grasp_trials"]
 
 #: Background pixels kept around the block's projected bounding box in the rendered window
 #: (the detector needs 4, :meth:`gmm_grasp.sim.world.GraspWorld.block_window`).
@@ -68,6 +68,35 @@ def add_sensor_noise(image: ArrayLike, sigma: float, rng: np.random.Generator) -
         return img
     noisy = img + np.float32(sigma) * rng.standard_normal(img.shape, dtype=np.float32)
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def grasp_trials(
+    world: GraspWorld, joints: ArrayLike, block_xy: ArrayLike, joint_error: ArrayLike
+) -> tuple[
+    NDArray[np.bool_], NDArray[np.object_], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
+]:
+    """n physical grasp trials in ``world``, one block at a time: the block put down at
+    ``block_xy[i]`` (m, yaw 0), the commanded ``joints[i]`` (rad) executed with ``joint_error[i]``
+    (rad: the arm reaches commanded + error, :meth:`GraspWorld.grasp`).
+
+    Returns (success (n,), reason (n,), reached joints (n, 6) rad, tool pixel (n, 2) px as the
+    true camera sees the reached TCP without detection noise, true Δd (n,) mm); NaN where no
+    motion was attempted."""
+    q = np.asarray(joints, dtype=float).reshape(-1, 6)
+    xy = np.asarray(block_xy, dtype=float).reshape(-1, 2)
+    error = np.asarray(joint_error, dtype=float).reshape(-1, 6)
+    n = len(q)
+    success = np.zeros(n, dtype=bool)
+    reason = np.full(n, None, dtype=object)
+    reached = np.full((n, 6), np.nan)
+    tool_px = np.full((n, 2), np.nan)
+    true_dd = np.full(n, np.nan)
+    for i in range(n):
+        world.place_cube(xy[i])
+        r = world.grasp(q[i], joint_error=error[i])
+        success[i], reason[i] = r.success, r.reason
+        reached[i], tool_px[i], true_dd[i] = r.reached_joints, r.observed_pixel, r.delta_d_mm
+    return success, reason, reached, tool_px, true_dd
 
 
 class PhysicalPlatform(ErrorModel):
@@ -167,16 +196,7 @@ class PhysicalPlatform(ErrorModel):
         noise = self._joint_noise((n, 6), rng)
         if noise is not None:
             error += noise
-        success = np.zeros(n, dtype=bool)
-        reason = np.full(n, None, dtype=object)
-        reached = np.full((n, 6), np.nan)
-        tool_px = np.full((n, 2), np.nan)
-        true_dd = np.full(n, np.nan)
-        for i in range(n):
-            self.world.place_cube(xy[i])
-            r = self.world.grasp(q[i], joint_error=error[i])
-            success[i], reason[i] = r.success, r.reason
-            reached[i], tool_px[i], true_dd[i] = r.reached_joints, r.observed_pixel, r.delta_d_mm
+        success, reason, reached, tool_px, true_dd = grasp_trials(self.world, q, xy, error)
         tool_px = self._observe(tool_px, rng)
         dd = self._observed_delta_d(px, tool_px)
         return Outcomes(

@@ -20,7 +20,6 @@ from bookbuild.pipeline import NOTEBOOK_DIR
 from gmm_grasp.areas import ConvexArea, pixel_grid
 from gmm_grasp.cell import NEW_AREA_PX, CellSetup
 from gmm_grasp.chapters.ch04_expansion import (
-    EXECUTORS,
     SWEEP_COLUMNS,
     acceptance_region_summary,
     delta_d_grid,
@@ -54,12 +53,13 @@ from gmm_grasp.chapters.ch04_expansion import (
 )
 from gmm_grasp.chapters.style import sweep_panels
 from gmm_grasp.data import JOINT_NAMES, load_table1, load_table2
-from gmm_grasp.experiments import ExperimentConfig, evaluate_grasps, monte_carlo, self_taught
+from gmm_grasp.experiments import evaluate_grasps, monte_carlo, self_taught
 from gmm_grasp.experiments.self_taught import DEFAULT_MAX_TRIES, RELABELS
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.platform import FastPlatform
+from gmm_grasp.sim.platform import EXECUTORS, FastPlatform
 
 
 @pytest.fixture(scope="module")
@@ -294,10 +294,7 @@ def test_relabel_target_changes_nothing_and_observed_does(runs, grid, cell_setup
     xx, yy = grid
     pix = np.stack([xx, yy], axis=-1).reshape(-1, 2)
     layout = cell_setup[0]
-    mc = {
-        r: monte_carlo(range(3), ExperimentConfig(relabel=r), layout=layout, demos=tables[0])
-        for r in RELABELS
-    }
+    mc = {r: monte_carlo(range(3), Scenario(relabel=r), layout=layout, demos=tables[0]) for r in RELABELS}
     s = relabel_summary(runs, pix, mc)
     assert s["relabel_target_plane_residual_max_mrad"] < 1e-9
     assert s["relabel_target_gain_change_rel"] < 1e-9
@@ -320,14 +317,14 @@ def test_relabel_target_changes_nothing_and_observed_does(runs, grid, cell_setup
 def kappa_sweep(cell_setup, tables):
     layout = cell_setup[0]
     return monte_carlo_sweep(
-        "kappa", [2.0, 4.0], ExperimentConfig(n_test=20), seeds=range(4), layout=layout, demos=tables[0]
+        "kappa", [2.0, 4.0], Scenario(n_test=20), seeds=range(4), layout=layout, demos=tables[0]
     )
 
 
 def test_monte_carlo_sweep_rows_are_the_monte_carlo_of_each_value(kappa_sweep, cell_setup, tables):
     assert list(kappa_sweep.columns) == ["value", *SWEEP_COLUMNS]
     assert len(kappa_sweep) == 8 and sorted(set(kappa_sweep["value"])) == [2.0, 4.0]
-    cfg = ExperimentConfig(n_test=20, reward=replace(RewardParameters.default(), kappa=4.0))
+    cfg = Scenario(n_test=20, reward=replace(RewardParameters.default(), kappa=4.0))
     mc = monte_carlo(range(4), cfg, layout=cell_setup[0], demos=tables[0]).table
     got = kappa_sweep[kappa_sweep["value"] == 4.0].reset_index(drop=True)
     pd.testing.assert_frame_equal(got[list(SWEEP_COLUMNS)], mc[list(SWEEP_COLUMNS)])
@@ -336,11 +333,11 @@ def test_monte_carlo_sweep_rows_are_the_monte_carlo_of_each_value(kappa_sweep, c
 def test_monte_carlo_sweep_of_a_config_field_and_a_bad_name(cell_setup, tables):
     layout = cell_setup[0]
     s = monte_carlo_sweep(
-        "prior_cov_strength", [1.0], ExperimentConfig(n_test=10), seeds=[0], layout=layout, demos=tables[0]
+        "prior_cov_strength", [1.0], Scenario(n_test=10), seeds=[0], layout=layout, demos=tables[0]
     )
     assert s["value"].tolist() == [1.0]
     with pytest.raises(ValueError, match="cannot sweep"):
-        monte_carlo_sweep("kapa", [1.0], ExperimentConfig(), seeds=[0], layout=layout, demos=tables[0])
+        monte_carlo_sweep("kapa", [1.0], Scenario(), seeds=[0], layout=layout, demos=tables[0])
 
 
 def test_sweep_table_summary_and_panel(kappa_sweep):
@@ -365,7 +362,7 @@ def test_sweep_table_summary_and_panel(kappa_sweep):
 
 
 def test_samples_distribution_summary(cell_setup, tables):
-    mc = monte_carlo(range(5), ExperimentConfig(n_test=10), layout=cell_setup[0], demos=tables[0])
+    mc = monte_carlo(range(5), Scenario(n_test=10), layout=cell_setup[0], demos=tables[0])
     s = samples_distribution_summary(mc)
     n = mc.table["n_new_samples"]
     assert s["mc_n_seeds"] == 5 and s["mc_samples_median"] == n.median()
@@ -565,7 +562,7 @@ def test_sweep_panels_from_a_real_sweep(setup):
     sweep = monte_carlo_sweep(
         "kappa",
         [1.0, 2.0, 4.0],
-        ExperimentConfig(n_test=20),
+        Scenario(n_test=20),
         seeds=range(3),
         layout=setup["layout"],
         demos=setup["train"],

@@ -25,7 +25,7 @@ from gmm_grasp.experiments.models import MODELS
 from gmm_grasp.experiments.sweep import (
     grid,
     run_sweep,
-    sensitivity_summary,
+    sensitivity_bands,
     sensitivity_task,
     sensitivity_tasks,
 )
@@ -95,7 +95,7 @@ def test_sample_efficiency_curves_and_their_quoted_numbers(efficiency):
 
 
 def test_sensitivity_panels_and_readings_follow_the_summary(sensitivity):
-    bands = sensitivity_summary(sensitivity.table)
+    bands = sensitivity_bands(sensitivity.table)
     sweeps = ["kappa", "lam", "new_area_shift_px"]
     panels = sensitivity_panels(bands, sweeps)
     assert [p["xlabel"].split()[0] for p in panels] == ["κ", "reward", "new"]

@@ -23,11 +23,12 @@ from gmm_grasp.experiments.baselines import (
     fit_on_samples,
 )
 from gmm_grasp.experiments.models import MODELS
-from gmm_grasp.experiments.success import ExperimentConfig, experiment_lanes
+from gmm_grasp.experiments.success import experiment_lanes
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.perception.calibration import position_error
 from gmm_grasp.robot.kinematics import tool_axis, tool_yaw
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 SEEDS = [3, 0, 7]
@@ -146,7 +147,7 @@ def test_gpr_refuses_bad_kernels(demos):
 
 # --------------------------------------------------------------------------- GMR
 def test_gmr_with_table1_and_a_runs_samples_chooses_one_component(demos, layout):
-    ex = experiment_lanes([0], ExperimentConfig(), layout)
+    ex = experiment_lanes([0], Scenario(), layout)
     new = ex.stack.added_samples(0)
     assert len(new) == 6
     X = np.vstack([demos.pixels, new[:, 6:]])

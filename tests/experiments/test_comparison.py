@@ -3,8 +3,6 @@ Monte Carlo), the sample-efficiency curve, and both as sweep tasks."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -17,9 +15,9 @@ from gmm_grasp.experiments.comparison import (
     sample_efficiency_task,
 )
 from gmm_grasp.experiments.monte_carlo import monte_carlo
-from gmm_grasp.experiments.success import ExperimentConfig
 from gmm_grasp.experiments.sweep import grid, run_sweep
 from gmm_grasp.model.improved import ImprovedModel
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 SEEDS = [3, 0, 7]
@@ -163,8 +161,7 @@ def test_sample_efficiency_refuses_bad_arguments(layout):
         sample_efficiency([0], [-1], {"knn": KNNBaseline()}, layout=layout)
     with pytest.raises(ValueError, match="max_tries"):
         sample_efficiency([0], [0], {"knn": KNNBaseline()}, layout=layout, max_tries=0)
-    cfg = ExperimentConfig()
-    bad = replace(cfg, reward=replace(cfg.reward, s_r_prime=-2.0))  # every reward negative
+    bad = Scenario().replace(s_r_prime=-2.0)  # every reward negative
     with pytest.raises(ValueError, match="S_r"):
         sample_efficiency([0], [0], {"knn": KNNBaseline()}, bad, layout=layout)
 

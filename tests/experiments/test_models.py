@@ -9,6 +9,7 @@ import pytest
 from gmm_grasp.experiments.comparison import baseline_experiment
 from gmm_grasp.experiments.models import BASELINE_MODELS, MODELS, PAPER_MODELS, default_models
 from gmm_grasp.model.improved import ImprovedModel
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 
 
@@ -33,9 +34,7 @@ def test_only_the_oracle_does_not_learn_and_only_the_original_model_is_not_self_
 
 
 def test_default_models_are_fresh_estimators_with_the_configs_prior(layout):
-    from gmm_grasp.experiments.success import ExperimentConfig
-
-    a = default_models(ExperimentConfig(prior_cov_strength=30.0), layout)
+    a = default_models(Scenario(prior_cov_strength=30.0), layout)
     assert list(a) == list(BASELINE_MODELS)
     assert isinstance(a["improved"], ImprovedModel) and a["improved"].prior_cov_strength == 30.0
     b = default_models(layout=layout)

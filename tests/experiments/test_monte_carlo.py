@@ -14,7 +14,6 @@ from gmm_grasp.experiments.monte_carlo import (
     monte_carlo,
     one_error_at_a_time,
     perturbation_sweep,
-    summarize,
 )
 from gmm_grasp.experiments.success import COMBINATIONS, run_experiment
 from gmm_grasp.sim.layout import Layout
@@ -75,7 +74,7 @@ def test_summary(mc):
     assert row.p5 <= row["median"] <= row.p95
     assert row["mean"] == pytest.approx(mc.table.success_improved_plain.mean())
     assert s.loc["terminated", "mean"] == pytest.approx(mc.table.terminated.mean())
-    custom = summarize(mc.table, (10, 90))
+    custom = mc.summary((10, 90))
     assert "p10" in custom.columns and "p90" in custom.columns
 
 
@@ -87,7 +86,7 @@ def test_the_improved_model_wins_on_average(mc):
 
 def test_seeds_as_a_count_and_without_points(layout):
     r = monte_carlo(3, layout=layout, keep_points=False, n_test=10)
-    assert list(r.table.seed) == [0, 1, 2] and r.points is None and r.config.n_test == 10
+    assert list(r.table.seed) == [0, 1, 2] and r.points is None and r.scenario.n_test == 10
     with pytest.raises(ValueError, match="seeds"):
         monte_carlo(0, layout=layout)
     with pytest.raises(ValueError, match="seeds"):
@@ -104,7 +103,7 @@ def test_a_larger_joint_offset_lowers_the_perturbed_success_rate(layout):
 
     def table(offset_mrad):
         p = Perturbation(joint_offset_mrad=offset_mrad)
-        return monte_carlo(seeds, layout=layout, keep_points=False, perturbation=p).table
+        return monte_carlo(seeds, layout=layout, keep_points=False, errors=p).table
 
     small, large, huge = table(0.5), table(30.0), table(60.0)
     assert large.success_improved_perturbed.mean() < small.success_improved_perturbed.mean() - 0.1
@@ -156,7 +155,7 @@ def test_perturbation_sweep(layout):
     np.testing.assert_array_equal(zero.n_new_samples, big.n_new_samples)
     np.testing.assert_array_equal(zero.success_improved_perturbed, zero.success_improved_plain)
     assert big.success_improved_perturbed.mean() < zero.success_improved_perturbed.mean()
-    alone = monte_carlo(seeds, layout=layout, keep_points=False, perturbation=Perturbation.none()).table
+    alone = monte_carlo(seeds, layout=layout, keep_points=False, errors=Perturbation.none()).table
     pd.testing.assert_frame_equal(zero.drop(columns="label"), alone)
     assert set(sweep.unvalidated) == {0.0, 30.0} and sweep.unvalidated[0.0] == 0
     s = sweep.summary(["success_improved_perturbed"])

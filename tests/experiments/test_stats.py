@@ -1,12 +1,13 @@
-"""Tests for gmm_grasp.experiments.stats: Wilson and Clopper-Pearson intervals."""
+"""Tests for gmm_grasp.experiments.stats: Wilson and Clopper-Pearson intervals, bands over seeds."""
 
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.stats import binomtest
 
-from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
+from gmm_grasp.experiments.stats import bands, clopper_pearson_interval, wilson_interval
 
 CASES = [(k, n) for n in (1, 2, 7, 12, 60, 200) for k in sorted({0, 1, n // 3, n // 2, n - 1, n})]
 
@@ -62,3 +63,34 @@ def test_bad_input_is_refused(k, n, conf, match):
     for f in (wilson_interval, clopper_pearson_interval):
         with pytest.raises(ValueError, match=match):
             f(k, n, conf)
+
+
+# --------------------------------------------------------------------------- bands over seeds
+def test_bands_per_group_and_column_in_order_of_appearance_leave_nan_out():
+    rng = np.random.default_rng(0)
+    t = pd.DataFrame(
+        {
+            "g": ["b"] * 30 + ["a"] * 20,
+            "x": rng.normal(2.0, 1.0, 50),
+            "ok": rng.random(50) < 0.3,
+        }
+    )
+    t.loc[3, "x"] = np.nan
+    out = bands(t, ["x", "ok"], ["g"], percentiles=(10, 90), confidence=0.9)
+    assert list(zip(out.g, out.quantity)) == [("b", "x"), ("b", "ok"), ("a", "x"), ("a", "ok")]
+    row = out.iloc[0]
+    x = t.x[:30].dropna().to_numpy()
+    assert (
+        row.n == 29 and row["mean"] == pytest.approx(x.mean()) and row["std"] == pytest.approx(x.std(ddof=1))
+    )
+    assert row.p10 == pytest.approx(np.percentile(x, 10)) and row.p90 == pytest.approx(np.percentile(x, 90))
+    assert row["median"] == pytest.approx(np.median(x))
+    half = 1.6448536269514722 * x.std(ddof=1) / np.sqrt(29)  # z of a 90 % interval
+    assert (row.low, row.high) == pytest.approx((x.mean() - half, x.mean() + half))
+    assert out.iloc[3]["mean"] == pytest.approx(t.ok[30:].mean())  # booleans as fractions
+    whole = bands(t, ["x"])
+    assert list(whole.columns[:2]) == ["quantity", "n"] and whole.n.iloc[0] == 49
+    with pytest.raises(ValueError, match="no column"):
+        bands(t, ["y"])
+    with pytest.raises(ValueError, match="confidence"):
+        bands(t, ["x"], confidence=1.0)

@@ -13,7 +13,6 @@ from gmm_grasp.experiments.success import (
     FAILURE_READINGS,
     PAPER_FIGURES,
     PAPER_METHODS,
-    ExperimentConfig,
     ExperimentResult,
     GraspEvaluation,
     deviation_ordering,
@@ -25,6 +24,7 @@ from gmm_grasp.experiments.success import (
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.model.reward import RewardParameters
+from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.platform import FastPlatform
 
@@ -43,7 +43,7 @@ def result(layout):
 
 def test_the_experiment_record(result):
     assert isinstance(result, ExperimentResult) and result.seed == 0
-    assert result.config == ExperimentConfig()
+    assert result.scenario == Scenario()
     assert result.test_pixels.shape == (60, 2) and result.new_area.contains(result.test_pixels).all()
     assert set(result.evaluations) == set(COMBINATIONS)
     for (m, p), ev in result.evaluations.items():
@@ -196,22 +196,11 @@ def test_failure_table(layout, result):
     assert (with_joints.loc[failed, "worst_joint_dev_mrad_original_plain"].abs() > 1.0).all()
 
 
-def test_config_is_validated():
-    for bad, match in (
-        (dict(n_test=0), "n_test"),
-        (dict(max_tries=-1), "max_tries"),
-        (dict(relabel="x"), "relabel"),
-        (dict(train_on="real"), "train_on"),
-        (dict(mode="median"), "mode"),
-        (dict(prior_cov_strength=0.0), "prior_cov_strength"),
-    ):
-        with pytest.raises(ValueError, match=match):
-            ExperimentConfig(**bad)
-    with pytest.raises(TypeError, match="RewardParameters"):
-        ExperimentConfig(reward=3.0)
-    with pytest.raises(TypeError):
+def test_overrides_are_the_scenarios_flat_parameters():
+    with pytest.raises(TypeError, match="no_such_field"):
         run_experiment(0, no_such_field=1)
-    assert ExperimentConfig().to_dict()["reward"]["kappa"] == 3.0
+    with pytest.raises(ValueError, match="n_test"):
+        run_experiment(0, n_test=0)
 
 
 def test_bad_seeds_and_areas(layout):
@@ -219,7 +208,7 @@ def test_bad_seeds_and_areas(layout):
         run_experiment(-1, layout=layout)
     with pytest.raises(ValueError, match="overlaps"):
         run_experiment(0, layout=layout, new_area_px=(300.0, 600.0, 87.0, 297.0))
-    with pytest.raises(ValueError, match="empty rectangle"):
+    with pytest.raises(ValueError, match="x_max > x_min"):
         run_experiment(0, layout=layout, new_area_px=(600.0, 600.0, 87.0, 297.0))
     r = run_experiment(0, layout=layout, max_tries=0, n_test=5)
     assert r.run.n_tries == 0 and r.row()["budget_exhausted"]

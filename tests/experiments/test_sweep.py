@@ -8,7 +8,6 @@ workers cannot import.
 
 from __future__ import annotations
 
-import logging
 import math
 import sys
 import time
@@ -32,10 +31,11 @@ from gmm_grasp.experiments.sweep import (
     estimate_run_time,
     grid,
     load_sweep,
+    local_cluster_options,
     main,
     per_run_seconds,
     run_sweep,
-    sensitivity_summary,
+    sensitivity_bands,
     sensitivity_task,
     sensitivity_tasks,
 )
@@ -67,14 +67,7 @@ def wrong_seeds(task: Task) -> list[dict]:
 def cluster():
     from distributed import LocalCluster
 
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    ) as c:
+    with LocalCluster(**local_cluster_options(2)) as c:
         yield c
 
 
@@ -384,8 +377,8 @@ def test_demo_subsets_are_nested_deterministic_and_distinct_across_seeds(small_s
         assert samples == " ".join(str(i + 1) for i in demo_subset(seed, 10))  # Table 1 numbers are 1 ... 12
 
 
-def test_sensitivity_summary_gives_monte_carlo_bands(small_sensitivity):
-    s = sensitivity_summary(small_sensitivity.table)
+def test_sensitivity_bands_gives_monte_carlo_bands(small_sensitivity):
+    s = sensitivity_bands(small_sensitivity.table)
     assert set(s["quantity"]) == set(OUTCOMES)
     row = s[(s["sweep"] == "kappa") & (s["quantity"] == "success_improved_plain")].iloc[0]
     values = small_sensitivity.table.query("sweep == 'kappa'")["success_improved_plain"]
@@ -394,7 +387,7 @@ def test_sensitivity_summary_gives_monte_carlo_bands(small_sensitivity):
     stt = s[(s["sweep"] == "new_area_shift_px") & (s["quantity"] == "samples_to_termination")].iloc[0]
     assert stt["n"] == 0  # no run of the far area terminated
     with pytest.raises(ValueError, match="no column"):
-        sensitivity_summary(small_sensitivity.table, ["nope"])
+        sensitivity_bands(small_sensitivity.table, ["nope"])
 
 
 def test_the_command_line_runs_a_sweep_and_saves_it(tmp_path, capsys):
