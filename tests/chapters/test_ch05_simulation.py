@@ -696,8 +696,10 @@ _EARLY = """<script>window.__net = [];(function () {
 })();</script>"""
 
 
+# The probe reports on every poll (replacing its last report) until every mesh is parsed; the page is
+# dumped when Chromium's virtual-time budget runs out, so what is checked never depends on how fast
+# this machine parses the meshes (a fixed wall-clock deadline failed on a loaded machine).
 _PROBE = """<script>(function () {
-  var t0 = Date.now();
   function meshes() { var n = 0, v = 0; viewer.scene.traverse(function (o) {
     if (o.isMesh && o.geometry && o.geometry.attributes.position) { n++; v += o.geometry.attributes.position.count; } });
     return [n, v]; }
@@ -707,9 +709,10 @@ _PROBE = """<script>(function () {
       canvas: document.querySelectorAll("canvas").length, meshes: m[0], vertices: m[1],
       animation_duration: viewer.animator.duration, net: window.__net,
       resources: performance.getEntriesByType("resource").map(function (e) { return e.name; })};
-    var pre = document.createElement("pre"); pre.id = "probe"; pre.textContent = JSON.stringify(out);
-    document.body.appendChild(pre); }
-  function poll() { if (meshes()[0] >= EXPECTED || Date.now() - t0 > 6000) report(); else setTimeout(poll, 100); }
+    var pre = document.getElementById("probe");
+    if (!pre) { pre = document.createElement("pre"); pre.id = "probe"; document.body.appendChild(pre); }
+    pre.textContent = JSON.stringify(out); }
+  function poll() { report(); if (meshes()[0] < EXPECTED) setTimeout(poll, 100); }
   setTimeout(poll, 100);
 })();</script>"""
 

@@ -149,9 +149,6 @@ def test_failure_rate_maps_and_profiles(mc, draw):
 
 
 def test_worst_joint_counts_and_deviation_differences(layout, mc):
-    from gmm_grasp.book.reports import worst_joint_summary
-    from gmm_grasp.experiments.success import deviation_ordering
-
     counts, _ = worst_joint_summary(failure_table(mc.points, layout))
     fig = worst_joint_counts(counts)
     _render(fig)
