@@ -74,6 +74,7 @@ __all__ = [
     "SENSITIVITY_DEFAULTS",
     "SENSITIVITY_SIZES",
     "SweepSize",
+    "SweepClient",
     "SweepTable",
     "Task",
     "cell",
@@ -570,14 +571,53 @@ def _quiet_distributed() -> Iterator[None]:
             lg.setLevel(level)
 
 
-@contextlib.contextmanager
-def client(scheduler: Any = None, n_workers: int | None = None) -> Iterator[Any]:
+class SweepClient:
     """A :class:`distributed.Client` for several sweeps in a row (a chapter runs three): the
-    cluster :func:`run_sweep` would use — a LocalCluster of our own, closed afterwards, or the
-    scheduler at ``scheduler``'s address, left running. Pass it as ``run_sweep(...,
-    scheduler=c)``; the LocalCluster then starts once, not once per sweep."""
-    with _quiet_distributed(), _connect(scheduler, n_workers) as (c, _):
-        yield c
+    cluster :func:`run_sweep` would use — a LocalCluster of our own, closed with the client, or
+    the scheduler at ``scheduler``'s address, left running; distributed's start-up and shut-down
+    chatter is silenced while it is open.
+
+    Use it in a ``with`` block (``with client() as c:`` gives the :class:`distributed.Client`) or
+    keep it open across cells and :meth:`close` it at the end; pass either as
+    ``run_sweep(..., scheduler=c)`` — the LocalCluster then starts once, not once per sweep.
+    """
+
+    def __init__(self, scheduler: Any = None, n_workers: int | None = None) -> None:
+        self._quiet = _quiet_distributed()
+        self._quiet.__enter__()
+        self._connection = _connect(scheduler, n_workers)
+        try:
+            self.client, self.mode = self._connection.__enter__()
+        except BaseException:
+            self._quiet.__exit__(None, None, None)
+            raise
+        self._open = True
+
+    @property
+    def n_workers(self) -> int:
+        """Workers connected now."""
+        return len(self.client.nthreads())
+
+    def close(self) -> None:
+        """Close the client (and our LocalCluster); idempotent."""
+        if self._open:
+            self._open = False
+            try:
+                self._connection.__exit__(None, None, None)
+            finally:
+                self._quiet.__exit__(None, None, None)
+
+    def __enter__(self) -> Any:
+        return self.client
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def client(scheduler: Any = None, n_workers: int | None = None) -> SweepClient:
+    """The sweeps' client (:class:`SweepClient`): a LocalCluster of our own (``scheduler`` None,
+    ``n_workers`` workers, default one per core) or a connection to ``scheduler``'s address."""
+    return SweepClient(scheduler, n_workers)
 
 
 def local_cluster_options(n_workers: int | None = None) -> dict[str, Any]:
@@ -606,6 +646,8 @@ def _connect(scheduler: Any, n_workers: int | None) -> Iterator[tuple[Any, str]]
     (nothing is closed)."""
     from distributed import Client, LocalCluster
 
+    if isinstance(scheduler, SweepClient):
+        scheduler = scheduler.client
     if isinstance(scheduler, Client):
         yield scheduler, "scheduler"
         return
@@ -696,11 +738,12 @@ def run_sweep(
         be importable by the workers (a module-level function of an installed package).
     tasks : iterable of Task
         E.g. from :func:`grid`; no (sweep, parameters, seed) twice.
-    scheduler : None, str or distributed.Client
+    scheduler : None, str, distributed.Client or SweepClient
         None (default): a :class:`distributed.LocalCluster` on this machine — ``n_workers``
         processes (default: the cores this process may use) of one thread each, on 127.0.0.1,
-        without dashboard — started here and closed at the end. ``"tcp://host:port"``: connect to
-        that scheduler and run there (the cluster stays up). A Client: use it as it is.
+        without dashboard or fixed port — started here and closed at the end.
+        ``"tcp://host:port"``: connect to that scheduler and run there (the cluster stays up). A
+        Client or a :class:`SweepClient` (:func:`client`): use it as it is.
     n_workers : int >= 1, optional
         Workers of the LocalCluster; only without ``scheduler``.
     progress : bool

@@ -465,6 +465,13 @@ def test_one_client_serves_several_sweeps(cluster):
         b = run_sweep(per_platform, _toy_tasks(1), scheduler=c, progress=False)
         assert c.status == "running"  # run_sweep leaves a given client open
     assert a.n_tasks == 8 and b.n_tasks == 16 and a.mode == b.mode == "scheduler"
+    kept = client(cluster.scheduler_address)  # open across cells, closed at the end (chapter 8)
+    c = run_sweep(per_platform, _toy_tasks(), scheduler=kept, progress=False)
+    assert kept.n_workers == 2 and c.mode == "scheduler"
+    pd.testing.assert_frame_equal(c.table, a.table, check_exact=True)
+    kept.close()
+    kept.close()  # idempotent
+    assert kept.client.status == "closed"
 
 
 def test_the_summary_line_without_timings_is_the_same_on_every_run():
