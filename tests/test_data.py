@@ -534,23 +534,27 @@ def test_file_one_byte_above_the_cap_is_refused(tmp_path):
     assert e.line is None and "limit" in e.reason
 
 
+@pytest.mark.slow  # tracemalloc slows the parse of a million lines ~6x: ~30 s of CPU
 def test_memory_stays_a_small_multiple_of_the_file(tmp_path):
     # A capped file can still hold a million lines; rows must not be kept as Python lists
-    # (the old loader peaked at ~160x the file size for blank lines).
+    # (the old loader peaked at ~160x the file size for blank lines). At the cap, not below it:
+    # the loader's fixed buffers are ~1 MiB, so a smaller file would measure them, not the rows.
     path = write(tmp_path, VALID1 + "\n" * (data.MAX_FILE_BYTES - len(VALID1)))
     inner = write(tmp_path, H1 + "\n" + "\n" * (data.MAX_FILE_BYTES - 200) + row1("1") + "\n", "inner.csv")
+    refused = {}
     for p in (path, inner):
         tracemalloc.start()
         try:
             try:
                 load_samples(p, with_delta_d=False)
-            except DataError:
-                pass
+            except DataError as e:
+                refused[p] = e
             peak = tracemalloc.get_traced_memory()[1]
         finally:
             tracemalloc.stop()
         assert peak < 10 * p.stat().st_size, (p.name, peak / p.stat().st_size)
-    assert _refusal(inner).line == 2  # and the blank-line rule still names the first blank line
+    # trailing blank lines are allowed; the blank-line rule still names the first blank line
+    assert list(refused) == [inner] and refused[inner].line == 2
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs os.mkfifo")
