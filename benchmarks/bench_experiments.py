@@ -2,7 +2,7 @@
 
 One seed of the whole experiment is a self-taught run (section 3.1, eqs. 20-23) on the plain fast
 platform, then 60 test points for the original and the improved model on the plain and on the
-perturbed fast platform (the paper's Figs. 10-12).
+perturbed kinematic executor (the paper's Figs. 10-12).
 
 (1) ``monte_carlo`` over 200 seeds (target: < 60 s on one core), batched across seeds and test
     points: seeds per second.
@@ -37,7 +37,7 @@ from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
-from gmm_grasp.sim.platform import FastPlatform
+from gmm_grasp.sim.trials import KinematicTrials
 
 
 def one_core() -> None:
@@ -52,9 +52,9 @@ def naive_experiment(seed: int, layout: Layout, demos, config: Scenario) -> dict
     """The whole experiment written query by query (the peer of (2a)); same random streams."""
     rng = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
     executor = KinematicExecutor(layout)
-    plain = FastPlatform(layout, Perturbation.none(), executor=executor)
+    plain = KinematicTrials(layout, Perturbation.none(), executor=executor)
     p = config.errors
-    perturbed = FastPlatform(layout, p, errors=p.realize(rng[0]), executor=executor)
+    perturbed = KinematicTrials(layout, p, errors=p.realize(rng[0]), executor=executor)
     original = ImprovedModel().fit(demos.pixels, demos.joints)
     model = ImprovedModel().fit(demos.pixels, demos.joints)
     area = ConvexArea.from_bounds(layout.setup.new_area_px)

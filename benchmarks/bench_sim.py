@@ -16,7 +16,7 @@ kinematic trials, and the physical-vs-kinematic agreement.
 (2) Observing a block: the full 1600 x 1200 frame (TinyRenderer, composited over the cached
     table) + gmm_grasp.perception.vision.detect_block_center, against rendering and searching only
     the window around the block (GraspWorld.block_window, render(window=...)), what
-    PhysicalPlatform.observe_blocks does; frames per second, the ratio, and the difference between
+    PhysicalTrials.observe_blocks does; frames per second, the ratio, and the difference between
     the two detections.
 (3) Kinematic trials per second, vectorised over 1 000 000 trials (target >= 100 000).
 (4) Agreement of physical and kinematic outcomes on 300 trials drawn around the capture
@@ -24,7 +24,7 @@ kinematic trials, and the physical-vs-kinematic agreement.
     >= 99 %), and how many of those trials end differently with the reference's physics.
 (5) The gripper's capture tolerance: physical success rate vs offset of the block from the TCP,
     24 directions per offset (``measure_capture_curve``) - the book plots it.
-(6) The physical platform (``PhysicalPlatform``, default perturbation): place, observe (render +
+(6) The physical executor (``PhysicalTrials``, default perturbation): place, observe (render +
     sensor noise + detection) and execute Table 1's 12 blocks; blocks per second for each.
 
 It prints, never asserts. Run ``.venv/bin/python benchmarks/bench_sim.py``; ``--quick`` for fewer
@@ -352,10 +352,10 @@ def bench_capture_curve(world: GraspWorld) -> None:
 
 def bench_platform(world: GraspWorld) -> None:
     from gmm_grasp.sim.perturbation import Perturbation
-    from gmm_grasp.sim.physical_platform import PhysicalPlatform
+    from gmm_grasp.sim.physical_trials import PhysicalTrials
 
     demos = load_table1()
-    with PhysicalPlatform(world.layout, Perturbation(), seed=0) as ph:
+    with PhysicalTrials(world.layout, Perturbation(), seed=0) as ph:
         rng = np.random.default_rng(0)
         t0 = time.perf_counter()
         xy = ph.place_blocks(demos.pixels, rng)
@@ -366,7 +366,7 @@ def bench_platform(world: GraspWorld) -> None:
         t3 = time.perf_counter()
     n = len(demos.pixels)
     print(
-        f"(6) physical platform, default perturbation, {n} blocks: place {n / (t1 - t0):,.0f}/s, observe "
+        f"(6) physical executor, default perturbation, {n} blocks: place {n / (t1 - t0):,.0f}/s, observe "
         f"(render + noise + detect) {n / (t2 - t1):.1f}/s, execute {n / (t3 - t2):.1f} trials/s; "
         f"{int(out.success.sum())} of {n} grasped, observed Δd {np.nanmean(out.delta_d_mm):.2f} mm mean"
     )

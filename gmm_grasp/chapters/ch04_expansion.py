@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # sim/ and experiments/ are imported only where a function us
     from gmm_grasp.model.improved import ImprovedModel
     from gmm_grasp.scenario import Scenario
     from gmm_grasp.sim.layout import Layout
-    from gmm_grasp.sim.platform import Platform
+    from gmm_grasp.sim.trials import Trials
 
 
 def _none_if_empty(values: NDArray[np.float64], fn) -> float | None:
@@ -349,11 +349,9 @@ def predict_grid(model: ImprovedModel, xx: ArrayLike, yy: ArrayLike) -> NDArray[
     return np.asarray(model.predict(_grid_pixels(xx, yy))).reshape(np.shape(xx) + (-1,))
 
 
-def delta_d_grid(
-    model: ImprovedModel, platform: Platform, xx: ArrayLike, yy: ArrayLike
-) -> NDArray[np.float64]:
+def delta_d_grid(model: ImprovedModel, platform: Trials, xx: ArrayLike, yy: ArrayLike) -> NDArray[np.float64]:
     """Δd (mm, eq. 22 from the observed pixels) of the model's grasp for a block at every grid
-    pixel on ``platform`` (a deterministic one, e.g. the plain fast platform): shape ``xx.shape``.
+    pixel on ``platform`` (a deterministic one, e.g. the plain kinematic executor): shape ``xx.shape``.
     NaN where the pose could not be executed."""
     from gmm_grasp.experiments.success import evaluate_grasps
 
@@ -428,14 +426,14 @@ def joint_change_summary(
 _NO_CHANGE_MRAD = 1e-6
 
 
-def expansion_platform(executor: str, layout: Layout) -> Platform:
+def expansion_platform(executor: str, layout: Layout) -> Trials:
     """The plain platform (no perturbation) whose trials ``executor`` decides
-    (:data:`~gmm_grasp.sim.platform.EXECUTORS`, :func:`~gmm_grasp.sim.platform.platform_for`):
+    (:data:`~gmm_grasp.sim.trials.EXECUTORS`, :func:`~gmm_grasp.sim.trials.trials_for`):
     ``"physical"`` — pybullet trials and rendered images (it holds a world: use it in a ``with``
     block) — or ``"kinematic"`` — the fast executor."""
-    from gmm_grasp.sim.platform import platform_for
+    from gmm_grasp.sim.trials import trials_for
 
-    return platform_for(executor, layout)
+    return trials_for(executor, layout)
 
 
 # ------------------------------------------------------------------------------ relabelling
@@ -555,29 +553,35 @@ def monte_carlo_sweep(
     scenario: Scenario,
     *,
     seeds: Iterable[int],
-    layout: Layout | None = None,
-    demos: SampleSet | None = None,
+    scheduler: Any = None,
 ) -> pd.DataFrame:
-    """The Monte Carlo (fast platform) of the whole experiment, once per value of one parameter.
+    """The Monte Carlo (kinematic executor) of the whole experiment, once per value of one
+    parameter: a grid of :func:`~gmm_grasp.experiments.sweep.scenario_task` tasks run by
+    :func:`~gmm_grasp.experiments.sweep.run_sweep` (serial by default; ``scheduler`` as
+    ``run_sweep``'s runs it on Dask with the same table), on Table 1 and the cell of the
+    scenario's lens.
 
     ``parameter`` is a flat parameter of the :class:`~gmm_grasp.scenario.Scenario` (e.g.
     ``kappa``, ``lam``, ``prior_cov_strength``: :meth:`Scenario.parameter_names`); every other
     setting is ``scenario``'s. Returns one row per (value, seed): ``value`` and the columns
     :data:`SWEEP_COLUMNS` of :attr:`MonteCarloResult.table`.
     """
-    from gmm_grasp.experiments.monte_carlo import monte_carlo
+    from gmm_grasp.experiments.sweep import grid, run_sweep, scenario_axes, scenario_task
 
     if parameter not in scenario.parameter_names():
         raise ValueError(f"cannot sweep {parameter!r}: not a parameter of the Scenario")
-    seeds = list(seeds)
-    frames = []
-    for value in values:
-        s = scenario.replace(**{parameter: float(value)})
-        table = monte_carlo(seeds, s, layout=layout, demos=demos, keep_points=False).table
-        frame = table[list(SWEEP_COLUMNS)].copy()
-        frame.insert(0, "value", float(value))
-        frames.append(frame)
-    return pd.concat(frames, ignore_index=True)
+    axes = {parameter: [float(v) for v in values], **scenario_axes(scenario, skip=[parameter])}
+    run = run_sweep(
+        scenario_task,
+        grid(parameter, axes, list(seeds)),
+        scheduler=scheduler,
+        serial=scheduler is None,
+        progress=False,
+    )
+    if not run.failures.empty:
+        raise ValueError(f"the {parameter} sweep failed: {run.failures['message'].iloc[0]}")
+    frame = run.table[[parameter, *SWEEP_COLUMNS]].rename(columns={parameter: "value"})
+    return frame.astype({"value": float}).reset_index(drop=True)
 
 
 def sweep_table(sweep: pd.DataFrame, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:

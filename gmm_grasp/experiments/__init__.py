@@ -7,7 +7,7 @@ improved model on the plain and the perturbed platform (the paper's Figs. 10-12)
 whole experiment for one seed; ``monte_carlo`` repeats it over many seeds, batched across seeds
 and test points; ``stats`` holds the binomial confidence intervals they report.
 
-Everything here talks to a platform only through the :class:`gmm_grasp.sim.platform.Platform`
+Everything here talks to a platform only through the :class:`gmm_grasp.sim.trials.Trials`
 protocol (place, observe, execute) and to the models only through their estimators.
 """
 

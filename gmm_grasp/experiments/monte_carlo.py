@@ -3,7 +3,7 @@
 One seed of the experiment (:func:`gmm_grasp.experiments.success.run_experiment`) is one
 self-taught run and one set of 60 test points; its success rates carry the binomial noise of 60
 trials (±12 points at 95 %) *and* the luck of that run's samples and of that perturbed cell.
-:func:`monte_carlo` repeats the whole experiment over many seeds with the fast platform and
+:func:`monte_carlo` repeats the whole experiment over many seeds with the kinematic executor and
 reports the spread.
 
 It is batched across seeds and test points: the self-taught runs of all seeds advance side by
@@ -44,7 +44,7 @@ from gmm_grasp.sim.perturbation import Perturbation
 
 __all__ = [
     "DEFAULT_N_SEEDS",
-    "FAST_PLATFORM_ERRORS",
+    "KINEMATIC_ERRORS",
     "MonteCarloResult",
     "SweepResult",
     "executor_agreement",
@@ -109,7 +109,7 @@ def monte_carlo(
     keep_points: bool = True,
     **overrides: Any,
 ) -> MonteCarloResult:
-    """Repeat the whole experiment over ``seeds`` with the fast platform.
+    """Repeat the whole experiment over ``seeds`` with the kinematic executor.
 
     Parameters
     ----------
@@ -177,7 +177,7 @@ def executor_agreement(
     pred = rows[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(float)
     reached = rows[[f"reached_{j}" for j in JOINT_NAMES]].to_numpy(float)
     xy = rows[["block_x_m", "block_y_m"]].to_numpy(float)
-    from gmm_grasp.sim.physical_platform import grasp_trials  # pybullet: only for this check
+    from gmm_grasp.sim.physical_trials import grasp_trials  # pybullet: only for this check
 
     own = world is None
     if own:
@@ -201,11 +201,9 @@ def executor_agreement(
 
 
 # --------------------------------------------------------------------------- perturbation sweeps
-#: The :class:`Perturbation` fields the fast platform uses (``sensor_noise`` acts only on rendered
-#: images, which the fast platform does not make; see :class:`~gmm_grasp.sim.platform.FastPlatform`).
-FAST_PLATFORM_ERRORS: tuple[str, ...] = tuple(
-    f.name for f in fields(Perturbation) if f.name != "sensor_noise"
-)
+#: The :class:`Perturbation` fields the kinematic executor uses (``sensor_noise`` acts only on rendered
+#: images, which the kinematic executor does not make; see :class:`~gmm_grasp.sim.trials.KinematicTrials`).
+KINEMATIC_ERRORS: tuple[str, ...] = tuple(f.name for f in fields(Perturbation) if f.name != "sensor_noise")
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,11 +235,11 @@ class SweepResult:
 
 
 def one_error_at_a_time(base: Perturbation | None = None, factor: float = 1.0) -> dict[str, Perturbation]:
-    """One perturbation per error the fast platform uses (:data:`FAST_PLATFORM_ERRORS`): that error
+    """One perturbation per error the kinematic executor uses (:data:`KINEMATIC_ERRORS`): that error
     at ``factor`` times its magnitude in ``base`` (default ``Perturbation()``), every other zero."""
     base = Perturbation() if base is None else base
     none = Perturbation.none()
-    return {name: replace(none, **{name: getattr(base, name) * factor}) for name in FAST_PLATFORM_ERRORS}
+    return {name: replace(none, **{name: getattr(base, name) * factor}) for name in KINEMATIC_ERRORS}
 
 
 def perturbation_sweep(

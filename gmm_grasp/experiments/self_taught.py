@@ -3,11 +3,11 @@
 Each *try* (section 3.1, step 2):
 
 1. draw a target pixel uniformly at random in the new area;
-2. put a block there (:meth:`Platform.place_blocks`) and look at it
-   (:meth:`Platform.observe_blocks`): the robot predicts from what it *sees*;
+2. put a block there (:meth:`Trials.place_blocks`) and look at it
+   (:meth:`Trials.observe_blocks`): the robot predicts from what it *sees*;
 3. predict the joint angles with the current model (the improved model of
    :mod:`gmm_grasp.model.improved`: the original model of eq. 17 until the first sample);
-4. execute them (:meth:`Platform.execute`), and observe with the camera where the tool went;
+4. execute them (:meth:`Trials.execute`), and observe with the camera where the tool went;
 5. compute Δd (eq. 22) from what was observed — the block's and the tool's pixels, both
    back-projected onto the block-top plane by the calibrated camera;
 6. accept the try as a new sample if Δd < the acceptance radius (the paper's 10 mm), add it to the
@@ -54,7 +54,7 @@ from gmm_grasp.model import _checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import DEFAULT_MAX_TRIES, RELABELS
-from gmm_grasp.sim.platform import Outcomes, Platform
+from gmm_grasp.sim.trials import Outcomes, Trials
 
 __all__ = [
     "DEFAULT_MAX_TRIES",
@@ -228,13 +228,13 @@ class SelfTaughtRun:
 
 
 # --------------------------------------------------------------------------- platform calls
-def _shared_deterministic(platforms: Sequence[Platform], lanes: NDArray[np.intp]) -> bool:
+def _shared_deterministic(platforms: Sequence[Trials], lanes: NDArray[np.intp]) -> bool:
     first = platforms[lanes[0]]
     return bool(getattr(first, "is_deterministic", False)) and all(platforms[i] is first for i in lanes)
 
 
 def lane_call(
-    platforms: Sequence[Platform],
+    platforms: Sequence[Trials],
     rngs: Sequence[np.random.Generator],
     lanes: NDArray[np.intp],
     method: str,
@@ -313,7 +313,7 @@ class Lanes:
 
 def run_lanes(
     stack: ImprovedModelStack,
-    platforms: Sequence[Platform],
+    platforms: Sequence[Trials],
     rngs: Sequence[np.random.Generator],
     area: ConvexArea,
     reward: RewardParameters,
@@ -438,7 +438,7 @@ def lane_run(
 
 def self_taught(
     model: ImprovedModel,
-    platform: Platform,
+    platform: Trials,
     new_area=None,
     *,
     reward: RewardParameters | None = None,
@@ -455,8 +455,8 @@ def self_taught(
     model : ImprovedModel
         Fitted to the demonstrations (and possibly already partial-fitted); not modified — the
         run's final model is :attr:`SelfTaughtRun.model`.
-    platform : Platform
-        Physical or fast (:class:`gmm_grasp.sim.platform.FastPlatform`).
+    platform : Trials
+        Physical or fast (:class:`gmm_grasp.sim.trials.KinematicTrials`).
     new_area : ConvexArea or (x_min, x_max, y_min, y_max), optional
         Where targets are drawn; default ``platform.layout.setup.new_area_px``. Checked by
         :func:`check_new_area` against the hull of the model's demonstrations.

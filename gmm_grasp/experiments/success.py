@@ -18,7 +18,7 @@ points and each platform's test trials, so that the test points of a seed do not
 long its self-taught run took, and both models face the same blocks, seen the same way.
 
 A single experiment runs on either executor (``run_experiment(..., executor="physical")``: pybullet
-trials and rendered images, :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`); both
+trials and rendered images, :class:`~gmm_grasp.sim.physical_trials.PhysicalTrials`); both
 draw from the same streams, so a seed's test points, cell errors and block positions are the same
 for both. The Monte Carlo (:mod:`gmm_grasp.experiments.monte_carlo`) uses the kinematic one.
 
@@ -64,7 +64,7 @@ from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
-from gmm_grasp.sim.platform import EXECUTORS, Outcomes, Platform, platform_for
+from gmm_grasp.sim.trials import EXECUTORS, Outcomes, Trials, trials_for
 
 __all__ = [
     "COMBINATIONS",
@@ -206,7 +206,7 @@ class GraspEvaluation:
 
 def evaluate_grasps(
     models: Mapping[str, Any],
-    platform: Platform,
+    platform: Trials,
     pixels: ArrayLike,
     rng=None,
     *,
@@ -220,7 +220,7 @@ def evaluate_grasps(
     ----------
     models : mapping name -> regressor
         Anything with ``predict(pixels (n, 2)) -> joints (n, 6)`` (the paper's models, baselines).
-    platform : Platform
+    platform : Trials
     pixels : (n, 2) px
         Test points (e.g. ``ConvexArea.sample(60, rng)`` of the new area).
     rng : None, int or Generator
@@ -288,7 +288,7 @@ class SharedTrials:
 
     Attributes
     ----------
-    platforms : list of Platform, one per seed
+    platforms : list of Trials, one per seed
     block_xy : (S, n, 2) m
         Where each seed's test blocks really were.
     block_pixel : (S, n, 2) px
@@ -298,7 +298,7 @@ class SharedTrials:
         model's trials start (module :func:`experiment_lanes`, "Random streams").
     """
 
-    platforms: list[Platform]
+    platforms: list[Trials]
     block_xy: NDArray[np.float64]
     block_pixel: NDArray[np.float64]
     states: list[dict[str, Any]]
@@ -354,7 +354,7 @@ class ExperimentLanes:
     predicted : dict (model, platform) -> (S · n, 6) rad
         The joints each model commanded there.
     trials : dict platform -> SharedTrials
-    platforms : dict "plain" / "perturbed" -> list of Platform (one per seed)
+    platforms : dict "plain" / "perturbed" -> list of Trials (one per seed)
     fit_seconds : dict model -> float
         Wall time fitting and predicting each model over all seeds, s.
     n_samples : dict model -> (S,) int
@@ -375,7 +375,7 @@ class ExperimentLanes:
     tests: dict[tuple[str, str], Outcomes]
     predicted: dict[tuple[str, str], NDArray[np.float64]]
     trials: dict[str, SharedTrials]
-    platforms: dict[str, list[Platform]]
+    platforms: dict[str, list[Trials]]
     fit_seconds: dict[str, float]
     n_samples: dict[str, NDArray[np.intp]]
 
@@ -464,8 +464,8 @@ def experiment_lanes(
         (its :class:`ImprovedModelStack`), not refitted.
     platforms : names among ("plain", "perturbed")
         The platforms tested on (the self-taught run uses ``scenario.train_on`` regardless).
-    executor : one of :data:`~gmm_grasp.sim.platform.EXECUTORS`
-        How every trial is decided (:func:`~gmm_grasp.sim.platform.platform_for`): one plain
+    executor : one of :data:`~gmm_grasp.sim.trials.EXECUTORS`
+        How every trial is decided (:func:`~gmm_grasp.sim.trials.trials_for`): one plain
         platform for all seeds and one perturbed platform per seed, with that seed's cell errors;
         all of them are closed when the engine returns (a physical one's world; their errors and
         cameras remain).
@@ -503,10 +503,10 @@ def experiment_lanes(
     rng = [[np.random.default_rng(ss) for ss in row] for row in streams]
     kinematic = KinematicExecutor(layout) if executor == "kinematic" else None  # its tables, built once
     with contextlib.ExitStack() as opened:  # every platform closed on return (a physical one's world)
-        plain = opened.enter_context(platform_for(executor, layout, Perturbation.none(), kinematic=kinematic))
+        plain = opened.enter_context(trials_for(executor, layout, Perturbation.none(), kinematic=kinematic))
         perturbed = [
             opened.enter_context(
-                platform_for(executor, layout, c.errors, errors=c.errors.realize(r[0]), kinematic=kinematic)
+                trials_for(executor, layout, c.errors, errors=c.errors.realize(r[0]), kinematic=kinematic)
             )
             for r in rng
         ]
@@ -741,9 +741,9 @@ class ExperimentResult:
     original_model, improved_model : ImprovedModel
         The model before and after the self-taught run.
     trained_area, new_area : ConvexArea
-    platforms : dict "plain" / "perturbed" -> Platform
-        The two platforms (the perturbed one with this seed's cell errors): :class:`FastPlatform`
-        for the kinematic executor, closed :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`
+    platforms : dict "plain" / "perturbed" -> Trials
+        The two platforms (the perturbed one with this seed's cell errors): :class:`KinematicTrials`
+        for the kinematic executor, closed :class:`~gmm_grasp.sim.physical_trials.PhysicalTrials`
         for the physical one (their worlds are closed when :func:`run_experiment` returns; their
         ``errors`` and cameras remain).
     executor : {"kinematic", "physical"}
@@ -761,7 +761,7 @@ class ExperimentResult:
     improved_model: ImprovedModel
     trained_area: ConvexArea
     new_area: ConvexArea
-    platforms: dict[str, Platform]
+    platforms: dict[str, Trials]
     executor: str = "kinematic"
     elapsed_s: float = 0.0
     _row: dict[str, Any] = field(repr=False, default_factory=dict)
@@ -805,10 +805,10 @@ def run_experiment(
     demos : SampleSet, optional
         The demonstrations; default Table 1.
     executor : {"kinematic", "physical"}
-        ``"kinematic"`` (default): :class:`FastPlatform` (forward kinematics and the measured
+        ``"kinematic"`` (default): :class:`KinematicTrials` (forward kinematics and the measured
         capture rule; milliseconds). ``"physical"``: every trial of the self-taught run and of the
         tests a pybullet trial and every block seen through rendering and the vision pipeline
-        (:class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`, one world per platform;
+        (:class:`~gmm_grasp.sim.physical_trials.PhysicalTrials`, one world per platform;
         ~0.3 s per observed block, ~0.05 s per trial, so ~50 s for 60 test points). The random
         streams are the same for both executors: the test points, the cell's errors, the blocks'
         positions and, on the plain platform, the self-taught run's targets agree between the two;

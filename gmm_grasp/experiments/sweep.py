@@ -59,7 +59,7 @@ from threadpoolctl import threadpool_limits
 
 from gmm_grasp.cell import CellSetup
 from gmm_grasp.data import SampleSet, load_table1
-from gmm_grasp.experiments.monte_carlo import FAST_PLATFORM_ERRORS, monte_carlo, one_error_at_a_time
+from gmm_grasp.experiments.monte_carlo import KINEMATIC_ERRORS, monte_carlo, one_error_at_a_time
 from gmm_grasp.experiments.stats import bands
 from gmm_grasp.experiments.success import as_seeds
 from gmm_grasp.scenario import Scenario
@@ -89,7 +89,10 @@ __all__ = [
     "run_sweep",
     "sensitivity_bands",
     "sensitivity_task",
+    "scenario_axes",
+    "scenario_task",
     "sensitivity_tasks",
+    "task_scenario",
 ]
 
 #: Columns the engine writes itself; no parameter and no row may use these names (``seed`` is the
@@ -826,6 +829,49 @@ def _in_kernel() -> bool:
     return bool(is_kernel())
 
 
+# =========================================================================== scenario sweeps
+def scenario_axes(scenario: Scenario, skip: Iterable[str] = ()) -> dict[str, list[bool | int | float | str]]:
+    """One-value axes of :func:`grid` carrying ``scenario``: its flat parameters
+    (:meth:`Scenario.to_parameters`) that differ from ``Scenario()``'s, but ``skip`` (the swept
+    ones), as task parameters (a tuple, e.g. ``new_area_px``, as its space-separated numbers)."""
+    default, skip = Scenario().to_parameters(), set(skip)
+    axes = {}
+    for name, value in scenario.to_parameters().items():
+        if name in skip or value == default[name]:
+            continue
+        axes[name] = [" ".join(repr(float(v)) for v in value) if isinstance(value, list) else value]
+    return axes
+
+
+def task_scenario(params: Mapping[str, Any]) -> Scenario:
+    """The scenario of a task's flat parameters (:func:`scenario_axes`' encoding undone)."""
+    p = {k: v for k, v in params.items() if k != "label"}
+    if isinstance(p.get("new_area_px"), str):
+        p["new_area_px"] = [float(v) for v in p["new_area_px"].split()]
+    return Scenario.from_parameters(**p)
+
+
+def scenario_task(task: Task) -> list[dict[str, Any]]:
+    """A sweep task: the Monte Carlo (:func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`,
+    batched over the task's seeds, without per-point records) of the scenario the task's flat
+    parameters name (:func:`task_scenario`; an optional ``label`` parameter only names the grid
+    point), on Table 1 and the cell calibrated with the scenario's lens (:func:`cell`).
+
+    One row per seed: the columns of :attr:`MonteCarloResult.table` and ``unvalidated``: how many
+    warnings the kinematic executor gave for this task that some trial lay outside the conditions
+    its capture rule was measured in."""
+    scenario = task_scenario(task.params)
+    layout, demos = cell(scenario.cell.focal_length_mm, scenario.cell.pixel_pitch_um)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        table = monte_carlo(task.seeds, scenario, layout=layout, demos=demos, keep_points=False).table
+    unvalidated = sum("unvalidated" in str(w.message) for w in caught)
+    for w in caught:
+        if "unvalidated" not in str(w.message):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return [{**row, "unvalidated": unvalidated} for row in table.to_dict("records")]
+
+
 # =========================================================================== chapter 8: sensitivity
 #: The sensitivity parameters that are flat parameters of the scenario (:meth:`Scenario.replace`);
 #: the others (perturbation_scale, perturbation_only, new_area_shift_px, n_demos) are how a grid
@@ -863,7 +909,7 @@ def _defaults() -> dict[str, Any]:
 #: prior's strengths in pseudo-demonstrations (κ₀ on the mean, ν₀ − d − 1 on the covariance;
 #: ``ImprovedModel``), a factor on every error magnitude of the perturbed platform
 #: (``Perturbation``), which of its errors are on (``"all"`` or one name of
-#: ``FAST_PLATFORM_ERRORS``: that error alone), the new area's shift to the right (px) and the
+#: ``KINEMATIC_ERRORS``: that error alone), the new area's shift to the right (px) and the
 #: number of demonstrations (a random subset of Table 1 per seed); and the lens the cell's camera is
 #: calibrated with (``CellSetup``: focal length in mm, pixel pitch in µm), so that a chapter's lens
 #: reaches every task.
@@ -925,7 +971,7 @@ class SweepSize:
         return self.n_points * self.n_seeds
 
 
-_FULL_ONLY = ("all", *FAST_PLATFORM_ERRORS)
+_FULL_ONLY = ("all", *KINEMATIC_ERRORS)
 
 #: ``"default"``: every axis of :data:`SENSITIVITY_AXES` one at a time, 40 seeds (fits in
 #: ``make book``). ``"full"``: finer grids, 100 seeds, the perturbation one error at a time at
@@ -1027,11 +1073,11 @@ def _scenario(p: Mapping[str, Any], layout: Layout) -> Scenario:
         raise ValueError(f"perturbation_scale must be >= 0 (a factor on the error magnitudes), got {scale}")
     if only == "all":
         perturbation = Perturbation().scaled(scale)
-    elif only in FAST_PLATFORM_ERRORS:
+    elif only in KINEMATIC_ERRORS:
         perturbation = one_error_at_a_time(Perturbation(), scale)[only]
     else:
         raise ValueError(
-            f"perturbation_only must be 'all' or one of {', '.join(FAST_PLATFORM_ERRORS)}, got {only!r}"
+            f"perturbation_only must be 'all' or one of {', '.join(KINEMATIC_ERRORS)}, got {only!r}"
         )
     shift = p["new_area_shift_px"]
     x0, x1, y0, y1 = layout.setup.new_area_px

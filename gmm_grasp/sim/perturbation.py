@@ -53,7 +53,7 @@ class Perturbation:
     sensor_noise : float
         Gaussian noise added to every rendered grey level (0-255) before detection.
     detection_noise_px : float
-        Gaussian noise (px, per axis) on the observed tool pixel, and (fast platform only, which
+        Gaussian noise (px, per axis) on the observed tool pixel, and (kinematic executor only, which
         renders nothing) on the observed block pixel.
     joint_noise_mrad : float
         Per-trial, per-joint execution noise, mrad.

@@ -56,13 +56,13 @@ def detection_errors(
     """Render a block at each position and compare the detected centre with the projected top centre.
 
     ``noise_sigma`` adds Gaussian sensor noise (grey levels, 0-255) to every pixel before
-    detection (:func:`gmm_grasp.sim.physical_platform.add_sensor_noise`, the physical platform's
+    detection (:func:`gmm_grasp.sim.physical_trials.add_sensor_noise`, the physical executor's
     model). The camera is the world's (:attr:`GraspWorld.camera`, by default the calibrated one).
     Returns ``detected`` (n, 2), ``expected`` (n, 2), ``error_px`` (n,) and ``error_mm`` (n,)
     (the detected pixel back-projected onto the block-top plane).
     """
     from gmm_grasp.perception.vision import detect_block_center
-    from gmm_grasp.sim.physical_platform import add_sensor_noise
+    from gmm_grasp.sim.physical_trials import add_sensor_noise
 
     xy = np.atleast_2d(np.asarray(block_xy, float))
     yaws = np.broadcast_to(np.asarray(yaw, float), (len(xy),))

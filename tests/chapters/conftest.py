@@ -15,11 +15,11 @@ def layout():
 
 @pytest.fixture(scope="session")
 def draw(layout):
-    """The whole experiment for seed 0 on the fast platforms."""
+    """The whole experiment for seed 0 with the kinematic executor."""
     return run_experiment(0, layout=layout)
 
 
 @pytest.fixture(scope="session")
 def mc(layout):
-    """The whole experiment over seeds 0-11 (fast platforms)."""
+    """The whole experiment over seeds 0-11 (kinematic executor)."""
     return monte_carlo(range(12), layout=layout)

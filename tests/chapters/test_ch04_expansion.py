@@ -1,5 +1,5 @@
 """Chapter 4's reports and figures (gmm_grasp.chapters.ch04_expansion): the numbers the expansion
-chapter quotes, computed from a real self-taught run on the fast platform, and every figure produced
+chapter quotes, computed from a real self-taught run on the kinematic executor, and every figure produced
 from real data — the run, its models' maps, a real Monte Carlo sweep — with the data actually drawn
 and the new area on every pixel-plane figure."""
 
@@ -59,7 +59,7 @@ from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.platform import EXECUTORS, FastPlatform
+from gmm_grasp.sim.trials import EXECUTORS, KinematicTrials
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def tables():
 def cell_setup(tables):
     layout = Layout.from_demonstrations(tables[0], CellSetup())
     model = ImprovedModel().fit(tables[0].pixels, tables[0].joints)
-    return layout, FastPlatform(layout), model
+    return layout, KinematicTrials(layout), model
 
 
 @pytest.fixture(scope="module")
@@ -271,14 +271,14 @@ def test_joint_change_summary_names_the_joint_that_moved(grid):
 
 def test_expansion_platform_by_name(cell_setup):
     layout = cell_setup[0]
-    assert isinstance(expansion_platform("kinematic", layout), FastPlatform)
+    assert isinstance(expansion_platform("kinematic", layout), KinematicTrials)
     with pytest.raises(ValueError, match="executor must be one of"):
         expansion_platform("vrep", layout)
-    from gmm_grasp.sim.physical_platform import PhysicalPlatform
+    from gmm_grasp.sim.physical_trials import PhysicalTrials
 
     physical = expansion_platform("physical", layout)
     try:
-        assert isinstance(physical, PhysicalPlatform) and physical.layout is layout
+        assert isinstance(physical, PhysicalTrials) and physical.layout is layout
     finally:
         physical.close()
 
@@ -314,11 +314,8 @@ def test_relabel_target_changes_nothing_and_observed_does(runs, grid, cell_setup
 
 
 @pytest.fixture(scope="module")
-def kappa_sweep(cell_setup, tables):
-    layout = cell_setup[0]
-    return monte_carlo_sweep(
-        "kappa", [2.0, 4.0], Scenario(n_test=20), seeds=range(4), layout=layout, demos=tables[0]
-    )
+def kappa_sweep():
+    return monte_carlo_sweep("kappa", [2.0, 4.0], Scenario(n_test=20), seeds=range(4))
 
 
 def test_monte_carlo_sweep_rows_are_the_monte_carlo_of_each_value(kappa_sweep, cell_setup, tables):
@@ -330,14 +327,11 @@ def test_monte_carlo_sweep_rows_are_the_monte_carlo_of_each_value(kappa_sweep, c
     pd.testing.assert_frame_equal(got[list(SWEEP_COLUMNS)], mc[list(SWEEP_COLUMNS)])
 
 
-def test_monte_carlo_sweep_of_a_config_field_and_a_bad_name(cell_setup, tables):
-    layout = cell_setup[0]
-    s = monte_carlo_sweep(
-        "prior_cov_strength", [1.0], Scenario(n_test=10), seeds=[0], layout=layout, demos=tables[0]
-    )
+def test_monte_carlo_sweep_of_a_scenario_parameter_and_a_bad_name():
+    s = monte_carlo_sweep("prior_cov_strength", [1.0], Scenario(n_test=10), seeds=[0])
     assert s["value"].tolist() == [1.0]
     with pytest.raises(ValueError, match="cannot sweep"):
-        monte_carlo_sweep("kapa", [1.0], Scenario(), seeds=[0], layout=layout, demos=tables[0])
+        monte_carlo_sweep("kapa", [1.0], Scenario(), seeds=[0])
 
 
 def test_sweep_table_summary_and_panel(kappa_sweep):
@@ -399,7 +393,7 @@ def test_chapter4_defaults_are_the_librarys():
 def setup():
     train, t2 = load_table1(), load_table2()
     layout = Layout.from_demonstrations(train, CellSetup())
-    fast = FastPlatform(layout)
+    fast = KinematicTrials(layout)
     model = ImprovedModel().fit(train.pixels, train.joints)
     run = self_taught(model, fast, rng=np.random.default_rng(1))
     trained = ConvexArea.hull(train.pixels)
@@ -564,8 +558,6 @@ def test_sweep_panels_from_a_real_sweep(setup):
         [1.0, 2.0, 4.0],
         Scenario(n_test=20),
         seeds=range(3),
-        layout=setup["layout"],
-        demos=setup["train"],
     )
     table = sweep_table(sweep)
     fig = sweep_panels(

@@ -1,5 +1,5 @@
 """Chapter 7's reports and figures (gmm_grasp.chapters.ch07_failure_deviation), computed from real
-experiments on the fast platform: keys, values, agreement with the library's numbers, and the data
+experiments with the kinematic executor: keys, values, agreement with the library's numbers, and the data
 actually drawn."""
 
 from __future__ import annotations

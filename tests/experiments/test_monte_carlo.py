@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from gmm_grasp.experiments.monte_carlo import (
-    FAST_PLATFORM_ERRORS,
+    KINEMATIC_ERRORS,
     MonteCarloResult,
     SweepResult,
     executor_agreement,
@@ -136,10 +136,10 @@ def test_executor_agreement_replays_the_chosen_trials(layout, mc):
 def test_one_error_at_a_time():
     base = Perturbation()
     errors = one_error_at_a_time(base, 3.0)
-    assert tuple(errors) == FAST_PLATFORM_ERRORS and "sensor_noise" not in errors
+    assert tuple(errors) == KINEMATIC_ERRORS and "sensor_noise" not in errors
     for name, p in errors.items():
         assert getattr(p, name) == pytest.approx(3.0 * getattr(base, name))
-        assert all(getattr(p, other) == 0 for other in FAST_PLATFORM_ERRORS if other != name)
+        assert all(getattr(p, other) == 0 for other in KINEMATIC_ERRORS if other != name)
 
 
 def test_perturbation_sweep(layout):

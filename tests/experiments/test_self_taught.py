@@ -1,5 +1,5 @@
 """Tests for gmm_grasp.experiments.self_taught: the self-taught loop of section 3.1 with eqs. 20-23,
-on the fast platform."""
+on the kinematic executor."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
-from gmm_grasp.sim.platform import FastPlatform
+from gmm_grasp.sim.trials import KinematicTrials
 
 DEMOS = load_table1()
 KAPPA = RewardParameters.default().kappa
@@ -30,12 +30,12 @@ def layout():
 
 @pytest.fixture(scope="module")
 def plain(layout):
-    return FastPlatform(layout, executor=KinematicExecutor(layout))
+    return KinematicTrials(layout, executor=KinematicExecutor(layout))
 
 
 @pytest.fixture(scope="module")
 def perturbed(layout):
-    return FastPlatform(layout, Perturbation(), seed=3, executor=KinematicExecutor(layout))
+    return KinematicTrials(layout, Perturbation(), seed=3, executor=KinematicExecutor(layout))
 
 
 @pytest.fixture(scope="module")

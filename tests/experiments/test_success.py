@@ -1,5 +1,5 @@
 """Tests for gmm_grasp.experiments.success: success rates in the new area and the whole experiment
-for one seed (fast platform)."""
+for one seed (kinematic executor)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.platform import FastPlatform
+from gmm_grasp.sim.trials import KinematicTrials
 
 DEMOS = load_table1()
 
@@ -165,7 +165,7 @@ def test_training_on_the_perturbed_platform(layout):
 
 
 def test_evaluate_grasps_takes_any_regressor(layout):
-    platform = FastPlatform(layout)
+    platform = KinematicTrials(layout)
     models = {
         "gmr": GaussianMixtureRegressor().fit(DEMOS.pixels, DEMOS.joints),
         "improved": ImprovedModel().fit(DEMOS.pixels, DEMOS.joints),
@@ -227,11 +227,11 @@ def physical(layout):
 
 
 def test_the_physical_experiment_shares_the_kinematic_ones_random_streams(physical):
-    from gmm_grasp.sim.physical_platform import PhysicalPlatform
+    from gmm_grasp.sim.physical_trials import PhysicalTrials
 
     ph, kin = physical
     assert ph.executor == "physical" and kin.executor == "kinematic" and ph.elapsed_s > kin.elapsed_s
-    assert all(isinstance(p, PhysicalPlatform) and p.world.closed for p in ph.platforms.values())
+    assert all(isinstance(p, PhysicalTrials) and p.world.closed for p in ph.platforms.values())
     np.testing.assert_array_equal(ph.test_pixels, kin.test_pixels)  # the same test points
     assert ph.run.n_tries > 0
     n = min(ph.run.n_tries, kin.run.n_tries)

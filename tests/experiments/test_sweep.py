@@ -537,3 +537,22 @@ def test_the_own_local_cluster_takes_no_fixed_port_and_says_nothing_when_8787_is
     assert "8787" not in out + err and "already in use" not in out + err
     assert not [w for w in caught if "8787" in str(w.message) or "in use" in str(w.message)]
     pd.testing.assert_frame_equal(parallel.table, serial.table, check_exact=True)
+
+
+def test_a_scenario_sweep_is_the_monte_carlo_of_each_grid_point_serial_or_on_dask(cluster):
+    from gmm_grasp.experiments.sweep import scenario_axes, scenario_task, task_scenario
+    from gmm_grasp.scenario import Scenario
+
+    base = Scenario.from_parameters(n_test=8, max_tries=20, new_area_px=[465.0, 715.0, 97.0, 287.0])
+    axes = scenario_axes(base, skip=["kappa"])
+    assert axes == {"new_area_px": ["465.0 715.0 97.0 287.0"], "n_test": [8], "max_tries": [20]}
+    assert task_scenario({"kappa": 2.0, **{k: v[0] for k, v in axes.items()}}) == base.replace(kappa=2.0)
+    tasks = grid("s", {"kappa": [2.0, 4.0], **axes}, 4, 2)
+    serial = run_sweep(scenario_task, tasks, serial=True, progress=False)
+    dask = run_sweep(scenario_task, tasks, scheduler=cluster.scheduler_address, progress=False)
+    assert serial.failures.empty and serial.n_rows == 8
+    pd.testing.assert_frame_equal(dask.table, serial.table, check_exact=True)
+    mc = monte_carlo(range(4), base.replace(kappa=4.0), keep_points=False).table
+    got = serial.table[serial.table.kappa == 4.0].reset_index(drop=True)
+    np.testing.assert_array_equal(got["success_improved_plain"], mc["success_improved_plain"])
+    np.testing.assert_array_equal(got["n_new_samples"], mc["n_new_samples"])

@@ -1,5 +1,5 @@
-"""Tests for gmm_grasp.sim.physical_platform: the Platform interface with pybullet trials, against
-the fast platform (gmm_grasp.sim.platform.FastPlatform).
+"""Tests for gmm_grasp.sim.physical_trials: the Trials interface with pybullet trials, against
+the kinematic executor (gmm_grasp.sim.trials.KinematicTrials).
 
 Observing a block (a rendered window around it and the detector) costs ~10 ms, a physical trial
 ~0.035 s; the module shares one plain platform and keeps the perturbed ones small.
@@ -16,8 +16,8 @@ from gmm_grasp.data import load_table1
 from gmm_grasp.model.gaussian import condition, fit_mle
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
-from gmm_grasp.sim.physical_platform import PhysicalPlatform, add_sensor_noise
-from gmm_grasp.sim.platform import FastPlatform, Outcomes
+from gmm_grasp.sim.physical_trials import PhysicalTrials, add_sensor_noise
+from gmm_grasp.sim.trials import KinematicTrials, Outcomes
 
 DEMOS = load_table1()
 #: 30 pixels around the demonstrated area (x 239-455, y 87-297 px), out into the new area and beyond
@@ -31,7 +31,7 @@ def layout():
 
 @pytest.fixture(scope="module")
 def plain(layout):
-    with PhysicalPlatform(layout) as ph:
+    with PhysicalTrials(layout) as ph:
         yield ph
 
 
@@ -58,7 +58,7 @@ def _errors(offset_mrad=(0.0,) * 6, shift_mm=(0.0, 0.0, 0.0), tilt_deg=(0.0, 0.0
 
 
 def test_plain_platforms_agree_on_the_demonstrations(layout, plain):
-    fast = FastPlatform(layout)
+    fast = KinematicTrials(layout)
     ph, ph_seen = _run(plain, DEMOS.pixels, lambda _: DEMOS.joints, np.random.default_rng(0))
     fa, fa_seen = _run(fast, DEMOS.pixels, lambda _: DEMOS.joints, np.random.default_rng(0))
     assert isinstance(ph, Outcomes) and len(ph) == 12
@@ -76,11 +76,11 @@ def test_plain_platforms_agree_around_the_trained_area(layout, plain):
     """The original Gaussian model's predictions at 30 pixels in, around and beyond the
     demonstrated area, executed on both platforms: the outcomes agree (measured: 30 of 30, 20
     successes), and where both grasped, the tool pixels agree to < 1 px (they differ by ~1 mm
-    where a protective stop halted the arm mid-descent: the physical platform reports where it
+    where a protective stop halted the arm mid-descent: the physical executor reports where it
     stopped, the fast one the commanded pose)."""
     model = _gaussian_model()
     ph, ph_seen = _run(plain, AROUND, model, np.random.default_rng(0))
-    fa, fa_seen = _run(FastPlatform(layout), AROUND, model, np.random.default_rng(0))
+    fa, fa_seen = _run(KinematicTrials(layout), AROUND, model, np.random.default_rng(0))
     agreement = np.mean(ph.success == fa.success)
     assert agreement >= 0.95, (agreement, ph.reason, fa.reason)
     assert 0.3 < ph.success.mean() < 0.9  # the points span both outcomes
@@ -112,17 +112,17 @@ def test_observing_a_window_finds_the_centre_of_the_full_frame(layout, plain):
 
 def test_the_joint_offset_and_noise_reach_the_trial(layout):
     """Reached = commanded + offset + noise (the noise drawn first from the call's rng, as on the
-    fast platform), to the controller's residual (< 0.5 mrad); the tool pixel follows."""
+    kinematic executor), to the controller's residual (< 0.5 mrad); the tool pixel follows."""
     pert = replace(Perturbation.none(), joint_noise_mrad=1.0)
     offset = np.array([3.0, -2.0, 2.0, -3.0, 2.5, 4.0])
     q = DEMOS.joints[[1, 9]]
-    with PhysicalPlatform(layout, pert, errors=_errors(offset)) as ph:
+    with PhysicalTrials(layout, pert, errors=_errors(offset)) as ph:
         xy = layout.tcp_position(q)[:, :2]
         out = ph.execute(q, xy, DEMOS.pixels[[1, 9]], np.random.default_rng(3))
     noise = np.random.default_rng(3).normal(0.0, 1e-3, (2, 6))
     assert np.abs(out.reached_joints - (q + offset * 1e-3 + noise)).max() < 0.5e-3
     assert np.abs(out.reached_joints - q).max() > 3e-3
-    fast = FastPlatform(layout, pert, errors=_errors(offset)).execute(
+    fast = KinematicTrials(layout, pert, errors=_errors(offset)).execute(
         q, xy, DEMOS.pixels[[1, 9]], np.random.default_rng(3)
     )
     np.testing.assert_allclose(out.reached_joints, fast.reached_joints, atol=0.5e-3)
@@ -138,9 +138,9 @@ def test_a_larger_joint_offset_lowers_the_physical_success_rate(layout):
     for size in (0.0, 30.0, 40.0):
         errors = _errors(size * direction)
         xy = layout.tcp_position(DEMOS.joints)[:, :2]
-        with PhysicalPlatform(layout, errors=errors) as ph:
+        with PhysicalTrials(layout, errors=errors) as ph:
             out = ph.execute(DEMOS.joints, xy, DEMOS.pixels, np.random.default_rng(0))
-        fast = FastPlatform(layout, errors=errors).execute(DEMOS.joints, xy, DEMOS.pixels, None)
+        fast = KinematicTrials(layout, errors=errors).execute(DEMOS.joints, xy, DEMOS.pixels, None)
         rates.append(out.success.mean())
         fast_rates.append(fast.success.mean())
         assert np.mean(out.success == fast.success) >= 11 / 12
@@ -151,15 +151,15 @@ def test_a_larger_joint_offset_lowers_the_physical_success_rate(layout):
 def test_blocks_are_placed_and_seen_through_the_true_camera(layout):
     """A moved camera: the blocks land where the *true* camera sees the target pixels, the robot
     sees them there (not where the calibrated camera would project them), and Δd is computed
-    through the calibrated camera (the robot's belief) - as on the fast platform."""
+    through the calibrated camera (the robot's belief) - as on the kinematic executor."""
     errors = _errors(shift_mm=(3.0, -2.0, 1.0), tilt_deg=(0.2, -0.15, 0.1))
     pixels = DEMOS.pixels[[0, 6, 9]]
-    with PhysicalPlatform(layout, errors=errors) as ph:
+    with PhysicalTrials(layout, errors=errors) as ph:
         rng = np.random.default_rng(0)
         xy = ph.place_blocks(pixels, rng)
         seen = ph.observe_blocks(xy, rng)
         out = ph.execute(DEMOS.joints[[0, 6, 9]], xy, seen, rng)
-    fast = FastPlatform(layout, errors=errors)
+    fast = KinematicTrials(layout, errors=errors)
     np.testing.assert_allclose(xy, fast.place_blocks(pixels, None))
     tops = np.c_[xy, np.full(3, layout.block_top_z)]
     assert np.linalg.norm(seen - fast.true_camera.project(tops), axis=1).max() < 1.0
@@ -178,7 +178,7 @@ def test_sensor_noise_reaches_the_detector(layout, plain):
     sigma = 8 grey levels); at 12 the centres move, by less than a pixel."""
     xy = np.array([[0.30, -0.10], [0.34, -0.05]])
     clean = plain.observe_blocks(xy, np.random.default_rng(0))
-    with PhysicalPlatform(layout, replace(Perturbation.none(), sensor_noise=12.0), errors=plain.errors) as ph:
+    with PhysicalTrials(layout, replace(Perturbation.none(), sensor_noise=12.0), errors=plain.errors) as ph:
         assert not ph.is_deterministic
         noisy = ph.observe_blocks(xy, np.random.default_rng(1))
     assert not np.allclose(noisy, clean)
@@ -207,7 +207,7 @@ def test_same_seed_gives_bit_identical_outcomes(layout):
     model = _gaussian_model()
 
     def run():
-        with PhysicalPlatform(layout, pert, seed=4) as ph:
+        with PhysicalTrials(layout, pert, seed=4) as ph:
             return _run(ph, DEMOS.pixels[[2, 5, 10]], model, np.random.default_rng(9))[0]
 
     a, b = run(), run()
@@ -221,4 +221,4 @@ def test_shapes_are_checked_and_a_foreign_world_is_refused(layout, plain):
     with pytest.raises(ValueError, match="one row per trial"):
         plain.execute(DEMOS.joints[:2], np.zeros((3, 2)), np.zeros((2, 2)), np.random.default_rng(0))
     with pytest.raises(ValueError, match="layout"):
-        PhysicalPlatform(Layout.from_demonstrations(), world=plain.world)
+        PhysicalTrials(Layout.from_demonstrations(), world=plain.world)

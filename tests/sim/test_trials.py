@@ -1,4 +1,4 @@
-"""Tests for gmm_grasp.sim.platform: the fast executor as a platform, plain and perturbed."""
+"""Tests for gmm_grasp.sim.trials: the fast executor as a platform, plain and perturbed."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from gmm_grasp.model.gaussian import condition, fit_mle
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
-from gmm_grasp.sim.platform import FastPlatform, Outcomes, observed_delta_d_mm
+from gmm_grasp.sim.trials import KinematicTrials, Outcomes, observed_delta_d_mm
 
 DEMOS = load_table1()
 
@@ -29,7 +29,7 @@ def executor(layout):
 
 @pytest.fixture(scope="module")
 def plain(layout, executor):
-    return FastPlatform(layout, executor=executor)
+    return KinematicTrials(layout, executor=executor)
 
 
 def original_predict(pixels):
@@ -115,13 +115,13 @@ def test_execute_refuses_mismatched_rows(plain):
 
 def test_perturbed_cell_errors_come_from_the_seed(layout, executor):
     p = Perturbation()
-    a = FastPlatform(layout, p, seed=4, executor=executor)
-    b = FastPlatform(layout, p, seed=4, executor=executor)
-    c = FastPlatform(layout, p, seed=5, executor=executor)
+    a = KinematicTrials(layout, p, seed=4, executor=executor)
+    b = KinematicTrials(layout, p, seed=4, executor=executor)
+    c = KinematicTrials(layout, p, seed=5, executor=executor)
     np.testing.assert_array_equal(a.errors.joint_offset, b.errors.joint_offset)
     assert not np.array_equal(a.errors.joint_offset, c.errors.joint_offset)
     assert not a.is_deterministic
-    assert FastPlatform(layout, Perturbation.none(), seed=4).errors.joint_offset.tolist() == [0.0] * 6
+    assert KinematicTrials(layout, Perturbation.none(), seed=4).errors.joint_offset.tolist() == [0.0] * 6
 
 
 def test_perturbed_platform_moves_things_by_the_stated_magnitudes(layout, executor):
@@ -131,7 +131,7 @@ def test_perturbed_platform_moves_things_by_the_stated_magnitudes(layout, execut
         camera_shift=np.array([1e-3, 0.0, 0.0]),
         camera_rotvec=np.zeros(3),
     )
-    plat = FastPlatform(layout, p, errors=errors, executor=executor)
+    plat = KinematicTrials(layout, p, errors=errors, executor=executor)
     n = 20000
     rng = np.random.default_rng(7)
     px = np.tile([[600.0, 200.0]], (n, 1))
@@ -163,7 +163,7 @@ def test_perturbed_platform_observes_delta_d_through_the_calibrated_camera(layou
     px = new_area_pixels(100)
     for shift, expected in (([3e-3, -2e-3, 0.0], None), ([0.0, 0.0, 10e-3], "scaled")):
         errors = CellErrors(np.zeros(6), np.array(shift), np.zeros(3))
-        plat = FastPlatform(layout, Perturbation.none(), errors=errors, executor=executor)
+        plat = KinematicTrials(layout, Perturbation.none(), errors=errors, executor=executor)
         xy = plat.place_blocks(px, rng)
         seen = plat.observe_blocks(xy, rng)
         np.testing.assert_allclose(seen, px, atol=1e-9)  # placed and seen with the same (true) camera
@@ -185,7 +185,7 @@ def test_a_larger_joint_offset_lowers_the_success_rate(layout, executor):
     rates = []
     for offset_mrad in (0.0, 5.0, 20.0, 60.0):
         p = dataclasses.replace(Perturbation.none(), joint_offset_mrad=offset_mrad)
-        plat = FastPlatform(layout, p, seed=2, executor=executor)
+        plat = KinematicTrials(layout, p, seed=2, executor=executor)
         rng = np.random.default_rng(0)
         xy = plat.place_blocks(px, rng)
         seen = plat.observe_blocks(xy, rng)

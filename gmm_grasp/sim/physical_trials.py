@@ -1,12 +1,12 @@
-"""The physical platform: the experiments' :class:`~gmm_grasp.sim.platform.Platform` with pybullet
-trials and rendered images instead of kinematics and projections.
+"""The physical executor: the experiments' :class:`~gmm_grasp.sim.trials.Trials` decided by pybullet
+trials, the blocks seen in rendered images, instead of kinematics and projections.
 
-:class:`PhysicalPlatform` runs the paper's sequence (section 4.2) in a
+:class:`PhysicalTrials` runs the paper's sequence (section 4.2) in a
 :class:`~gmm_grasp.sim.world.GraspWorld`, block by block (the world holds one block at a time):
 
 * ``place_blocks`` - where the blocks go: the target pixel back-projected onto the block-top plane
   through the cell's *true* camera, plus the placement error (the same rule as
-  :class:`~gmm_grasp.sim.platform.FastPlatform`; nothing is simulated yet);
+  :class:`~gmm_grasp.sim.trials.KinematicTrials`; nothing is simulated yet);
 * ``observe_blocks`` - the block is put down at each position, the scene rendered through the
   true camera (the world's :attr:`~gmm_grasp.sim.world.GraspWorld.camera`), Gaussian sensor noise
   added to every grey level (:func:`add_sensor_noise`), and the centre found by
@@ -23,20 +23,20 @@ trials and rendered images instead of kinematics and projections.
   (``GraspWorld.grasp(joints, joint_error=...)``: the arm reaches commanded + offset + noise and
   its controller reports that), the tool pixel observed - there is no detector for the gripper:
   the block-top-plane point below the *reached* TCP (pybullet's TCP link) projected through the
-  true camera, plus Gaussian noise of ``detection_noise_px`` per axis as on the fast platform -
+  true camera, plus Gaussian noise of ``detection_noise_px`` per axis as on the kinematic executor -
   and Δd (eq. 22) computed from the two observed pixels through the *calibrated* camera
-  (:func:`gmm_grasp.sim.platform.observed_delta_d_mm`), the robot's own idea of the geometry.
+  (:func:`gmm_grasp.sim.trials.observed_delta_d_mm`), the robot's own idea of the geometry.
 
 The cell's constant errors (:class:`~gmm_grasp.sim.perturbation.CellErrors`) are drawn from the
-perturbation with ``seed`` exactly as :class:`FastPlatform` draws them, so the two platforms built
+perturbation with ``seed`` exactly as :class:`KinematicTrials` draws them, so the two executors' trials built
 with one perturbation and one seed model the same cell; per-trial noise comes from the ``rng`` of
-each call, drawn in the fast platform's order (joint noise for all trials, then the tool pixels'
+each call, drawn in the kinematic executor's order (joint noise for all trials, then the tool pixels'
 noise). The same seed and the same rng give bit-identical :class:`Outcomes`: pybullet is
 deterministic and ``place_cube`` resets the world before every block.
 
-A plain physical platform (``Perturbation.none()``) agrees with the plain fast one on the
-outcomes (measured in ``tests/sim/test_physical_platform.py``), and its observed pixels lie within
-1 px of the fast platform's projections (detection error < 0.5 px, the reached TCP within
+A plain physical executor (``Perturbation.none()``) agrees with the plain fast one on the
+outcomes (measured in ``tests/sim/test_physical_trials.py``), and its observed pixels lie within
+1 px of the kinematic executor's projections (detection error < 0.5 px, the reached TCP within
 micrometres of the commanded one).
 """
 
@@ -47,10 +47,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
-from gmm_grasp.sim.platform import ErrorModel, Outcomes
+from gmm_grasp.sim.trials import ErrorModel, Outcomes
 from gmm_grasp.sim.world import GraspWorld
 
-__all__ = ["PhysicalPlatform", "add_sensor_noise", "grasp_trials"]
+__all__ = ["PhysicalTrials", "add_sensor_noise", "grasp_trials"]
 
 #: Background pixels kept around the block's projected bounding box in the rendered window
 #: (the detector needs 4, :meth:`gmm_grasp.sim.world.GraspWorld.block_window`).
@@ -99,8 +99,8 @@ def grasp_trials(
     return success, reason, reached, tool_px, true_dd
 
 
-class PhysicalPlatform(ErrorModel):
-    """The pybullet world as a platform (module docstring), plain or perturbed.
+class PhysicalTrials(ErrorModel):
+    """Trials in the pybullet world (module docstring), on the plain or the perturbed platform.
 
     Parameters
     ----------
@@ -112,13 +112,13 @@ class PhysicalPlatform(ErrorModel):
         detector on images with ``sensor_noise``).
     errors : CellErrors, optional
         The cell's constant errors; default: drawn from ``perturbation`` with ``seed`` (as
-        :class:`~gmm_grasp.sim.platform.FastPlatform` does).
+        :class:`~gmm_grasp.sim.trials.KinematicTrials` does).
     seed : int
         Seeds the draw of ``errors`` only; per-trial noise comes from the ``rng`` of each call.
     world : GraspWorld, optional
         The world to run in; its :attr:`~gmm_grasp.sim.world.GraspWorld.camera` is set to the
         true camera, its layout should be ``layout``. Default: a new world, owned (and closed by
-        :meth:`close`) by the platform. Use the platform as a context manager or call
+        :meth:`close`) by the trials. Use them as a context manager or call
         :meth:`close`.
     """
 
@@ -136,20 +136,20 @@ class PhysicalPlatform(ErrorModel):
         if world is None:
             world = GraspWorld(layout=layout, camera=self.true_camera)
         elif world.layout is not layout:
-            raise ValueError("world.layout must be the platform's layout")
+            raise ValueError("world.layout must be the trials' layout")
         else:
             world.camera = self.true_camera
         self.world = world
 
     def close(self) -> None:
-        """Close the world if the platform created it (idempotent)."""
+        """Close the world if these trials created it (idempotent)."""
         if self._owns_world:
             self.world.close()
 
     @property
     def is_deterministic(self) -> bool:
         """True if no per-trial noise is drawn (placement, sensor, detection and joint noise all 0):
-        the methods then never touch their ``rng`` (see :class:`~gmm_grasp.sim.platform.Platform`)."""
+        the methods then never touch their ``rng`` (see :class:`~gmm_grasp.sim.trials.Trials`)."""
         p = self.perturbation
         return (
             p.placement_noise_mm == 0
@@ -158,7 +158,7 @@ class PhysicalPlatform(ErrorModel):
             and p.joint_noise_mrad == 0
         )
 
-    # ------------------------------------------------------------------ the platform
+    # ------------------------------------------------------------------ the trials
     def observe_blocks(self, block_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         """The detected block centres (n, 2) px: each block put down at ``block_xy`` (n, 2) m
         (yaw 0), rendered through the true camera, ``sensor_noise`` added, detected. NaN for a

@@ -1,17 +1,19 @@
-"""A grasping platform as the robot experiences it: place a block, see it, grasp, see where the tool went.
+"""Grasp trials as the robot experiences them: place a block, see it, grasp, see where the tool went.
 
 The paper's experiments (section 4.2) all run the same sequence: a block is put down at a target
 position; the camera gives its pixel coordinates; the model predicts joint angles from them; the
 robot executes them; the camera gives the pixel coordinates of where the tool ended up, and Δd
-(eq. 22) compares the two. A *platform* is that sequence, for either executor:
+(eq. 22) compares the two. :class:`Trials` is that sequence (place, observe, execute); an
+*executor* decides each trial (:data:`EXECUTORS`, :func:`trials_for`):
 
-* :class:`FastPlatform` decides the grasp with the fast executor (forward kinematics and the
-  measured capture rule) and observes pixels by projecting through the true camera, with Gaussian
-  detection noise — vectorised, for Monte Carlo;
-* the physical platform (:mod:`gmm_grasp.sim.physical_platform`) runs pybullet trials and
-  observes the block through the vision pipeline on rendered images.
+* :class:`KinematicTrials` decides the grasp with the kinematic executor (forward kinematics and
+  the measured capture rule) and observes pixels by projecting through the true camera, with
+  Gaussian detection noise — vectorised, for Monte Carlo;
+* :class:`~gmm_grasp.sim.physical_trials.PhysicalTrials` runs pybullet trials and observes the
+  block through the vision pipeline on rendered images.
 
-Both can be *perturbed* (:mod:`gmm_grasp.sim.perturbation`): the arm reaches the commanded joints
+Either runs either *platform*: the plain one (``Perturbation.none()``, the paper's V-REP) or the
+perturbed one (:mod:`gmm_grasp.sim.perturbation`, the paper's real robot): the arm reaches the commanded joints
 plus an offset and noise, the camera has moved since it was calibrated, images are noisy, blocks
 land off target. Both report the same :class:`Outcomes`, in which everything the robot learns from
 is what it *observed* (pixels, the joints its controller reports), not what the simulator knows.
@@ -37,16 +39,16 @@ from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 __all__ = [
     "EXECUTORS",
     "ErrorModel",
-    "FastPlatform",
+    "KinematicTrials",
     "Outcomes",
-    "Platform",
+    "Trials",
     "observed_delta_d_mm",
-    "platform_for",
+    "trials_for",
 ]
 
-#: How a trial is decided: ``"kinematic"`` (:class:`FastPlatform`: forward kinematics and the
+#: How a trial is decided: ``"kinematic"`` (:class:`KinematicTrials`: forward kinematics and the
 #: measured capture rule, vectorised) or ``"physical"`` (a pybullet trial and the vision pipeline:
-#: :class:`~gmm_grasp.sim.physical_platform.PhysicalPlatform`).
+#: :class:`~gmm_grasp.sim.physical_trials.PhysicalTrials`).
 EXECUTORS: tuple[str, str] = ("kinematic", "physical")
 
 
@@ -66,7 +68,7 @@ class Outcomes:
         Where the robot saw the blocks (the targets it predicted from).
     reached_joints : (n, 6) rad
         The joint angles the controller reports at the grasp pose (commanded + offset + noise;
-        physical platform: where the arm stopped, NaN where no motion was attempted, as are
+        physical executor: where the arm stopped, NaN where no motion was attempted, as are
         ``tool_pixel`` and ``delta_d_mm`` then).
     tool_pixel : (n, 2) px
         Where the robot saw its tool point: the block-top-plane point below the reached TCP.
@@ -111,11 +113,11 @@ class Outcomes:
             return np.isfinite(self.delta_d_mm) & (self.delta_d_mm < acceptance_mm)
 
 
-class Platform(Protocol):
+class Trials(Protocol):
     """The interface the experiments use; see the module docstring.
 
     Every method draws its randomness from the ``rng`` it is given, so a seeded generator makes a
-    sequence of calls reproducible. A platform may also have a boolean ``is_deterministic``
+    sequence of calls reproducible. A trials object may also have a boolean ``is_deterministic``
     attribute: True promises that its methods draw nothing from ``rng`` (their results do not
     depend on it), which lets the experiments merge the calls of many Monte Carlo seeds into one.
     """
@@ -158,7 +160,7 @@ def observed_delta_d_mm(
 
 
 class ErrorModel:
-    """What every platform shares: the cell, its constant errors, the true camera, where blocks land,
+    """What the trials of every executor share: the cell, its constant errors, the true camera, where blocks land,
     the joints' execution noise, the noise on observed pixels and Δd from observations.
 
     Parameters
@@ -174,7 +176,7 @@ class ErrorModel:
 
     The subclasses draw their per-trial noise in the same order from the ``rng`` they are given
     (placement in :meth:`place_blocks`; joint noise, then tool-pixel noise in ``execute``), so a
-    physical and a fast platform of the same seed see the same errors.
+    physical and a kinematic executor of the same seed see the same errors.
     """
 
     def __init__(
@@ -198,7 +200,7 @@ class ErrorModel:
         self.close()
 
     def close(self) -> None:
-        """Release what the platform holds (nothing here; a physical platform closes its world)."""
+        """Release what the trials hold (nothing here; physical trials close their world)."""
 
     def place_blocks(self, pixels: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
         """Block positions (n, 2) m: the target pixels (n, 2) seen by the true camera on the
@@ -242,8 +244,8 @@ class ErrorModel:
         return dd
 
 
-class FastPlatform(ErrorModel):
-    """The fast executor as a platform (module docstring), plain or perturbed.
+class KinematicTrials(ErrorModel):
+    """The kinematic executor's trials (module docstring), on the plain or the perturbed platform.
 
     Parameters
     ----------
@@ -284,7 +286,7 @@ class FastPlatform(ErrorModel):
     @property
     def is_deterministic(self) -> bool:
         """True if no per-trial noise is drawn (placement, detection and joint noise all 0): the
-        methods then never touch their ``rng`` (see :class:`Platform`)."""
+        methods then never touch their ``rng`` (see :class:`Trials`)."""
         p = self.perturbation
         return p.placement_noise_mm == 0 and p.detection_noise_px == 0 and p.joint_noise_mrad == 0
 
@@ -321,7 +323,7 @@ class FastPlatform(ErrorModel):
         )
 
 
-def platform_for(
+def trials_for(
     executor: str,
     layout: Layout,
     perturbation: Perturbation | None = None,
@@ -330,15 +332,15 @@ def platform_for(
     seed: int = 0,
     kinematic: KinematicExecutor | None = None,
 ) -> ErrorModel:
-    """The platform whose trials ``executor`` (one of :data:`EXECUTORS`) decides, for ``layout``
-    and ``perturbation`` (arguments as :class:`FastPlatform`; ``kinematic`` is the fast
-    platform's executor, shared between platforms to build its tables once). Use it as a context
-    manager: a physical platform holds a pybullet world until closed."""
+    """The trials ``executor`` (one of :data:`EXECUTORS`) decides, for ``layout`` and
+    ``perturbation`` (the platform: arguments as :class:`KinematicTrials`; ``kinematic`` is the
+    kinematic trials' executor, shared between platforms to build its tables once). Use it as a
+    context manager: physical trials hold a pybullet world until closed."""
     if executor == "kinematic":
-        return FastPlatform(layout, perturbation, errors=errors, seed=seed, executor=kinematic)
+        return KinematicTrials(layout, perturbation, errors=errors, seed=seed, executor=kinematic)
     if executor == "physical":
         # imported here: it loads pybullet and OpenCV, which the kinematic executor never needs
-        from gmm_grasp.sim.physical_platform import PhysicalPlatform
+        from gmm_grasp.sim.physical_trials import PhysicalTrials
 
-        return PhysicalPlatform(layout, perturbation, errors=errors, seed=seed)
+        return PhysicalTrials(layout, perturbation, errors=errors, seed=seed)
     raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
