@@ -146,13 +146,27 @@ def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
     assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline
 
 
+#: Book-wide overrides that shrink the experiments' sizes (seeds, trials, sample counts) and none of
+#: the camera: the lens test executes every chapter a second time, at a fraction of a build's cost.
+SMALL_SIZES = {
+    "n_seeds": "4",
+    "executor": "kinematic",
+    "n_agreement": "4",
+    "n_compare_trials": "4",
+    "capture_directions": "2",
+    "n_seeds_efficiency": "2",
+    "sample_counts": "[0, 1, 2]",
+}
+
+
 def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path, camera_chapters):
     """``gmm-grasp book -p focal_length_mm 12``: every chapter that calibrates a camera uses the
-    12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json."""
+    12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json.
+    (With :data:`SMALL_SIZES` too: the lens reaches the calibration whatever the sizes.)"""
     book = _copy_book(tmp_path)
     results = tmp_path / "results"
     execute_book(
-        {"focal_length_mm": "12"},
+        {"focal_length_mm": "12", **SMALL_SIZES},
         book_dir=book,
         results_dir=results,
         jobs=os.cpu_count() or 1,
