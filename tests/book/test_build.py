@@ -9,7 +9,6 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from browser import run_chromium
 
 from bookbuild.pipeline import BOOK_DIR, book_notebooks, execute_book
 from gmm_grasp.cell import CellSetup
@@ -122,16 +121,12 @@ def test_exercises_have_solutions(built_book, chapter):
 
 
 @pytest.mark.parametrize("chapter", ["01_data", "03_conditioning"])
-def test_math_typesets_in_a_browser_without_network(built_book, tmp_path, chapter):
-    """Load a chapter from disk in headless Chromium (no network) and count typeset formulas."""
+def test_the_chapters_of_the_equations_hold_their_formulas(built_book, chapter):
+    """The formulas reach the page as MathJax input. That every formula of every page is typeset
+    by the local MathJax without a network is checked in one browser (tests/book/test_browser.py)."""
     html, _, _ = built_book
     page = html / "chapters" / f"{chapter}.html"
-    n_math = page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"')
-    assert n_math > 5
-    proc = run_chromium(tmp_path / "profile", "--dump-dom", page.as_uri(), virtual_time_ms=15000)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    # every formula the page contains has been turned into MathJax output by the local MathJax
-    assert proc.stdout.count("<mjx-container") >= n_math
+    assert page.read_text(encoding="utf-8").count('class="math notranslate nohighlight"') > 5
 
 
 def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
