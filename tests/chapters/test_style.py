@@ -9,7 +9,16 @@ from matplotlib.figure import Figure
 from plot_checks import new_area_outlines
 
 from gmm_grasp.chapters.paper import PAPER_GAP, PAPER_RATES
-from gmm_grasp.chapters.style import COMBO_KEYS, COMBO_LABELS, joint_deviation_table, success_maps
+from gmm_grasp.chapters.style import (
+    COMBO_KEYS,
+    COMBO_LABELS,
+    draw_areas,
+    finish_pixel_axes,
+    joint_deviation_table,
+    scatter_outcomes,
+    success_maps,
+    sweep_panels,
+)
 from gmm_grasp.data import JOINT_NAMES, load_table1, load_table2
 from gmm_grasp.experiments.success import COMBINATIONS
 
@@ -83,3 +92,53 @@ def test_success_maps_draw_every_combination_with_areas_and_one_legend(draw):
     assert any("trained area" in t for t in labels) and "new area" in labels
     with pytest.raises(ValueError, match="outcomes"):
         success_maps(draw.test_pixels, {"x": np.ones(3, bool)})
+
+
+def test_draw_areas_outlines_the_new_area_from_bounds_or_vertices():
+    bounds = (455.0, 725.0, 87.0, 297.0)
+    x0, x1, y0, y1 = bounds
+    for new_area in (bounds, [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]):
+        ax = Figure().subplots()
+        draw_areas(ax, new_area, TRAIN.pixels[[0, 3, 11, 8]], train_pixels=TRAIN.pixels)
+        assert len(new_area_outlines(ax, bounds)) == 1
+        hull, outline = ax.patches
+        assert hull.get_fill() and not outline.get_fill()
+        np.testing.assert_allclose(ax.collections[0].get_offsets(), TRAIN.pixels)  # the demonstrations
+        labels = [h.get_label() for h in ax.patches] + [ax.collections[0].get_label()]
+        assert labels == ["trained area (hull of Table 1)", "new area", "demonstration"]
+    ax = Figure().subplots()
+    draw_areas(ax, None, label=False)
+    assert not ax.patches and not ax.collections
+
+
+def test_finish_pixel_axes_puts_image_rows_downwards_on_square_pixels():
+    ax = Figure().subplots()
+    scatter_outcomes(ax, [[0, 0], [10, 20]], [True, False], size=9, grasped="ok", missed="missed")
+    finish_pixel_axes(ax, "title")
+    assert ax.get_ylim()[0] > ax.get_ylim()[1] and ax.get_aspect() == 1.0
+    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_title()) == ("pixel x", "pixel y", "title")
+    grasped, missed = ax.collections
+    np.testing.assert_allclose(grasped.get_offsets(), [[0, 0]])
+    np.testing.assert_allclose(missed.get_offsets(), [[10, 20]])
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["ok", "missed"]
+
+
+def test_sweep_panels_share_one_success_scale_and_draw_each_sweep():
+    def sweep(x, shift):
+        x = np.asarray(x, float)
+        return {
+            "x": x,
+            "xlabel": f"p{shift}",
+            "samples": (x + 1, x, x + 2),
+            "success": (50 + shift + x, 40 + shift + x, 60 + shift + x),
+            "markers": {"default": float(x[1])},
+            "success_refs": {"paper": 81.7},
+        }
+
+    fig = sweep_panels([sweep([1, 2, 3], 0), sweep([1, 10, 100], 30)], success_ylim=(0, 100), title="t")
+    (n0, n1), (s0, s1) = np.asarray(fig.axes[:4]).reshape(2, 2)
+    assert s0.get_ylim() == s1.get_ylim() == (0.0, 100.0)  # one scale, so the sweeps compare
+    np.testing.assert_allclose(s1.get_lines()[0].get_ydata(), [81.0, 90.0, 180.0])  # the mean curve
+    assert [ax.get_xlabel() for ax in (s0, s1)] == ["p0", "p30"]
+    assert any(line.get_label() == "paper" for line in s0.get_lines())
+    assert fig.get_suptitle() == "t"
