@@ -585,25 +585,37 @@ def monte_carlo_sweep(
 
 
 def sweep_table(sweep: pd.DataFrame, percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
-    """One row per swept value: accepted samples (median, low / high percentile), tries (median),
-    runs terminated by eq. 23 (%), success of the original and the improved model in the new area
-    (%, mean over seeds, and the improved model's low / high percentile), Δd below the acceptance
-    radius for the improved model (%, mean)."""
-    lo, hi = (p / 100.0 for p in percentiles)
-    g = sweep.groupby("value", sort=True)
+    """One row per swept value (ascending), from the bands over seeds
+    (:func:`~gmm_grasp.experiments.stats.bands`): accepted samples (median, low / high percentile),
+    tries (median), runs terminated by eq. 23 (%), success of the original and the improved model
+    in the new area (%, mean over seeds, and the improved model's low / high percentile), Δd below
+    the acceptance radius for the improved model (%, mean)."""
+    from gmm_grasp.experiments.stats import bands
+
+    lo, hi = (f"p{p:g}" for p in percentiles)
+    cols = [
+        "n_new_samples",
+        "n_tries",
+        "terminated",
+        "success_original_plain",
+        "success_improved_plain",
+        "within_improved_plain",
+    ]
+    b = bands(sweep, cols, ["value"], percentiles=percentiles)
+    q = {c: b[b["quantity"] == c].set_index("value").sort_index() for c in cols}
     out = pd.DataFrame(
         {
-            "samples median": g["n_new_samples"].median(),
-            f"samples p{percentiles[0]:g}": g["n_new_samples"].quantile(lo),
-            f"samples p{percentiles[1]:g}": g["n_new_samples"].quantile(hi),
-            "tries median": g["n_tries"].median(),
-            "terminated (%)": 100.0 * g["terminated"].mean(),
-            "success original (%)": 100.0 * g["success_original_plain"].mean(),
-            "success improved (%)": 100.0 * g["success_improved_plain"].mean(),
-            f"success improved p{percentiles[0]:g} (%)": 100.0 * g["success_improved_plain"].quantile(lo),
-            f"success improved p{percentiles[1]:g} (%)": 100.0 * g["success_improved_plain"].quantile(hi),
-            "Δd < acceptance, improved (%)": 100.0 * g["within_improved_plain"].mean(),
-            "seeds": g["seed"].count(),
+            "samples median": q["n_new_samples"]["median"],
+            f"samples {lo}": q["n_new_samples"][lo],
+            f"samples {hi}": q["n_new_samples"][hi],
+            "tries median": q["n_tries"]["median"],
+            "terminated (%)": 100.0 * q["terminated"]["mean"],
+            "success original (%)": 100.0 * q["success_original_plain"]["mean"],
+            "success improved (%)": 100.0 * q["success_improved_plain"]["mean"],
+            f"success improved {lo} (%)": 100.0 * q["success_improved_plain"][lo],
+            f"success improved {hi} (%)": 100.0 * q["success_improved_plain"][hi],
+            "Δd < acceptance, improved (%)": 100.0 * q["within_improved_plain"]["mean"],
+            "seeds": q["n_new_samples"]["n"].astype(int),
         }
     )
     out.index.name = "value"

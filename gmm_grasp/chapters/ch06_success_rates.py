@@ -272,7 +272,7 @@ def _gap(table: pd.DataFrame) -> np.ndarray:
 
 
 def sensitivity_table(table: pd.DataFrame, unvalidated: Mapping[Any, int]) -> pd.DataFrame:
-    """One row per label of a :class:`~gmm_grasp.experiments.monte_carlo.SweepResult` table: the
+    """One row per label of a :class:`~gmm_grasp.experiments.sweep.SweepResult` table: the
     mean success rate of each combination, the gap plain − perturbed of the improved model (mean,
     5th and 95th percentile over seeds, share of seeds at or above the paper's gap), and whether the
     kinematic rule warned (fractions, not percent)."""

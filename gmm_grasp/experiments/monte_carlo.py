@@ -14,15 +14,14 @@ seed keeps its own random streams, so a seed's row equals ``run_experiment(seed)
 
 Two companions: :func:`executor_agreement` replays a random subsample of a Monte Carlo's trials
 physically (pybullet) to check that the kinematic executor decided them as the physical one
-would, and :func:`perturbation_sweep` repeats the Monte Carlo for several perturbed cells (e.g.
-the stated error magnitudes scaled by a factor, or one error at a time).
+would, and :func:`one_error_at_a_time` gives the perturbations of chapter 6's breakdown (the
+sweep over perturbations is :func:`gmm_grasp.experiments.sweep.perturbation_sweep`).
 """
 
 from __future__ import annotations
 
 import time
-import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -32,7 +31,6 @@ import pandas as pd
 from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.experiments.stats import bands
 from gmm_grasp.experiments.success import (
-    as_seeds,
     experiment_lanes,
     points_table,
     scenario_with,
@@ -46,11 +44,9 @@ __all__ = [
     "DEFAULT_N_SEEDS",
     "KINEMATIC_ERRORS",
     "MonteCarloResult",
-    "SweepResult",
     "executor_agreement",
     "monte_carlo",
     "one_error_at_a_time",
-    "perturbation_sweep",
 ]
 
 #: Default number of seeds.
@@ -206,82 +202,9 @@ def executor_agreement(
 KINEMATIC_ERRORS: tuple[str, ...] = tuple(f.name for f in fields(Perturbation) if f.name != "sensor_noise")
 
 
-@dataclass(frozen=True, eq=False)
-class SweepResult:
-    """Monte Carlo over seeds for several perturbations.
-
-    Attributes
-    ----------
-    table : DataFrame
-        The Monte Carlo tables (:attr:`MonteCarloResult.table`) of every perturbation, stacked, with
-        a first column ``label`` (the key of the perturbation).
-    perturbations : dict label -> Perturbation
-    unvalidated : dict label -> int
-        How many warnings the kinematic executor gave under each perturbation that some trials lie
-        outside the conditions its capture rule was measured in (0: the rule applies throughout).
-    elapsed_s : float
-    """
-
-    table: pd.DataFrame
-    perturbations: dict[Any, Perturbation]
-    unvalidated: dict[Any, int]
-    elapsed_s: float
-
-    def summary(self, columns: Iterable[str], percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
-        """Mean, std, percentiles and median of ``columns`` per label (one row per label and column)."""
-        lo, hi = percentiles
-        b = bands(self.table, columns, ["label"], percentiles=percentiles)
-        return b[["label", "quantity", "mean", "std", f"p{lo:g}", "median", f"p{hi:g}"]]
-
-
 def one_error_at_a_time(base: Perturbation | None = None, factor: float = 1.0) -> dict[str, Perturbation]:
     """One perturbation per error the kinematic executor uses (:data:`KINEMATIC_ERRORS`): that error
     at ``factor`` times its magnitude in ``base`` (default ``Perturbation()``), every other zero."""
     base = Perturbation() if base is None else base
     none = Perturbation.none()
     return {name: replace(none, **{name: getattr(base, name) * factor}) for name in KINEMATIC_ERRORS}
-
-
-def perturbation_sweep(
-    perturbations: Mapping[Any, Perturbation],
-    seeds: int | Iterable[int] = DEFAULT_N_SEEDS,
-    scenario: Scenario | None = None,
-    *,
-    layout: Layout | None = None,
-    demos: SampleSet | None = None,
-    **overrides: Any,
-) -> SweepResult:
-    """:func:`monte_carlo` (without per-point records) for each perturbation of ``perturbations``.
-
-    Every perturbation sees the same seeds, hence the same test points and self-taught targets;
-    with the default ``train_on="plain"`` the self-taught runs and the plain platform's results
-    are the same for all of them, so differences between labels are the perturbation's doing.
-    """
-    t0 = time.perf_counter()
-    scenario = scenario_with(scenario, overrides)
-    layout = Layout.from_demonstrations(demos) if layout is None else layout
-    seeds = as_seeds(seeds)
-    tables, unvalidated = [], {}
-    for label, perturbation in perturbations.items():
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", UserWarning)
-            mc = monte_carlo(
-                seeds,
-                scenario.replace(errors=perturbation),
-                layout=layout,
-                demos=demos,
-                keep_points=False,
-            )
-        unvalidated[label] = sum("unvalidated" in str(w.message) for w in caught)
-        for w in caught:
-            if "unvalidated" not in str(w.message):
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        tables.append(mc.table.assign(label=[label] * mc.n_seeds))
-    table = pd.concat(tables, ignore_index=True)
-    table = table[["label"] + [c for c in table.columns if c != "label"]]
-    return SweepResult(
-        table=table,
-        perturbations=dict(perturbations),
-        unvalidated=unvalidated,
-        elapsed_s=time.perf_counter() - t0,
-    )

@@ -48,7 +48,7 @@ import traceback
 import uuid
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -59,9 +59,14 @@ from threadpoolctl import threadpool_limits
 
 from gmm_grasp.cell import CellSetup
 from gmm_grasp.data import SampleSet, load_table1
-from gmm_grasp.experiments.monte_carlo import KINEMATIC_ERRORS, monte_carlo, one_error_at_a_time
+from gmm_grasp.experiments.monte_carlo import (
+    DEFAULT_N_SEEDS,
+    KINEMATIC_ERRORS,
+    monte_carlo,
+    one_error_at_a_time,
+)
 from gmm_grasp.experiments.stats import bands
-from gmm_grasp.experiments.success import as_seeds
+from gmm_grasp.experiments.success import as_seeds, scenario_with
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
@@ -75,6 +80,7 @@ __all__ = [
     "SENSITIVITY_SIZES",
     "SweepSize",
     "SweepClient",
+    "SweepResult",
     "SweepTable",
     "Task",
     "cell",
@@ -86,6 +92,7 @@ __all__ = [
     "local_cluster_options",
     "main",
     "per_run_seconds",
+    "perturbation_sweep",
     "run_sweep",
     "sensitivity_bands",
     "sensitivity_task",
@@ -851,17 +858,24 @@ def task_scenario(params: Mapping[str, Any]) -> Scenario:
     return Scenario.from_parameters(**p)
 
 
+@lru_cache(maxsize=8)
+def _calibrated(setup: CellSetup) -> tuple[Layout, SampleSet]:
+    """Table 1 and the cell ``setup`` calibrated from it, once per process and cell."""
+    demos = load_table1()
+    return Layout.from_demonstrations(demos, setup), demos
+
+
 def scenario_task(task: Task) -> list[dict[str, Any]]:
     """A sweep task: the Monte Carlo (:func:`~gmm_grasp.experiments.monte_carlo.monte_carlo`,
     batched over the task's seeds, without per-point records) of the scenario the task's flat
     parameters name (:func:`task_scenario`; an optional ``label`` parameter only names the grid
-    point), on Table 1 and the cell calibrated with the scenario's lens (:func:`cell`).
+    point), on Table 1 and the scenario's cell calibrated from it.
 
     One row per seed: the columns of :attr:`MonteCarloResult.table` and ``unvalidated``: how many
     warnings the kinematic executor gave for this task that some trial lay outside the conditions
     its capture rule was measured in."""
     scenario = task_scenario(task.params)
-    layout, demos = cell(scenario.cell.focal_length_mm, scenario.cell.pixel_pitch_um)
+    layout, demos = _calibrated(scenario.cell)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
         table = monte_carlo(task.seeds, scenario, layout=layout, demos=demos, keep_points=False).table
@@ -870,6 +884,74 @@ def scenario_task(task: Task) -> list[dict[str, Any]]:
         if "unvalidated" not in str(w.message):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return [{**row, "unvalidated": unvalidated} for row in table.to_dict("records")]
+
+
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """Monte Carlo over seeds for several perturbations.
+
+    Attributes
+    ----------
+    table : DataFrame
+        The Monte Carlo tables (:attr:`MonteCarloResult.table`) of every perturbation, stacked, with
+        a first column ``label`` (the key of the perturbation).
+    perturbations : dict label -> Perturbation
+    unvalidated : dict label -> int
+        How many warnings the kinematic executor gave under each perturbation that some trials lie
+        outside the conditions its capture rule was measured in (0: the rule applies throughout).
+    elapsed_s : float
+    """
+
+    table: pd.DataFrame
+    perturbations: dict[Any, Perturbation]
+    unvalidated: dict[Any, int]
+    elapsed_s: float
+
+    def summary(self, columns: Iterable[str], percentiles: tuple[float, float] = (5.0, 95.0)) -> pd.DataFrame:
+        """Mean, std, percentiles and median of ``columns`` per label (one row per label and column)."""
+        lo, hi = percentiles
+        b = bands(self.table, columns, ["label"], percentiles=percentiles)
+        return b[["label", "quantity", "mean", "std", f"p{lo:g}", "median", f"p{hi:g}"]]
+
+
+def perturbation_sweep(
+    perturbations: Mapping[Any, Perturbation],
+    seeds: int | Iterable[int] = DEFAULT_N_SEEDS,
+    scenario: Scenario | None = None,
+    *,
+    scheduler: Any = None,
+    **overrides: Any,
+) -> SweepResult:
+    """The Monte Carlo (without per-point records) for each perturbation of ``perturbations``
+    (label -> error magnitudes): one :func:`scenario_task` per label, ``scenario``'s errors
+    replaced (keyword ``overrides`` replace other flat parameters), run by :func:`run_sweep`
+    (serial by default; ``scheduler`` as ``run_sweep``'s runs it on Dask with the same table).
+
+    Every perturbation sees the same seeds, hence the same test points and self-taught targets;
+    with the default ``train_on="plain"`` the self-taught runs and the plain platform's results
+    are the same for all of them, so differences between labels are the perturbation's doing.
+    """
+    t0 = time.perf_counter()
+    scenario = scenario_with(scenario, overrides)
+    seeds = tuple(as_seeds(seeds).tolist())
+    errors = [f.name for f in fields(Perturbation)]
+    base = {k: v[0] for k, v in scenario_axes(scenario, skip=errors).items()}
+    tasks = [
+        Task("perturbation", {"label": label, **base, **{n: float(getattr(p, n)) for n in errors}}, seeds)
+        for label, p in perturbations.items()
+    ]
+    run = run_sweep(scenario_task, tasks, scheduler=scheduler, serial=scheduler is None, progress=False)
+    if not run.failures.empty:
+        raise ValueError(f"the perturbation sweep failed: {run.failures['message'].iloc[0]}")
+    t = run.table
+    outcome = list(t.columns[list(t.columns).index("seed") :])
+    unvalidated = {label: int(g["unvalidated"].iloc[0]) for label, g in t.groupby("label", sort=False)}
+    return SweepResult(
+        table=t[["label", *(c for c in outcome if c != "unvalidated")]].reset_index(drop=True),
+        perturbations=dict(perturbations),
+        unvalidated=unvalidated,
+        elapsed_s=time.perf_counter() - t0,
+    )
 
 
 # =========================================================================== chapter 8: sensitivity

@@ -31,9 +31,10 @@ from gmm_grasp.chapters.ch06_success_rates import (
 )
 from gmm_grasp.chapters.paper import PAPER_RATES
 from gmm_grasp.chapters.style import COMBO_KEYS, COMBO_LABELS
-from gmm_grasp.experiments.monte_carlo import one_error_at_a_time, perturbation_sweep
+from gmm_grasp.experiments.monte_carlo import one_error_at_a_time
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.experiments.success import COMBINATIONS
+from gmm_grasp.experiments.sweep import perturbation_sweep
 from gmm_grasp.sim.perturbation import Perturbation
 
 #: the keys later tooling reads from results/06_success_rates.json
@@ -143,7 +144,7 @@ def test_executor_comparison_of_a_draw_with_itself(draw):
 
 def test_sensitivity_and_breakdown(layout):
     seeds = range(4)
-    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in (0.0, 1.0, 30.0)}, seeds, layout=layout)
+    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in (0.0, 1.0, 30.0)}, seeds)
     sens = sensitivity_table(sweep.table, sweep.unvalidated)
     assert list(sens.index) == [0.0, 1.0, 30.0] and sens.loc[0.0, "gap_mean"] == 0.0
     values = sensitivity_summary(sens)
@@ -159,7 +160,7 @@ def test_sensitivity_and_breakdown(layout):
     factors, curves, gap = sensitivity_curves(sweep.table)
     np.testing.assert_allclose(gap[0], sens["gap_mean"])
     assert len(curves) == 3 and all(len(v) == 3 for v in curves.values())
-    bd = perturbation_sweep(one_error_at_a_time(Perturbation(), 20.0), seeds, layout=layout)
+    bd = perturbation_sweep(one_error_at_a_time(Perturbation(), 20.0), seeds)
     bvals = breakdown_summary(sensitivity_table(bd.table, bd.unvalidated), factor=20.0)
     _json_ready(bvals)
     assert bvals["breakdown_dominant_error"] in one_error_at_a_time()
@@ -195,7 +196,7 @@ def test_rate_distributions_and_sample_counts(mc, draw):
 
 def test_perturbation_sensitivity(layout):
     factors = [0.0, 1.0, 30.0]
-    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in factors}, range(4), layout=layout)
+    sweep = perturbation_sweep({f: Perturbation().scaled(f) for f in factors}, range(4))
     f, curves, gap = sensitivity_curves(sweep.table)
     np.testing.assert_array_equal(f, factors)
     fig = perturbation_sensitivity(

@@ -9,11 +9,9 @@ import pytest
 from gmm_grasp.experiments.monte_carlo import (
     KINEMATIC_ERRORS,
     MonteCarloResult,
-    SweepResult,
     executor_agreement,
     monte_carlo,
     one_error_at_a_time,
-    perturbation_sweep,
 )
 from gmm_grasp.experiments.success import COMBINATIONS, run_experiment
 from gmm_grasp.sim.layout import Layout
@@ -140,23 +138,3 @@ def test_one_error_at_a_time():
     for name, p in errors.items():
         assert getattr(p, name) == pytest.approx(3.0 * getattr(base, name))
         assert all(getattr(p, other) == 0 for other in KINEMATIC_ERRORS if other != name)
-
-
-def test_perturbation_sweep(layout):
-    seeds = [0, 1, 2]
-    sweep = perturbation_sweep(
-        {0.0: Perturbation.none(), 30.0: Perturbation().scaled(30.0)}, seeds, layout=layout
-    )
-    assert isinstance(sweep, SweepResult) and list(sweep.table.columns[:2]) == ["label", "seed"]
-    assert sweep.table.label.tolist() == [0.0] * 3 + [30.0] * 3
-    zero, big = (sweep.table[sweep.table.label == f].reset_index(drop=True) for f in (0.0, 30.0))
-    # the plain platform and the self-taught runs do not depend on the perturbation
-    np.testing.assert_array_equal(zero.success_improved_plain, big.success_improved_plain)
-    np.testing.assert_array_equal(zero.n_new_samples, big.n_new_samples)
-    np.testing.assert_array_equal(zero.success_improved_perturbed, zero.success_improved_plain)
-    assert big.success_improved_perturbed.mean() < zero.success_improved_perturbed.mean()
-    alone = monte_carlo(seeds, layout=layout, keep_points=False, errors=Perturbation.none()).table
-    pd.testing.assert_frame_equal(zero.drop(columns="label"), alone)
-    assert set(sweep.unvalidated) == {0.0, 30.0} and sweep.unvalidated[0.0] == 0
-    s = sweep.summary(["success_improved_perturbed"])
-    assert list(s.label) == [0.0, 30.0] and {"mean", "p5", "p95"} <= set(s.columns)

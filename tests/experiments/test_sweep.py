@@ -24,6 +24,7 @@ from gmm_grasp.experiments.sweep import (
     SENSITIVITY_AXES,
     SENSITIVITY_DEFAULTS,
     SENSITIVITY_SIZES,
+    SweepResult,
     SweepSize,
     SweepTable,
     Task,
@@ -34,11 +35,13 @@ from gmm_grasp.experiments.sweep import (
     local_cluster_options,
     main,
     per_run_seconds,
+    perturbation_sweep,
     run_sweep,
     sensitivity_bands,
     sensitivity_task,
     sensitivity_tasks,
 )
+from gmm_grasp.sim.perturbation import Perturbation
 
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
@@ -556,3 +559,21 @@ def test_a_scenario_sweep_is_the_monte_carlo_of_each_grid_point_serial_or_on_das
     got = serial.table[serial.table.kappa == 4.0].reset_index(drop=True)
     np.testing.assert_array_equal(got["success_improved_plain"], mc["success_improved_plain"])
     np.testing.assert_array_equal(got["n_new_samples"], mc["n_new_samples"])
+
+
+def test_perturbation_sweep():
+    seeds = [0, 1, 2]
+    sweep = perturbation_sweep({0.0: Perturbation.none(), 30.0: Perturbation().scaled(30.0)}, seeds)
+    assert isinstance(sweep, SweepResult) and list(sweep.table.columns[:2]) == ["label", "seed"]
+    assert sweep.table.label.tolist() == [0.0] * 3 + [30.0] * 3
+    zero, big = (sweep.table[sweep.table.label == f].reset_index(drop=True) for f in (0.0, 30.0))
+    # the plain platform and the self-taught runs do not depend on the perturbation
+    np.testing.assert_array_equal(zero.success_improved_plain, big.success_improved_plain)
+    np.testing.assert_array_equal(zero.n_new_samples, big.n_new_samples)
+    np.testing.assert_array_equal(zero.success_improved_perturbed, zero.success_improved_plain)
+    assert big.success_improved_perturbed.mean() < zero.success_improved_perturbed.mean()
+    alone = monte_carlo(seeds, keep_points=False, errors=Perturbation.none()).table
+    pd.testing.assert_frame_equal(zero.drop(columns="label"), alone)
+    assert set(sweep.unvalidated) == {0.0, 30.0} and sweep.unvalidated[0.0] == 0
+    s = sweep.summary(["success_improved_perturbed"])
+    assert list(s.label) == [0.0, 30.0] and {"mean", "p5", "p95"} <= set(s.columns)
