@@ -53,13 +53,13 @@ def built_book(tmp_path_factory):
     """
     from bookbuild.pipeline import BOOK_DIR, BookTiming, build_book
 
-    root = _run_root(tmp_path_factory) / "built-book"
+    run = _run_root(tmp_path_factory)
+    root = run / "built-book"  # DIR/book and DIR/results only, as `gmm-grasp book --out DIR` makes
     book, results = root / "book", root / "results"
-    done, failed = root / "timing.json", root / "failure.txt"
-    root.mkdir(exist_ok=True)
-    with _exclusive(root / "lock"):
+    done, failed = run / "built-book.timing.json", run / "built-book.failure.txt"
+    with _exclusive(run / "built-book.lock"):
         if not done.is_file() and not failed.is_file():
-            shutil.rmtree(book, ignore_errors=True)  # a worker killed mid-build left it
+            shutil.rmtree(root, ignore_errors=True)  # a worker killed mid-build left it
             shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
             try:
                 timing = build_book(
