@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from gmm_grasp.cell import CellSetup
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.perturbation import Perturbation
@@ -98,18 +98,18 @@ class Scenario:
         for name, cls in (("cell", CellSetup), ("errors", Perturbation), ("reward", RewardParameters)):
             if not isinstance(getattr(self, name), cls):
                 raise TypeError(f"{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
-        _checks.integer_scalar("n_test", self.n_test, 1)
-        _checks.integer_scalar("max_tries", self.max_tries, 0)
+        checks.integer_scalar("n_test", self.n_test, 1)
+        checks.integer_scalar("max_tries", self.max_tries, 0)
         if self.relabel not in RELABELS:
             raise ValueError(f"relabel must be one of {RELABELS}, got {self.relabel!r}")
         if self.train_on not in TRAIN_ON:
             raise ValueError(f"train_on must be one of {TRAIN_ON}, got {self.train_on!r}")
         if not isinstance(self.allow_overlap, bool):
             raise TypeError(f"allow_overlap must be a bool, got {self.allow_overlap!r}")
-        _checks.positive_scalar(
+        checks.positive_scalar(
             "prior_mean_strength", self.prior_mean_strength, " (pseudo-demonstrations on the mean)"
         )
-        _checks.positive_scalar(
+        checks.positive_scalar(
             "prior_cov_strength",
             self.prior_cov_strength,
             " (pseudo-demonstrations on the covariance; E[Σ] needs ν₀ > d + 1)",

@@ -46,7 +46,7 @@ from sklearn.neighbors import KNeighborsRegressor
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.robot.ik import ur3_ik
@@ -185,7 +185,7 @@ class GPRBaseline(_Regressor):
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> GPRBaseline:
         """Fit every candidate to pixels X (n, 2) px and joints y (n, 6) rad; keep the best."""
-        _checks.integer_scalar("n_restarts_optimizer", self.n_restarts_optimizer, 0)
+        checks.integer_scalar("n_restarts_optimizer", self.n_restarts_optimizer, 0)
         cands = self._candidates()
         X, Y = self._validate_fit(X, y)
         self.x_mean_ = X.mean(axis=0)
@@ -295,11 +295,11 @@ class GMRBaseline(_Regressor):
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> GMRBaseline:
         """Fit K = 1 ... K_max mixtures to [y, X] (joints rad, pixels px) and keep the lowest BIC."""
-        kmax = _checks.integer_scalar("max_components", self.max_components, 1)
+        kmax = checks.integer_scalar("max_components", self.max_components, 1)
         X, Y = self._validate_fit(X, y)
         n, d = len(X), X.shape[1] + Y.shape[1]
         per = d + 1 if self.min_samples_per_component is None else self.min_samples_per_component
-        per = _checks.integer_scalar("min_samples_per_component", per, 1)
+        per = checks.integer_scalar("min_samples_per_component", per, 1)
         self.k_max_ = max(1, min(kmax, n // per))
         Z = np.hstack([Y, X])
         self.bic_, fits, self.fit_warnings_ = {}, {}, []
@@ -349,7 +349,7 @@ class KNNBaseline(_Regressor):
         self.n_neighbors = n_neighbors
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> KNNBaseline:
-        k = _checks.integer_scalar("n_neighbors", self.n_neighbors, 1)
+        k = checks.integer_scalar("n_neighbors", self.n_neighbors, 1)
         X, Y = self._validate_fit(X, y)
         self.knn_ = KNeighborsRegressor(n_neighbors=min(k, len(X)), weights="distance").fit(X, Y)
         return self
@@ -416,7 +416,7 @@ class OracleIK(_Regressor):
         if self.reference is None:
             self.reference_ = Y.mean(axis=0)
         else:
-            ref = _checks.float_array("reference", self.reference)
+            ref = checks.float_array("reference", self.reference)
             if ref.shape != (6,):
                 raise ValueError(f"reference must be 6 joint angles (rad), got shape {ref.shape}")
             self.reference_ = ref
@@ -424,7 +424,7 @@ class OracleIK(_Regressor):
             yaw = tool_yaw(Y)
             self.tool_yaw_ = float(np.arctan2(np.sin(yaw).mean(), np.cos(yaw).mean()))
         else:
-            self.tool_yaw_ = _checks.real_scalar("tool_yaw", self.tool_yaw)
+            self.tool_yaw_ = checks.real_scalar("tool_yaw", self.tool_yaw)
         return self
 
     def grasp_poses(self, X: ArrayLike) -> NDArray[np.float64]:

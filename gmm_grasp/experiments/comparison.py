@@ -42,7 +42,7 @@ from gmm_grasp.experiments.success import (
     scenario_with,
     seed_rates,
 )
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
@@ -342,10 +342,10 @@ def sample_efficiency(
     SampleEfficiencyResult
     """
     t0 = time.perf_counter()
-    ks = sorted({_checks.integer_scalar("n_samples", k, 0) for k in n_samples})
+    ks = sorted({checks.integer_scalar("n_samples", k, 0) for k in n_samples})
     if not ks:
         raise ValueError("n_samples must hold at least one k >= 0")
-    _checks.integer_scalar("max_tries", max_tries, 1)
+    checks.integer_scalar("max_tries", max_tries, 1)
     scenario, demos, layout, models = _setup(scenario, overrides, demos, layout, models)
     # the engine's test phase gives the test trials every (seed, k) model below executes on
     ex = experiment_lanes(

@@ -165,9 +165,9 @@ def executor_agreement(
     kinematic_reason, physical_success, physical_reason, physical_true_delta_d_mm (the reached
     TCP's distance in pybullet), agree.
     """
-    from gmm_grasp.model import _checks
+    from gmm_grasp.model import checks
 
-    _checks.integer_scalar("n", n, 1)
+    checks.integer_scalar("n", n, 1)
     idx = np.sort(np.random.default_rng(seed).choice(len(points), size=min(n, len(points)), replace=False))
     rows = points.iloc[idx]
     pred = rows[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(float)

@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from gmm_grasp.areas import ConvexArea
 from gmm_grasp.data import JOINT_NAMES, SampleSet
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import DEFAULT_MAX_TRIES, RELABELS
@@ -117,8 +117,8 @@ def check_run_settings(reward, acceptance_mm, max_tries, relabel) -> tuple[Rewar
     reward = RewardParameters.default() if reward is None else reward
     if not isinstance(reward, RewardParameters):
         raise TypeError(f"reward must be a RewardParameters, got {type(reward).__name__}")
-    acceptance_mm = _checks.positive_scalar("acceptance_mm", acceptance_mm)
-    max_tries = _checks.integer_scalar("max_tries", max_tries, 0)
+    acceptance_mm = checks.positive_scalar("acceptance_mm", acceptance_mm)
+    max_tries = checks.integer_scalar("max_tries", max_tries, 0)
     if relabel not in RELABELS:
         raise ValueError(f"relabel must be one of {RELABELS}, got {relabel!r}")
     return reward, acceptance_mm, max_tries, relabel
@@ -490,7 +490,7 @@ def self_taught(
         setup.sensor_size_px,
         allow_overlap=allow_overlap,
     )
-    gen = _checks.as_generator(rng)
+    gen = checks.as_generator(rng)
     lanes = run_lanes(stack, [platform], [gen], area, reward, acceptance_mm, max_tries, relabel)
     return lane_run(
         lanes,

@@ -58,7 +58,7 @@ from gmm_grasp.experiments.self_taught import (
     run_lanes,
 )
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
@@ -232,12 +232,12 @@ def evaluate_grasps(
     -------
     dict name -> GraspEvaluation, in the order of ``models``.
     """
-    gen = _checks.as_generator(rng)
-    pix = _checks.float_array("pixels", pixels)
+    gen = checks.as_generator(rng)
+    pix = checks.float_array("pixels", pixels)
     if pix.ndim != 2 or pix.shape[1] != 2 or len(pix) == 0:
         raise ValueError(f"pixels must have shape (n >= 1, 2), got {pix.shape}")
     acc = platform.layout.setup.acceptance_mm if acceptance_mm is None else acceptance_mm
-    acc = _checks.positive_scalar("acceptance_mm", acc)
+    acc = checks.positive_scalar("acceptance_mm", acc)
     xy = platform.place_blocks(pix, gen)
     seen = platform.observe_blocks(xy, gen)
     out = {}

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import cho_solve, solve_triangular
 
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 
 __all__ = [
     "Cholesky",
@@ -91,7 +91,7 @@ def fit_mle(X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         derivatives to zero, which gives the biased ML estimate. (The choice does not change the
         conditional mean of eq. 17, which is invariant to scaling the covariance.)
     """
-    X = _checks.samples("X", X)
+    X = checks.samples("X", X)
     mean = X.mean(axis=0)
     centred = X - mean
     cov = centred.T @ centred / X.shape[0]
@@ -214,7 +214,7 @@ def _warn_ridge(what: str, ridge: NDArray[np.float64], *, batched: bool) -> None
         )
     else:
         detail = f"+{float(ridge.max()):.0e} x its diagonal"
-    _checks.warn(
+    checks.warn(
         f"{what} is singular or not numerically positive definite (a constant dimension, collinear "
         f"dimensions, <= d points?); a ridge was added to its diagonal ({detail})",
         DegenerateDataWarning,
@@ -333,10 +333,10 @@ def log_pdf(X: ArrayLike, mean: ArrayLike, cov: ArrayLike) -> NDArray[np.float64
     -------
     (...,) log-densities; −inf where the quadratic form overflows (|x − μ| ≳ 1e154 σ).
     """
-    mean = _checks.vector("mean", mean)
+    mean = checks.vector("mean", mean)
     D = mean.shape[0]
-    X = _checks.float_array("X", X)
-    cov = _checks.symmetric_matrices("cov", cov, (D, D))
+    X = checks.float_array("X", X)
+    cov = checks.symmetric_matrices("cov", cov, (D, D))
     if X.shape[-1:] != (D,):
         raise ValueError(f"X must have shape (..., {D}) to match mean ({D},), got {X.shape}")
     factor = cholesky(cov, name="cov", warn="cov")
@@ -372,7 +372,7 @@ class Conditional(NamedTuple):
     ridge: float
 
 
-def _conditional(
+def unchecked_conditional(
     mean: NDArray[np.float64],
     cov: NDArray[np.float64],
     given: NDArray[np.intp],
@@ -380,7 +380,8 @@ def _conditional(
     values: NDArray[np.float64],
     warn: str | None,
 ) -> Conditional:
-    """:func:`conditional` on inputs already validated by the caller.
+    """:func:`conditional` on inputs the caller has already validated (shapes and indices as
+    :func:`conditional` documents them); the primitive the mixture and the NIW predictive reuse.
 
     ``Σ_oo⁻¹`` is never formed: its Cholesky factor is solved against Σ_oa for the gain
     (``cho_solve``, as scipy's ``cho_factor``/``cho_solve`` pair) and against the residuals for δ².
@@ -421,12 +422,12 @@ def _check_psd(cov: NDArray[np.float64]) -> None:
 
 
 def _check_gaussian(mean: ArrayLike, cov: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    mean = _checks.vector("mean", mean)
+    mean = checks.vector("mean", mean)
     d = mean.shape[0]
-    cov = _checks.float_array("cov", cov)
+    cov = checks.float_array("cov", cov)
     if cov.shape != (d, d):
         raise ValueError(f"mean (d,) and cov (d, d) must agree, got {mean.shape} and {cov.shape}")
-    _checks.symmetric_matrices("cov", cov, (d, d))  # check only: cov is used exactly as given
+    checks.symmetric_matrices("cov", cov, (d, d))  # check only: cov is used exactly as given
     _check_psd(cov)
     return mean, cov
 
@@ -467,9 +468,9 @@ def conditional(mean: ArrayLike, cov: ArrayLike, given: ArrayLike, values: Array
         log_marginal (...,), observed_chol (k, k), ridge.
     """
     mean, cov = _check_gaussian(mean, cov)
-    g, free = _checks.index_list("given", given, mean.shape[0])
-    values = _checks.query_values("values", values, g.size)
-    return _conditional(mean, cov, g, free, values, warn="the covariance of the observed dimensions")
+    g, free = checks.index_list("given", given, mean.shape[0])
+    values = checks.query_values("values", values, g.size)
+    return unchecked_conditional(mean, cov, g, free, values, warn="the covariance of the observed dimensions")
 
 
 def condition(

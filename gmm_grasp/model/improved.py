@@ -29,8 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from gmm_grasp.model import _checks
-from gmm_grasp.model.gaussian import _conditional, fit_mle
+from gmm_grasp.model import checks
+from gmm_grasp.model.gaussian import fit_mle, unchecked_conditional
 from gmm_grasp.model.mixture import GaussianMixture
 from gmm_grasp.model.niw import NormalInverseWishart
 
@@ -127,10 +127,10 @@ class ImprovedModel(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_hyperparameters(self) -> tuple[float, float]:
-        kappa0 = _checks.positive_scalar(
+        kappa0 = checks.positive_scalar(
             "prior_mean_strength", self.prior_mean_strength, " (pseudo-demonstrations on the mean)"
         )
-        strength = _checks.positive_scalar(
+        strength = checks.positive_scalar(
             "prior_cov_strength",
             self.prior_cov_strength,
             " (pseudo-demonstrations on the covariance; E[Σ] needs ν₀ > d + 1)",
@@ -270,7 +270,7 @@ class ImprovedModelStack:
 
     def __init__(self, template: ImprovedModel, n_models: int) -> None:
         check_is_fitted(template, "prior_")
-        S = _checks.integer_scalar("n_models", n_models, 1)
+        S = checks.integer_scalar("n_models", n_models, 1)
         self.template = template
         self.mode = template.mode
         prior = template.prior_
@@ -341,7 +341,9 @@ class ImprovedModelStack:
         g, f = self.given, self.free
         # component 0, shared by all models (eqs. 17 and the pixel marginal)
         mean_t, cov_t = self._trained
-        c0 = _conditional(mean_t, cov_t, g, f, V.reshape(-1, p), warn="the trained covariance of the pixels")
+        c0 = unchecked_conditional(
+            mean_t, cov_t, g, f, V.reshape(-1, p), warn="the trained covariance of the pixels"
+        )
         a0 = c0.mean.reshape(k, m, -1)
         logp0 = c0.log_marginal.reshape(k, m)
         n = self._n[idx]

@@ -70,17 +70,17 @@ from sklearn.exceptions import ConvergenceWarning as _SklearnConvergenceWarning
 from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 from gmm_grasp.model.gaussian import (
     _BLOCK,
     DegenerateDataWarning,
-    _conditional,
     _log_half_mahalanobis,
     _log_normal,
     _log_pdf_components,
     _warn_ridge,
     cholesky,
     precision_cholesky,
+    unchecked_conditional,
 )
 
 __all__ = [
@@ -460,12 +460,12 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         so that ``clone(model).fit(X)`` starts EM from them. The EM diagnostics (``n_iter_``,
         ``converged_``, ``log_likelihood_``, ``lower_bound_``) exist only after :meth:`fit`.
         """
-        means = _checks.float_array("means", means)
+        means = checks.float_array("means", means)
         if means.ndim != 2 or min(means.shape) < 1:
             raise ValueError(f"means must have shape (K, d) with K, d >= 1, got {means.shape}")
         K, d = means.shape
-        weights = _checks.weight_vector("weights", weights, K)
-        covs = _checks.symmetric_matrices("covariances", covariances, (K, d, d))
+        weights = checks.weight_vector("weights", weights, K)
+        covs = checks.symmetric_matrices("covariances", covariances, (K, d, d))
         model = cls(K, weights_init=weights, means_init=means, covariances_init=covs, **params)
         factor = cholesky(covs, name="covariances", warn="covariances")
         model._set_parameters(weights, means, factor.cov, precision_cholesky(factor.lower))
@@ -474,10 +474,10 @@ class GaussianMixture(DensityMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_hyperparameters(self) -> None:
-        _checks.integer_scalar("n_components", self.n_components, 1)
-        _checks.integer_scalar("max_iter", self.max_iter, 0)
-        _checks.nonnegative_scalar("tol", self.tol)
-        _checks.nonnegative_scalar("reg_covar", self.reg_covar)
+        checks.integer_scalar("n_components", self.n_components, 1)
+        checks.integer_scalar("max_iter", self.max_iter, 0)
+        checks.nonnegative_scalar("tol", self.tol)
+        checks.nonnegative_scalar("reg_covar", self.reg_covar)
         if self.init not in ("k-means++", "random"):
             raise ValueError(f"init must be 'k-means++' or 'random', got {self.init!r}")
 
@@ -485,13 +485,13 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         K = int(self.n_components)
         weights = means = covs = None
         if self.weights_init is not None:
-            weights = _checks.weight_vector("weights_init", self.weights_init, K)
+            weights = checks.weight_vector("weights_init", self.weights_init, K)
         if self.means_init is not None:
-            means = np.array(_checks.float_array("means_init", self.means_init), dtype=np.float64)
+            means = np.array(checks.float_array("means_init", self.means_init), dtype=np.float64)
             if means.shape != (K, d):
                 raise ValueError(f"means_init must have shape ({K}, {d}), got {means.shape}")
         if self.covariances_init is not None:
-            covs = _checks.symmetric_matrices("covariances_init", self.covariances_init, (K, d, d))
+            covs = checks.symmetric_matrices("covariances_init", self.covariances_init, (K, d, d))
             cholesky(covs, name="covariances_init")  # refuses a matrix that is not a covariance
         return weights, means, covs
 
@@ -510,7 +510,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
     def _warn_if_rank_deficient(self, X: NDArray[np.float64]) -> None:
         n, d = X.shape
         if n <= d:
-            _checks.warn(
+            checks.warn(
                 f"X has n = {n} samples in d = {d} dimensions (n <= d): every covariance is singular "
                 f"and only reg_covar = {self.reg_covar:g} keeps it positive definite",
                 DegenerateDataWarning,
@@ -527,7 +527,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
             rank = int((np.linalg.eigvalsh(R) > _RANK_RTOL * varying.sum()).sum())
         if rank < d:
             what = "all samples are identical" if rank == 0 else "duplicate or collinear samples"
-            _checks.warn(
+            checks.warn(
                 f"X spans only {rank} of its {d} dimensions ({what}): the covariances are singular "
                 f"and only reg_covar = {self.reg_covar:g} keeps them positive definite",
                 DegenerateDataWarning,
@@ -539,7 +539,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         weights, means, covs = self._check_inits(d)
         if weights is not None and means is not None and covs is not None:
             return weights, means, covs
-        rng = _checks.as_generator(rng_source)
+        rng = checks.as_generator(rng_source)
         if self.init == "random":
             resp = rng.uniform(size=(n, K))
             resp /= resp.sum(axis=1, keepdims=True)
@@ -552,7 +552,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
                 seeds, short = _kmeans_plusplus(X, K, rng)
                 centres = X[seeds]
                 if short:
-                    _checks.warn(
+                    checks.warn(
                         f"X has fewer distinct samples than n_components = {K}: some initial "
                         "components duplicate others",
                         DegenerateDataWarning,
@@ -569,7 +569,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
             X, np.ascontiguousarray(X.T), resp, self.reg_covar, fallback_means, fallback_covs
         )
         if empty.any():
-            _checks.warn(
+            checks.warn(
                 f"initial component(s) {np.flatnonzero(empty).tolist()} received no samples; they start "
                 "at their centre with the data's overall covariance and a tiny weight",
                 DegenerateDataWarning,
@@ -671,7 +671,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
             del self.history_
 
         if ever_collapsed.any():
-            _checks.warn(
+            checks.warn(
                 f"component(s) {np.flatnonzero(ever_collapsed).tolist()} received (almost) no "
                 f"responsibility (n_k < {_MIN_NK:g}) during EM; they kept their previous mean and "
                 "covariance and have a weight of ~1e-15. Consider fewer components or another init.",
@@ -680,7 +680,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         if all_bumped.any():
             _warn_ridge("the covariance of a component", all_bumped, batched=True)
         if not converged and self.tol > 0 and self.max_iter > 0:
-            _checks.warn(
+            checks.warn(
                 f"EM did not converge within max_iter = {self.max_iter} iterations (last gain in mean "
                 f"log-likelihood {lls[-1] - (lls[-2] if len(lls) > 1 else -np.inf):.3g} >= tol = "
                 f"{self.tol:g}); increase max_iter or tol",
@@ -769,8 +769,8 @@ class GaussianMixture(DensityMixin, BaseEstimator):
             gives the same draws on every call, as in scikit-learn).
         """
         self._check_fitted()
-        n = _checks.integer_scalar("n_samples", n_samples, 1)
-        rng = _checks.as_generator(self.random_state if random_state is None else random_state)
+        n = checks.integer_scalar("n_samples", n_samples, 1)
+        rng = checks.as_generator(self.random_state if random_state is None else random_state)
         K, d = self.means_.shape
         labels = rng.choice(K, size=n, p=self.weights_)
         L = np.linalg.cholesky(self.covariances_)  # (K, d, d)
@@ -787,8 +787,8 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         """
         self._check_fitted()
         K, d = self.means_.shape
-        g, free = _checks.index_list("given", given, d)
-        values = _checks.query_values("values", values, g.size)
+        g, free = checks.index_list("given", given, d)
+        values = checks.query_values("values", values, g.size)
         lead = values.shape[:-1]
         V = values.reshape(-1, g.size)
         means = np.empty((K, V.shape[0], free.size))
@@ -799,7 +799,9 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         with np.errstate(divide="ignore"):
             log_w = np.log(self.weights_)
         for k in range(K):
-            c = _conditional(self.means_[k], self.covariances_[k], g, free, V, warn=None)  # eqs. 17-18
+            c = unchecked_conditional(
+                self.means_[k], self.covariances_[k], g, free, V, warn=None
+            )  # eqs. 17-18
             means[k], covs[k] = c.mean, c.cov
             # p(k | o) ∝ α_k N(o; μ_k,o, Σ_k,oo): the marginal of the observed block.
             log_post[k] = log_w[k] + c.log_marginal

@@ -41,8 +41,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import multigammaln
 from scipy.stats import invwishart
 
-from gmm_grasp.model import _checks
-from gmm_grasp.model.gaussian import _conditional
+from gmm_grasp.model import checks
+from gmm_grasp.model.gaussian import unchecked_conditional
 
 __all__ = ["NormalInverseWishart"]
 
@@ -85,16 +85,16 @@ class NormalInverseWishart:
     dof: float
 
     def __post_init__(self) -> None:
-        mean = _checks.vector("mean", self.mean)
+        mean = checks.vector("mean", self.mean)
         d = mean.shape[0]
-        kappa = _checks.positive_scalar("kappa", self.kappa)
-        scale = _checks.spd_matrix("scale", self.scale, d)
-        dof = _checks.real_scalar("dof", self.dof)
+        kappa = checks.positive_scalar("kappa", self.kappa)
+        scale = checks.spd_matrix("scale", self.scale, d)
+        dof = checks.real_scalar("dof", self.dof)
         if dof <= d - 1:
             raise ValueError(f"dof must be > d - 1 = {d - 1}, got {dof}")
-        object.__setattr__(self, "mean", _checks.readonly_copy("mean", mean))
+        object.__setattr__(self, "mean", checks.readonly_copy("mean", mean))
         object.__setattr__(self, "kappa", kappa)
-        object.__setattr__(self, "scale", _checks.readonly_copy("scale", scale))
+        object.__setattr__(self, "scale", checks.readonly_copy("scale", scale))
         object.__setattr__(self, "dof", dof)
 
     # ------------------------------------------------------------------ construction
@@ -121,9 +121,9 @@ class NormalInverseWishart:
         mean x̄ and scatter S with ν + n degrees of freedom, so its predictive (:meth:`predict`)
         is the Bayesian counterpart of fitting eqs. 13-14 and conditioning with eqs. 16-18.
         """
-        mean = _checks.vector("mean", mean)
+        mean = checks.vector("mean", mean)
         d = mean.shape[0]
-        strength = _checks.real_scalar("pseudo_samples", pseudo_samples)
+        strength = checks.real_scalar("pseudo_samples", pseudo_samples)
         return cls(
             mean=mean,
             kappa=max(strength, cls.VAGUE_KAPPA),
@@ -148,10 +148,10 @@ class NormalInverseWishart:
             ν; ``dof − d − 1`` is the demonstrations' worth of belief in ``cov``
             (e.g. ``12 + d + 1`` for "as much as Table 1").
         """
-        mean = _checks.vector("mean", mean)
+        mean = checks.vector("mean", mean)
         d = mean.shape[0]
-        cov = _checks.spd_matrix("cov", cov, d)
-        dof_f = _checks.real_scalar("dof", dof)
+        cov = checks.spd_matrix("cov", cov, d)
+        dof_f = checks.real_scalar("dof", dof)
         if dof_f <= d + 1:
             raise ValueError(f"dof must be > d + 1 = {d + 1} for the expected covariance to exist, got {dof}")
         return cls(mean=mean, kappa=kappa, scale=cov * (dof_f - d - 1), dof=dof_f)
@@ -159,7 +159,7 @@ class NormalInverseWishart:
     # ------------------------------------------------------------------ eq. 20
 
     def _check_X(self, X: ArrayLike) -> np.ndarray:
-        return _checks.samples("X", X, min_samples=0, n_features=self.dim)
+        return checks.samples("X", X, min_samples=0, n_features=self.dim)
 
     def posterior(self, X: ArrayLike) -> NormalInverseWishart:
         """The posterior p(θ | X) of eq. 20 after observing the rows of ``X``.
@@ -307,8 +307,8 @@ class NormalInverseWishart:
 
         Raises ValueError if ν″ ≤ 2, where the covariance is infinite.
         """
-        g, free = _checks.index_list("given", given, self.dim)
-        values = _checks.query_values("values", values, g.size)
+        g, free = checks.index_list("given", given, self.dim)
+        values = checks.query_values("values", values, g.size)
         loc, S, dof_t = self.posterior_predictive()
         dof_c = dof_t + g.size
         if dof_c <= 2:
@@ -318,7 +318,9 @@ class NormalInverseWishart:
             )
         # The t conditions like a Gaussian with the same loc and shape (gain, Schur complement);
         # only its scale grows with δ², the query's Mahalanobis distance under the observed block.
-        c = _conditional(loc, S, g, free, values, warn="the predictive shape of the observed dimensions")
+        c = unchecked_conditional(
+            loc, S, g, free, values, warn="the predictive shape of the observed dimensions"
+        )
         factor_q = (dof_t + c.mahalanobis_sq) / (dof_t + g.size) * dof_c / (dof_c - 2)
         cov = factor_q[..., None, None] * c.cov
         dof = np.full(values.shape[:-1], dof_c)
@@ -339,7 +341,7 @@ class NormalInverseWishart:
         means : (n, d)
         covs : (n, d, d)
         """
-        n = _checks.integer_scalar("n", n, 1)
+        n = checks.integer_scalar("n", n, 1)
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         d = self.dim

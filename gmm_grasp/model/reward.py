@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.model import _checks
+from gmm_grasp.model import checks
 
 __all__ = [
     "RewardParameters",
@@ -43,22 +43,22 @@ __all__ = [
 
 
 def _check_reward_parameters(s_r: float, lam: float, s_r_prime: float) -> tuple[float, float, float]:
-    s_r = _checks.positive_scalar("s_r", s_r, " (the reward must fall as the error grows)")
-    lam = _checks.positive_scalar("lam", lam, " so that exp(-lam * delta_d) vanishes for large delta_d")
-    s_r_prime = _checks.real_scalar("s_r_prime", s_r_prime)
+    s_r = checks.positive_scalar("s_r", s_r, " (the reward must fall as the error grows)")
+    lam = checks.positive_scalar("lam", lam, " so that exp(-lam * delta_d) vanishes for large delta_d")
+    s_r_prime = checks.real_scalar("s_r_prime", s_r_prime)
     return s_r, lam, s_r_prime
 
 
 def _check_delta_d(name: str, delta_d: ArrayLike) -> np.ndarray:
     # +inf is a valid (if useless) distance: its reward is exactly S_r′.
-    delta_d = _checks.float_array(name, delta_d, allow_inf=True)
+    delta_d = checks.float_array(name, delta_d, allow_inf=True)
     if np.any(delta_d < 0):
         raise ValueError(f"{name} must be >= 0 (it is a distance)")
     return delta_d
 
 
 def _check_rewards(rewards: ArrayLike) -> np.ndarray:
-    rewards = _checks.float_array("rewards", rewards)
+    rewards = checks.float_array("rewards", rewards)
     if rewards.ndim != 1:
         raise ValueError(f"rewards must be a 1-d sequence, got shape {rewards.shape}")
     return rewards
@@ -102,8 +102,8 @@ def position_deviation(actual_xy: ArrayLike, desired_xy: ArrayLike) -> float | N
     -------
     float, or array (...) of the broadcast leading shape.
     """
-    a = _checks.float_array("actual_xy", actual_xy)
-    b = _checks.float_array("desired_xy", desired_xy)
+    a = checks.float_array("actual_xy", actual_xy)
+    b = checks.float_array("desired_xy", desired_xy)
     for name, arr in (("actual_xy", a), ("desired_xy", b)):
         if arr.shape[-1:] != (2,):
             raise ValueError(f"{name} must have shape (..., 2), got {arr.shape}")
@@ -122,7 +122,7 @@ def is_terminated(rewards: ArrayLike, kappa: float) -> bool:
 
     Strictly greater, as printed: reaching κ exactly does not terminate.
     """
-    kappa = _checks.real_scalar("kappa", kappa)
+    kappa = checks.real_scalar("kappa", kappa)
     return cumulative_reward(rewards) > kappa
 
 
@@ -144,7 +144,7 @@ def samples_to_termination(
     The smallest m (1-based count) with ``Σ_{i≤m} rᵢ > κ``, or None if the whole sequence does
     not get there.
     """
-    kappa = _checks.real_scalar("kappa", kappa)
+    kappa = checks.real_scalar("kappa", kappa)
     delta_ds = _check_delta_d("delta_ds", delta_ds)
     if delta_ds.ndim != 1:
         raise ValueError(f"delta_ds must be a 1-d sequence, got shape {delta_ds.shape}")
@@ -171,7 +171,7 @@ class RewardParameters:
         object.__setattr__(self, "s_r", s_r)
         object.__setattr__(self, "lam", lam)
         object.__setattr__(self, "s_r_prime", s_r_prime)
-        object.__setattr__(self, "kappa", _checks.real_scalar("kappa", self.kappa))
+        object.__setattr__(self, "kappa", checks.real_scalar("kappa", self.kappa))
 
     @classmethod
     def default(cls) -> RewardParameters:
@@ -236,7 +236,7 @@ class RewardParameters:
     def can_terminate(self, n_samples: int) -> bool:
         """Whether ``n_samples`` samples could satisfy eq. 23 at all: ``R = 0 > κ`` for none, else
         whether ``n_samples · max(S_r + S_r′, 0) > κ`` (the best case, every Δd = 0)."""
-        n = _checks.integer_scalar("n_samples", n_samples, 0)
+        n = checks.integer_scalar("n_samples", n_samples, 0)
         if n == 0 or self.max_reward <= 0:
             return self.kappa < 0
         return n * self.max_reward > self.kappa
