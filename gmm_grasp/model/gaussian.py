@@ -203,11 +203,13 @@ def cholesky(cov: ArrayLike, *, name: str = "cov", warn: str | None = None) -> C
             ridge[k] = t
         cov = stack.reshape(cov.shape)
     if warn is not None and ridge.any():
-        _warn_ridge(warn, ridge, batched=bool(batch))
+        warn_ridge(warn, ridge, batched=bool(batch))
     return Cholesky(chols.reshape(cov.shape), cov, ridge.reshape(batch))
 
 
-def _warn_ridge(what: str, ridge: NDArray[np.float64], *, batched: bool) -> None:
+def warn_ridge(what: str, ridge: NDArray[np.float64], *, batched: bool) -> None:
+    """Warn (:class:`DegenerateDataWarning`) that ``what`` needed a ridge to factor; ``ridge`` holds the t
+    of each factorisation (one per mixture component when ``batched``), 0 where none was added."""
     if batched:
         detail = ", ".join(
             f"component {k}: +{t:.0e} x its diagonal" for k, t in enumerate(ridge.ravel()) if t > 0
@@ -248,7 +250,7 @@ def precision_cholesky(lower: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 # --------------------------------------------------------------------------- log-density (eqs. 8-9)
-def _log_normal(quad, neg_half_log_det, dim: int, *, inplace: bool = False):
+def log_normal(quad, neg_half_log_det, dim: int, *, inplace: bool = False):
     """The Gaussian log-density from its two ingredients — the one place the formula is written.
 
     ``log N(x; μ, Σ) = −½ (x − μ)ᵀ Σ⁻¹ (x − μ) − ½ log|Σ| − ½ D log 2π``: ``quad`` is the squared
@@ -268,7 +270,7 @@ def _log_normal(quad, neg_half_log_det, dim: int, *, inplace: bool = False):
 _BLOCK = 8192
 
 
-def _log_pdf_components(
+def log_pdf_components(
     XT: NDArray[np.float64], means: NDArray[np.float64], prec_chol: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """``log N(x_i; μ_k, Σ_k)`` for K Gaussians and n samples at once, shape (K, n).
@@ -280,7 +282,7 @@ def _log_pdf_components(
     ``y_ki = P_kᵀ (x_i − μ_k)`` is the whitened residual, so ‖y_ki‖² is the squared Mahalanobis
     distance (multiplying by the precomputed L⁻¹ = Pᵀ instead of a triangular solve per component:
     one BLAS call for all K). Where ‖y‖² overflows the result is −inf; the mixture's posterior
-    then falls back on :func:`_log_half_mahalanobis`.
+    then falls back on :func:`log_half_mahalanobis`.
     """
     d, n = XT.shape
     K = means.shape[0]
@@ -294,10 +296,10 @@ def _log_pdf_components(
             np.square(Y, out=Y)
             np.sum(Y.reshape(K, d, -1), axis=1, out=out[:, s : s + _BLOCK])
     log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
-    return _log_normal(out, log_det[:, None], d, inplace=True)
+    return log_normal(out, log_det[:, None], d, inplace=True)
 
 
-def _log_half_mahalanobis(residual: NDArray[np.float64], lower: NDArray[np.float64]) -> NDArray[np.float64]:
+def log_half_mahalanobis(residual: NDArray[np.float64], lower: NDArray[np.float64]) -> NDArray[np.float64]:
     """``log(½ rᵀ Σ⁻¹ r)`` for Σ = L Lᵀ and residuals r (m, D), shape (m,); −inf for r = 0.
 
     Finite for every finite r ≠ 0, also where rᵀ Σ⁻¹ r itself overflows float64 (|r| ≳ 1e154 σ):
@@ -342,7 +344,7 @@ def log_pdf(X: ArrayLike, mean: ArrayLike, cov: ArrayLike) -> NDArray[np.float64
     factor = cholesky(cov, name="cov", warn="cov")
     prec = precision_cholesky(factor.lower[None])
     flat = np.ascontiguousarray(X.reshape(-1, D).T)
-    return _log_pdf_components(flat, mean[None], prec)[0].reshape(X.shape[:-1])
+    return log_pdf_components(flat, mean[None], prec)[0].reshape(X.shape[:-1])
 
 
 # --------------------------------------------------------------------------- conditioning (eqs. 15-18)
@@ -399,7 +401,7 @@ def unchecked_conditional(
     white = solve_triangular(L, residual.reshape(-1, k).T, lower=True)  # (k, m)
     with np.errstate(over="ignore"):
         delta2 = np.sum(white**2, axis=0).reshape(values.shape[:-1])
-    log_marginal = _log_normal(delta2, -np.log(np.diag(L)).sum(), k)
+    log_marginal = log_normal(delta2, -np.log(np.diag(L)).sum(), k)
     return Conditional(mean_out, cov_out, gain, delta2, log_marginal, L, float(factor.ridge))
 
 

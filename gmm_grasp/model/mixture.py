@@ -74,13 +74,13 @@ from gmm_grasp.model import checks
 from gmm_grasp.model.gaussian import (
     _BLOCK,
     DegenerateDataWarning,
-    _log_half_mahalanobis,
-    _log_normal,
-    _log_pdf_components,
-    _warn_ridge,
     cholesky,
+    log_half_mahalanobis,
+    log_normal,
+    log_pdf_components,
     precision_cholesky,
     unchecked_conditional,
+    warn_ridge,
 )
 
 __all__ = [
@@ -142,7 +142,7 @@ def _far_posterior(
     log-density ``const_k − ½ q_k`` came out −inf or NaN on the fast path (q_k overflowed).
 
     ``const`` (K,) is ``log α_k − ½ log|Σ_k| − ½ D log 2π``; ``log_half_quad`` (K, m) is
-    ``log(½ q_k)``, finite for any finite query (see ``gaussian._log_half_mahalanobis``). Where
+    ``log(½ q_k)``, finite for any finite query (see ``gaussian.log_half_mahalanobis``). Where
     some ``½ q_k`` is still representable the ordinary log-sum-exp applies. Where none is, every
     density is below the smallest float, so −inf is the exactly rounded log-density, and the
     posterior is its limit far from the data: all weight on the component with the smallest
@@ -210,9 +210,9 @@ def _far_terms(X, means, covs, log_w, prec_chol):
     def far(cols):
         d = means.shape[1]
         lower = np.linalg.cholesky(covs)  # the factors the precisions came from
-        lhq = np.stack([_log_half_mahalanobis(X[cols] - means[k], lower[k]) for k in range(len(means))])
+        lhq = np.stack([log_half_mahalanobis(X[cols] - means[k], lower[k]) for k in range(len(means))])
         log_det = np.log(np.diagonal(prec_chol, axis1=1, axis2=2)).sum(axis=1)
-        return log_w + _log_normal(np.zeros(len(means)), log_det, d), lhq
+        return log_w + log_normal(np.zeros(len(means)), log_det, d), lhq
 
     return far
 
@@ -626,7 +626,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         factor = cholesky(np.array(covs, dtype=np.float64), name="initial covariances")
         covs, prec_chol = factor.cov, precision_cholesky(factor.lower)
         if factor.ridge.any():
-            _warn_ridge("the initial covariance", factor.ridge, batched=True)
+            warn_ridge("the initial covariance", factor.ridge, batched=True)
         self.init_params_ = (weights.copy(), means.copy(), covs.copy())
         all_bumped = np.zeros(K)
         ever_collapsed = np.zeros(K, dtype=bool)
@@ -637,11 +637,11 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         with np.errstate(divide="ignore"):  # a weights_init entry may be exactly 0
             log_w = np.log(weights)
         prev = -np.inf
-        XT = np.ascontiguousarray(X.T)  # samples along the last axis, see gaussian._log_pdf_components
+        XT = np.ascontiguousarray(X.T)  # samples along the last axis, see gaussian.log_pdf_components
         for _ in range(self.max_iter):
             # E-step (eq. 3) in log space; the mean log-likelihood is that of the current
             # parameters, before the M-step (scikit-learn's lower_bound_ convention).
-            weighted = _log_pdf_components(XT, means, prec_chol)
+            weighted = log_pdf_components(XT, means, prec_chol)
             weighted += log_w[:, None]
             log_norm, resp = _normalise_log(weighted, _far_terms(X, means, covs, log_w, prec_chol))
             ll = float(log_norm.mean())
@@ -678,7 +678,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
                 DegenerateDataWarning,
             )
         if all_bumped.any():
-            _warn_ridge("the covariance of a component", all_bumped, batched=True)
+            warn_ridge("the covariance of a component", all_bumped, batched=True)
         if not converged and self.tol > 0 and self.max_iter > 0:
             checks.warn(
                 f"EM did not converge within max_iter = {self.max_iter} iterations (last gain in mean "
@@ -699,7 +699,7 @@ class GaussianMixture(DensityMixin, BaseEstimator):
         X = self._validate_X(X, reset=False)
         with np.errstate(divide="ignore"):  # a component of weight 0 has log-weight −inf
             log_w = np.log(self.weights_)
-        weighted = _log_pdf_components(np.ascontiguousarray(X.T), self.means_, self.precisions_cholesky_)
+        weighted = log_pdf_components(np.ascontiguousarray(X.T), self.means_, self.precisions_cholesky_)
         weighted += log_w[:, None]
         far = _far_terms(X, self.means_, self.covariances_, log_w, self.precisions_cholesky_)
         return _normalise_log(weighted, far, with_best)
@@ -805,14 +805,14 @@ class GaussianMixture(DensityMixin, BaseEstimator):
             means[k], covs[k] = c.mean, c.cov
             # p(k | o) ∝ α_k N(o; μ_k,o, Σ_k,oo): the marginal of the observed block.
             log_post[k] = log_w[k] + c.log_marginal
-            const[k] = log_w[k] + _log_normal(0.0, -np.log(np.diag(c.observed_chol)).sum(), g.size)
+            const[k] = log_w[k] + log_normal(0.0, -np.log(np.diag(c.observed_chol)).sum(), g.size)
             chols.append(c.observed_chol)
             ridge[k] = c.ridge
         if ridge.any():
-            _warn_ridge("the covariance of the observed dimensions of a component", ridge, batched=True)
+            warn_ridge("the covariance of the observed dimensions of a component", ridge, batched=True)
 
         def far(cols):
-            lhq = np.stack([_log_half_mahalanobis(V[cols] - self.means_[k, g], chols[k]) for k in range(K)])
+            lhq = np.stack([log_half_mahalanobis(V[cols] - self.means_[k, g], chols[k]) for k in range(K)])
             return const, lhq
 
         _, post, best = _normalise_log(log_post, far, with_best=True)
