@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bookbuild.pipeline import BOOK_DIR, _execute, execute_book
+from bookbuild.pipeline import BOOK_DIR, execute_book, execute_staged
 
 BUDGET_S = 300.0
 
@@ -40,7 +40,7 @@ def empty_notebook_seconds(workdir: Path) -> float:
     staging = workdir / "staging"
     staging.mkdir()
     start = time.perf_counter()
-    _execute(path, {}, staging)
+    execute_staged(path, {}, staging)
     return time.perf_counter() - start
 
 

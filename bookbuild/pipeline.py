@@ -105,7 +105,7 @@ class _KnownParameters(logging.Filter):
         return not record.getMessage().startswith("Passed unknown parameter")
 
 
-def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> None:
+def execute_staged(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> None:
     """Run ``notebook`` with papermill inside ``staging_dir`` (its working directory).
 
     The kernel is set up by its command line (:func:`bookbuild.kernel.kernel_arguments`, passed
@@ -144,9 +144,9 @@ def _execute(notebook: Path, parameters: dict[str, Any], staging_dir: Path) -> N
 
 
 def _execute_timed(notebook: str, parameters: dict[str, Any], staging_dir: str) -> float:
-    """:func:`_execute`, timed; returns the seconds it took."""
+    """:func:`execute_staged`, timed; returns the seconds it took."""
     start = time.perf_counter()
-    _execute(Path(notebook), parameters, Path(staging_dir))
+    execute_staged(Path(notebook), parameters, Path(staging_dir))
     return time.perf_counter() - start
 
 
@@ -279,7 +279,7 @@ def run_notebook(
     with staging.sigterm_raises():
         stage = staging.staging_dir(output_dir)
         try:
-            _execute(path, values, stage)
+            execute_staged(path, values, stage)
             staged = _finish(path, declared, _effective(declared, values), stage)
             out_nb = output_dir / path.name
             out_json = output_dir / "results" / f"{path.stem}.json"
