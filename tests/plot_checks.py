@@ -15,3 +15,27 @@ def new_area_outlines(ax, bounds) -> list:
         if {(round(x, 6), round(y, 6)) for x, y in corners} <= pts and len(pts) <= 5:
             found.append(patch)
     return found
+
+
+def render(fig) -> None:
+    """Draw ``fig`` (a figure that cannot be drawn is no figure) and check it has a real size."""
+    from matplotlib.figure import Figure
+
+    assert isinstance(fig, Figure)
+    fig.canvas.draw()
+    assert fig.canvas.get_width_height()[0] > 100
+
+
+def point_offsets(ax) -> list:
+    """The (n, 2) offsets of every non-empty scatter collection of ``ax``, in drawing order."""
+    return [c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets") and len(c.get_offsets())]
+
+
+def area_kwargs(draw, train_pixels) -> dict:
+    """The trained area, the new area and the demonstrations of an experiment, as the pixel-plane
+    figures take them."""
+    return dict(
+        trained_vertices=draw.trained_area.vertices,
+        new_area_vertices=draw.new_area.vertices,
+        train_pixels=train_pixels,
+    )

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from matplotlib.figure import Figure
+from plot_checks import render
 
 from gmm_grasp.cell import PIXEL_DIMS, CellSetup
 from gmm_grasp.chapters.ch01_data import (
@@ -218,15 +218,10 @@ def _scatter_offsets(ax):
     return np.concatenate([c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets")])
 
 
-def _render(fig: Figure) -> None:
-    fig.canvas.draw()  # a figure that cannot be drawn is no figure
-    assert fig.canvas.get_width_height()[0] > 100
-
-
 def test_fig6_has_one_row_per_joint_wrist3_on_top(tables):
     train, new = tables
     fig = fig6_joint_angles(train, new)
-    _render(fig)
+    render(fig)
     axes = np.array(fig.axes).reshape(6, 2)
     assert axes[0, 0].get_ylabel().startswith("wrist 3") and axes[-1, 0].get_ylabel().startswith("base")
     # the bottom-left panel plots the base angle against pixel x, both tables
@@ -243,7 +238,7 @@ def test_flange_plan_view_draws_flange_mm_and_pixels(tables):
     train, new = tables
     xyz1, xyz2 = flange_position(train.joints), flange_position(new.joints)
     fig = flange_plan_view(xyz1, train.pixels, xyz2, new.pixels, sample_numbers=(train.sample, new.sample))
-    _render(fig)
+    render(fig)
     ax_xy, ax_px = fig.axes[:2]
     np.testing.assert_allclose(_scatter_offsets(ax_xy)[:12], xyz1[:, :2] * 1000)
     np.testing.assert_allclose(_scatter_offsets(ax_px)[:12], train.pixels)
@@ -255,11 +250,11 @@ def test_camera_residuals_and_table2_check(tables):
     train, new = tables
     fit = fit_camera(train, focal_px=1818.0)
     fig = camera_residuals(fit.pixels, fit.residuals_px)
-    _render(fig)
+    render(fig)
     quiver = [c for c in fig.axes[0].collections if c.__class__.__name__ == "Quiver"][0]
     np.testing.assert_allclose(quiver.U, fit.residuals_px[:, 0])
     dd = position_error(fit.camera, new.pixels, new.joints, fit.plane_z)
     fig2 = table2_check(new.sample, dd, new.delta_d_mm, acceptance_mm=10.0)
-    _render(fig2)
+    render(fig2)
     heights = [p.get_height() for p in fig2.axes[0].patches]
     np.testing.assert_allclose(heights, np.r_[new.delta_d_mm, dd])

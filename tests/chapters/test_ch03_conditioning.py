@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
+from plot_checks import render
 
 from gmm_grasp.cell import PIXEL_DIMS
 from gmm_grasp.chapters.ch03_conditioning import (
@@ -107,11 +107,6 @@ def _scatter_offsets(ax):
     return np.concatenate([c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets")])
 
 
-def _render(fig: Figure) -> None:
-    fig.canvas.draw()  # a figure that cannot be drawn is no figure
-    assert fig.canvas.get_width_height()[0] > 100
-
-
 @pytest.fixture(scope="module")
 def prior_predictions(tables):
     from gmm_grasp.areas import ConvexArea, pixel_grid
@@ -132,7 +127,7 @@ def test_fig7_marks_successes_and_failures(tables, prior_predictions):
     _, _, grid, dd, hull = prior_predictions
     test_px, ok = grid.reshape(-1, 2), (dd < 10).ravel()
     fig = fig7_pixel_plane(train.pixels, test_px, ok, trained_vertices=hull.vertices)
-    _render(fig)
+    render(fig)
     ax = fig.axes[0]
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert f"test point, grasped ({ok.sum()})" in labels and f"test point, missed ({(~ok).sum()})" in labels
@@ -143,7 +138,7 @@ def test_error_map_and_error_vs_distance(tables, prior_predictions):
     train, new = tables
     xx, yy, grid, dd, hull = prior_predictions
     fig = error_map(xx, yy, dd, train.pixels, acceptance_mm=10.0, new_pixels=new.pixels)
-    _render(fig)
+    render(fig)
     assert len(fig.axes) == 2  # map + colour bar
     dist = hull.distance(grid)
     fig2 = error_vs_distance(
@@ -152,7 +147,7 @@ def test_error_map_and_error_vs_distance(tables, prior_predictions):
         acceptance_mm=10.0,
         std_curves_mm={"flat": (dist.ravel(), np.ones(dist.size))},
     )
-    _render(fig2)
+    render(fig2)
     pts = _scatter_offsets(fig2.axes[0])
     assert len(pts) == dd.size
     line = fig2.axes[0].get_lines()[-1]

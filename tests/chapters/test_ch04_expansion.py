@@ -12,8 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.collections import QuadMesh
-from matplotlib.figure import Figure
-from plot_checks import new_area_outlines
+from plot_checks import new_area_outlines, point_offsets, render
 
 from bookbuild.parameters import notebook_parameters
 from bookbuild.pipeline import NOTEBOOK_DIR
@@ -403,13 +402,8 @@ def setup():
     )
 
 
-def _render(fig: Figure) -> None:
-    fig.canvas.draw()  # a figure that cannot be drawn is no figure
-    assert fig.canvas.get_width_height()[0] > 100
-
-
 def _offsets(ax) -> np.ndarray:
-    parts = [c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets") and len(c.get_offsets())]
+    parts = point_offsets(ax)
     return np.concatenate(parts) if parts else np.empty((0, 2))
 
 
@@ -435,7 +429,7 @@ def test_expansion_tries_draws_every_try_the_areas_and_the_contour(setup):
         contour=(s["xx"], s["yy"], dd),
         acceptance_mm=10.0,
     )
-    _render(fig)
+    render(fig)
     ax = fig.axes[0]
     pts = _offsets(ax)
     assert _contains_rows(pts, run.block_pixel)  # accepted and rejected tries
@@ -460,7 +454,7 @@ def test_reward_curve_steps_through_R_and_marks_kappa(setup):
         references={"Table 2": table2_R},
         other_kappas={"paper-matching reading": 2.5},
     )
-    _render(fig)
+    render(fig)
     ax_t, ax_n = fig.axes
     step = ax_t.get_lines()[0]
     np.testing.assert_allclose(step.get_ydata(), np.r_[0.0, run.cumulative_reward])
@@ -486,7 +480,7 @@ def test_fig8_shares_one_colour_scale_per_joint_and_maps_the_change(setup):
         train_pixels=s["train"].pixels,
         sample_pixels=s["run"].new_samples().pixels,
     )
-    _render(fig)
+    render(fig)
     panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
     assert len(panels) == 18
     grid = np.array(panels).reshape(3, 6)
@@ -522,7 +516,7 @@ def test_delta_d_maps_one_panel_per_model_on_one_scale(setup):
         trained_vertices=s["trained"].vertices,
         sample_pixels={"improved": s["run"].new_samples().pixels},
     )
-    _render(fig)
+    render(fig)
     panels = [ax for ax in fig.axes if ax.get_title() in maps]
     assert [ax.get_title() for ax in panels] == ["original", "improved"]
     for ax, dd in zip(panels, maps.values()):
@@ -541,7 +535,7 @@ def test_new_area_tests_show_both_models_on_the_same_points(setup):
     fig = new_area_tests(
         s["train"].pixels, px, success, new_area_px=NEW_AREA_PX, trained_vertices=s["trained"].vertices
     )
-    _render(fig)
+    render(fig)
     assert [ax.get_title() for ax in fig.axes] == ["original", "improved"]
     for ax, ok in zip(fig.axes, success.values()):
         assert _contains_rows(_offsets(ax), px)
@@ -568,7 +562,7 @@ def test_sweep_panels_from_a_real_sweep(setup):
         title="sweep",
         success_ylim=(10.0, 100.0),
     )
-    _render(fig)
+    render(fig)
     (n0, n1), (s0, s1) = np.array(fig.axes).reshape(2, 2)  # samples on top, success below
     np.testing.assert_allclose(n0.get_lines()[0].get_ydata(), table["samples median"])
     np.testing.assert_allclose(s0.get_lines()[0].get_ydata(), table["success improved (%)"])
@@ -583,7 +577,7 @@ def test_sweep_panels_from_a_real_sweep(setup):
 def test_samples_distribution_bars_sum_to_one_hundred():
     n = np.array([5, 6, 6, 7, 7, 7, 8])
     fig = samples_distribution(n, paper_samples=6, shown=7)
-    _render(fig)
+    render(fig)
     ax = fig.axes[0]
     heights = [p.get_height() for p in ax.patches]
     assert sum(heights) == pytest.approx(100.0) and len(heights) == 4

@@ -26,7 +26,7 @@ import pybullet as p
 import pytest
 import umsgpack
 from browser import run_chromium
-from matplotlib.figure import Figure
+from plot_checks import render
 from ur3_reference import UR3_MESH_LINKS
 
 from gmm_grasp.cell import CellSetup
@@ -224,11 +224,6 @@ def test_executor_comparison_summary():
     assert isinstance(s["compare_n"], int)
 
 
-def _render(fig: Figure) -> None:
-    fig.canvas.draw()  # a figure that cannot be drawn is no figure
-    assert fig.canvas.get_width_height()[0] > 100
-
-
 @pytest.fixture(scope="module")
 def sim_trial():
     from gmm_grasp.sim import GraspWorld
@@ -250,11 +245,11 @@ def test_fig9_and_vision_pipeline_from_a_real_render(sim_trial):
         [0.9, -0.7, 0.6], [0.25, -0.05, 0.1], [0, 0, 1], focal_px=300, image_size=(320, 240)
     )
     fig = fig9_platform(rgb, world.render_view(ext))
-    _render(fig)
+    render(fig)
     assert fig.axes[0].get_images()[0].get_array().shape == rgb.shape
     det = detect_block(rgb)
     fig2 = vision_pipeline(rgb, det.mask, det.edges, det.center, expected=det.center)
-    _render(fig2)
+    render(fig2)
     marker = fig2.axes[-1].get_lines()[0]
     assert (marker.get_xdata()[0], marker.get_ydata()[0]) == pytest.approx(det.center)
 
@@ -266,11 +261,11 @@ def test_trial_anatomy_and_capture_curve(sim_trial):
     fig = trial_anatomy(
         traj.t, traj.arm_q, traj.gripper_q, z, phases={k: v[0] for k, v in traj.phases.items()}
     )
-    _render(fig)
+    render(fig)
     np.testing.assert_allclose(fig.axes[2].get_lines()[0].get_ydata(), z)
     assert z[-1] - z[0] > 50  # the real trial lifted the block
     fig2 = capture_curve([0, 10, 20], [1.0, 0.9, 0.2], kinematic_rate=[1.0, 1.0, 0.1], acceptance_mm=10)
-    _render(fig2)
+    render(fig2)
     np.testing.assert_allclose(fig2.axes[0].get_lines()[0].get_ydata(), [100, 90, 20])
 
 

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from matplotlib.figure import Figure
+from plot_checks import render
 
 from bookbuild.results import to_plain
 from gmm_grasp.chapters.ch06_success_rates import (
@@ -169,12 +169,6 @@ def test_sensitivity_and_breakdown(layout):
     )
 
 
-def _render(fig: Figure) -> None:
-    assert isinstance(fig, Figure)
-    fig.canvas.draw()
-    assert fig.canvas.get_width_height()[0] > 100
-
-
 def test_rate_distributions_and_sample_counts(mc, draw):
     rates = {COMBO_LABELS[c]: mc.table[f"success_{c[0]}_{c[1]}"] for c in COMBO_KEYS}
     fig = rate_distributions(
@@ -183,14 +177,14 @@ def test_rate_distributions_and_sample_counts(mc, draw):
         paper={COMBO_LABELS[c]: PAPER_RATES[c] for c in COMBO_KEYS},
         single={COMBO_LABELS[c]: draw.evaluations[c].success_rate for c in COMBO_KEYS},
     )
-    _render(fig)
+    render(fig)
     ax = fig.axes[2]  # improved, plain
     assert sum(p.get_height() for p in ax.patches) == len(mc.table)
     xs = sorted(ln.get_xdata()[0] for ln in ax.get_lines())
     assert xs == pytest.approx(sorted([81.7, draw.evaluations[("improved", "plain")].success_rate * 100]))
     assert len(fig.axes[0].get_lines()) == 1  # no paper value for the original model in simulation
     fig2 = sample_count_distribution(mc.table.n_new_samples, paper_value=6, single=draw.run.n_new_samples)
-    _render(fig2)
+    render(fig2)
     assert sum(p.get_height() for p in fig2.axes[0].patches) == len(mc.table)
 
 
@@ -202,7 +196,7 @@ def test_perturbation_sensitivity(layout):
     fig = perturbation_sensitivity(
         f, curves, gap, paper={k: 0.5 for k in curves}, paper_gap=0.067, unvalidated=[False, False, True]
     )
-    _render(fig)
+    render(fig)
     ax_r, ax_g = fig.axes
     mean_line = [ln for ln in ax_g.get_lines() if ln.get_label() == "mean over seeds"][0]
     np.testing.assert_allclose(mean_line.get_ydata(), gap[0] * 100)

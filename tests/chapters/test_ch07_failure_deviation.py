@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
+from plot_checks import area_kwargs, point_offsets, render
 
 from bookbuild.results import to_plain
 from gmm_grasp.chapters.ch07_failure_deviation import (
@@ -87,31 +87,13 @@ def test_ordering_profiles_and_commonality(layout, mc):
 TRAIN = load_table1()
 
 
-def _render(fig: Figure) -> None:
-    assert isinstance(fig, Figure)
-    fig.canvas.draw()
-    assert fig.canvas.get_width_height()[0] > 100
-
-
-def _offsets(ax):
-    return [c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets") and len(c.get_offsets())]
-
-
-def _area_kw(draw):
-    return dict(
-        trained_vertices=draw.trained_area.vertices,
-        new_area_vertices=draw.new_area.vertices,
-        train_pixels=TRAIN.pixels,
-    )
-
-
 def test_fig13_and_the_failure_map(layout, draw):
     failures = failure_table(draw.points(), layout)
     chosen = failed_points(failures, "fig11")
     assert len(chosen) > 0
     dd = {COMBO_LABELS[c]: chosen[f"delta_d_mm_{c[0]}_{c[1]}"] for c in PAPER_METHODS}
     fig = fig13_failure_deviation(np.arange(1, len(chosen) + 1), dd, acceptance_mm=10.0)
-    _render(fig)
+    render(fig)
     heights = np.array([p.get_height() for p in fig.axes[0].patches])
     np.testing.assert_allclose(heights, np.concatenate([np.asarray(v) for v in dd.values()]))
     with pytest.raises(ValueError, match="values"):
@@ -121,10 +103,10 @@ def test_fig13_and_the_failure_map(layout, draw):
         (~by_point[f"success_{m}_{p}"]).reindex(range(60), fill_value=False).astype(int)
         for m, p in PAPER_METHODS
     ).to_numpy()
-    fig2 = failure_map(draw.test_pixels, n_failed, labels={0: "1"}, **_area_kw(draw))
-    _render(fig2)
+    fig2 = failure_map(draw.test_pixels, n_failed, labels={0: "1"}, **area_kwargs(draw, TRAIN.pixels))
+    render(fig2)
     ax = fig2.axes[0]
-    assert sum(len(o) for o in _offsets(ax)) == 12 + 60 and len(ax.texts) == 1
+    assert sum(len(o) for o in point_offsets(ax)) == 12 + 60 and len(ax.texts) == 1
 
 
 def test_failure_rate_maps_and_profiles(mc, draw):
@@ -136,13 +118,13 @@ def test_failure_rate_maps_and_profiles(mc, draw):
         trained_vertices=draw.trained_area.vertices,
         new_area_vertices=draw.new_area.vertices,
     )
-    _render(fig)
+    render(fig)
     mesh = fig.axes[0].collections[0]
     rates = np.asarray(mesh.get_array())
     assert np.nanmin(rates) >= 0 and np.nanmax(rates) <= 100
     centres, curves, table = failure_profile(pts, "distance_px", np.arange(0, 301, 50))
     fig2 = failure_profiles({"distance (px)": (centres, curves)})
-    _render(fig2)
+    render(fig2)
     line = fig2.axes[0].get_lines()[0]
     np.testing.assert_allclose(line.get_xdata(), centres)
     np.testing.assert_allclose(line.get_ydata(), next(iter(curves.values())) * 100)
@@ -151,11 +133,11 @@ def test_failure_rate_maps_and_profiles(mc, draw):
 def test_worst_joint_counts_and_deviation_differences(layout, mc):
     counts, _ = worst_joint_summary(failure_table(mc.points, layout))
     fig = worst_joint_counts(counts)
-    _render(fig)
+    render(fig)
     heights = [p.get_height() for p in fig.axes[0].patches]
     assert heights == [c[j] for c in counts.values() for j in JOINT_NAMES]
     order = deviation_ordering(mc.points)
     diff = order.mean_delta_d_mm_improved_perturbed - order.mean_delta_d_mm_improved_plain
     fig2 = deviation_differences({"perturbed − plain": diff})
-    _render(fig2)
+    render(fig2)
     assert sum(p.get_height() for p in fig2.axes[0].patches) == np.isfinite(diff).sum()

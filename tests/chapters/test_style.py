@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from plot_checks import new_area_outlines
+from plot_checks import area_kwargs, new_area_outlines, point_offsets, render
 
 from gmm_grasp.chapters.paper import PAPER_GAP, PAPER_RATES
 from gmm_grasp.chapters.style import (
@@ -55,32 +55,14 @@ def test_every_combination_has_a_key_a_label_and_a_paper_value():
 TRAIN = load_table1()
 
 
-def _render(fig: Figure) -> None:
-    assert isinstance(fig, Figure)
-    fig.canvas.draw()
-    assert fig.canvas.get_width_height()[0] > 100
-
-
-def _offsets(ax):
-    return [c.get_offsets() for c in ax.collections if hasattr(c, "get_offsets") and len(c.get_offsets())]
-
-
-def _area_kw(draw):
-    return dict(
-        trained_vertices=draw.trained_area.vertices,
-        new_area_vertices=draw.new_area.vertices,
-        train_pixels=TRAIN.pixels,
-    )
-
-
 def test_success_maps_draw_every_combination_with_areas_and_one_legend(draw):
     success = {COMBO_LABELS[c]: draw.evaluations[c].outcomes.success for c in COMBO_KEYS}
-    fig = success_maps(draw.test_pixels, success, **_area_kw(draw))
-    _render(fig)
+    fig = success_maps(draw.test_pixels, success, **area_kwargs(draw, TRAIN.pixels))
+    render(fig)
     axes = [ax for ax in fig.axes if ax.get_visible()]
     assert len(axes) == 4
     for ax, ok in zip(axes, success.values()):
-        drawn = np.concatenate(_offsets(ax))
+        drawn = np.concatenate(point_offsets(ax))
         expected = np.r_[TRAIN.pixels, draw.test_pixels[ok], draw.test_pixels[~ok]]
         np.testing.assert_allclose(drawn, expected)
         assert f"{ok.sum()} of {len(ok)} grasped" in ax.get_title()
