@@ -118,6 +118,7 @@ def _chapter(path: Path, source: str) -> None:
     nbformat.write(nb, path)
 
 
+@pytest.mark.slow
 def test_each_chapter_records_what_its_kernel_loaded_and_reruns_for_that_only(tmp_path, monkeypatch):
     """Two chapters on a fake library (``fakelib_k``): ``p`` imports its module a, ``q`` its module
     b. The manifest lists per chapter what its kernel loaded; editing b re-executes q only."""

@@ -102,6 +102,7 @@ def test_bad_parameters_are_refused_before_anything_runs(tmp_path, capsys, args,
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_run_takes_a_parameter_file_and_the_command_line_wins(tmp_path):
     nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
     (tmp_path / "p.yml").write_text("x: 3\n")
@@ -132,6 +133,7 @@ def test_failed_run_leaves_no_outputs(tmp_path, capsys):
     assert [p.name for p in out.iterdir()] == []
 
 
+@pytest.mark.slow
 def test_notebook_without_results_is_a_failure(tmp_path):
     nb = _notebook(tmp_path / "quiet.ipynb", "y = x + 1")
     with pytest.raises(PipelineError, match="wrote no results/quiet.json"):
@@ -170,6 +172,7 @@ def _wait_for(predicate, timeout=60.0):
     return False
 
 
+@pytest.mark.slow
 def test_sigterm_removes_the_staging_folder(tmp_path):
     nb = _notebook(tmp_path / "slow.ipynb", "import time\ntime.sleep(60)\n" + RECORD.format(stem="slow"))
     out = tmp_path / "out"
@@ -202,6 +205,7 @@ def test_a_staging_folder_left_by_sigkill_is_swept_by_the_next_run(tmp_path):
     assert not left.exists() and alive.exists()
 
 
+@pytest.mark.slow
 def test_path_parameters_resolve_against_the_callers_directory(tmp_path):
     """`-p table1_path data/table1.csv` used to resolve against the hidden staging folder, and
     papermill warned "Passed unknown parameter" for it."""
@@ -283,6 +287,7 @@ def test_the_notebook_and_its_results_move_together_under_the_lock(tmp_path):
     assert (out / "results" / "a.json").read_text() == "new results"
 
 
+@pytest.mark.slow
 def test_two_concurrent_runs_into_one_directory_leave_a_matching_pair(tmp_path):
     nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
     out = tmp_path / "out"
@@ -340,6 +345,7 @@ def _execute(src, book, results, *overrides, **kw):
     return timing, "\n".join(lines)
 
 
+@pytest.mark.slow
 def test_execute_book_gives_an_override_to_every_chapter_that_declares_it(tmp_path):
     src, book, results = _tiny_book(tmp_path)
     timing, _ = _execute(src, book, results, ("x", "7"), ("a.y", "9"), ("c.x", "2"))
@@ -354,6 +360,7 @@ def test_execute_book_gives_an_override_to_every_chapter_that_declares_it(tmp_pa
     assert not list(book.glob(".staging-*"))
 
 
+@pytest.mark.slow
 def test_only_what_changed_runs_again_and_the_build_says_why(tmp_path):
     src, book, results = _tiny_book(tmp_path)
     timing, _ = _execute(src, book, results)
@@ -383,6 +390,7 @@ def test_only_what_changed_runs_again_and_the_build_says_why(tmp_path):
     assert sorted(timing) == ["a", "b", "c"] and log.count("(--force)") == 3
 
 
+@pytest.mark.slow
 def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     src = tmp_path / "notebooks"
     src.mkdir()
@@ -403,6 +411,7 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     assert span["r"]["start"] >= span["p"]["end"]  # r reads p: it waited
 
 
+@pytest.mark.slow
 def test_a_failing_chapter_stops_the_book_and_keeps_the_others(tmp_path):
     src, book, results = _tiny_book(tmp_path)
     _execute(src, book, results)
@@ -453,6 +462,7 @@ def test_cli_runs_the_data_chapter(tmp_path):
     assert len(results["table2_check_mm"]) == 6
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_parallel_book_with_its_workers_and_kernels(tmp_path):
     src = tmp_path / "notebooks"
     src.mkdir()
@@ -486,6 +496,7 @@ def test_sigterm_stops_a_parallel_book_with_its_workers_and_kernels(tmp_path):
     assert _wait_for(lambda: all(gone(pid) for pid in kernels), 30), kernels
 
 
+@pytest.mark.slow
 def test_tables_written_beside_the_results_travel_with_them(tmp_path):
     body = (
         RECORD.format(stem="t")

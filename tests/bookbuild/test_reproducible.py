@@ -119,6 +119,7 @@ def _mime(nb: dict, mime: str) -> list:
 # ----------------------------------------------------------------------------- normalise_notebook
 
 
+@pytest.mark.slow
 def test_two_runs_differ_before_and_agree_after_normalising(executed):
     a, b = executed
     raw = notebook_differences(a, b)

@@ -735,6 +735,7 @@ def _probe(html: str, expected_meshes: int, tmp_path: Path) -> dict:
 
 # UR3: 7 Collada meshes + ee_link box; table; cube; (+ frustum centre sphere)
 @pytest.mark.parametrize("which, expected", [("scene", 11), ("animated", 10)])
+@pytest.mark.slow
 def test_browser_renders_offline_with_webgl(which, expected, scene, animated, tmp_path):
     src = {"scene": scene, "animated": animated}[which]
     out = _probe(src["html"], expected, tmp_path)
@@ -746,6 +747,7 @@ def test_browser_renders_offline_with_webgl(which, expected, scene, animated, tm
         assert out["animation_duration"] == pytest.approx((animated["n"] - 1) / animated["fps"])
 
 
+@pytest.mark.slow
 def test_browser_screenshot_of_embedded_iframe_shows_robot(scene, tmp_path):
     from PIL import Image
 

@@ -150,6 +150,7 @@ def test_run_sweep_refuses_bad_input():
 
 
 # --------------------------------------------------------------------------- running
+@pytest.mark.slow
 def test_a_sweep_on_the_own_2_worker_local_cluster_equals_the_serial_one_bit_for_bit():
     tasks = sensitivity_tasks("default", sweeps=["kappa", "n_demos"], n_seeds=4, seeds_per_task=2)
     tasks = [t for t in tasks if t.params.get("kappa") in (1.0, 6.0) or t.params.get("n_demos") in (9, 11)]
@@ -163,6 +164,7 @@ def test_a_sweep_on_the_own_2_worker_local_cluster_equals_the_serial_one_bit_for
     assert parallel.startup_s > 0 and parallel.compute_s > 0
 
 
+@pytest.mark.slow
 def test_the_address_of_an_existing_cluster_runs_the_same_sweep_and_leaves_it_running(cluster):
     from distributed import Client
 
@@ -503,6 +505,7 @@ def test_sensitivity_tasks_carry_a_base_and_the_lens_reaches_the_camera():
     assert cell().__getitem__(0).setup.focal_px == pytest.approx(8e-3 / 4.4e-6)
 
 
+@pytest.mark.slow
 def test_the_own_local_cluster_takes_no_fixed_port_and_says_nothing_when_8787_is_held(capfd):
     """Chapter 8's sweep cells (``client()`` then ``run_sweep(..., scheduler=c)``) with Dask's
     default dashboard port held: no "Port 8787 is already in use" reaches the notebook, and the

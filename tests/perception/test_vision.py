@@ -149,6 +149,7 @@ def detect_in_renders(layout, renders, *, target, noise=None, rng=None):
 
 
 # ---------------------------------------------------------------------- the decisive tests
+@pytest.mark.slow
 def test_top_centre_within_one_pixel_across_work_area(layout, grid_renders):
     err, ious = detect_in_renders(layout, grid_renders, target="top")
     dist = np.linalg.norm(err, axis=1)
@@ -196,6 +197,7 @@ def test_silhouette_bias_is_as_documented(layout, grid_renders):
     assert cos.min() > np.cos(np.radians(15.0)), cos.min()
 
 
+@pytest.mark.slow
 def test_paper_table_pixels_are_recovered(layout):
     """Blocks whose top centres project exactly to the 18 pixels of Tables 1 and 2."""
     cam = layout.camera
@@ -221,6 +223,7 @@ def test_noise_robustness(layout, grid_renders):
     assert dist.max() < 1.0, err[np.argmax(dist)]
 
 
+@pytest.mark.slow
 def test_heavy_noise_degrades_gracefully(layout, grid_renders):
     """sigma = 10 (twice the requirement): thin side faces (~160 vs the top's 202) start to leak
     into the top face's brightness band. Measured with this seed: max 1.97 px; without the band's

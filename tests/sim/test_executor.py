@@ -174,6 +174,7 @@ def test_vectorised_run_decides_each_trial_as_alone(ex, layout):
 # ----------------------------------------------------------------- against the physics
 
 
+@pytest.mark.slow
 def test_physical_and_kinematic_agree_on_60_boundary_trials(world):
     from gmm_grasp.sim.validation import compare_executors
 

@@ -89,6 +89,7 @@ def test_plain_platforms_agree_around_the_trained_area(layout, plain):
     assert np.linalg.norm(ph.tool_pixel[both] - fa.tool_pixel[both], axis=1).max() < 1.0
 
 
+@pytest.mark.slow
 def test_observing_a_window_finds_the_centre_of_the_full_frame(layout, plain):
     """observe_blocks renders and searches only the window around each block: the centres it
     reports (in full-image pixels) are those found in the full frame (to 1e-9 px: the window is
