@@ -16,6 +16,7 @@ changes fields by the same flat names — which is how the sweeps vary a scenari
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -151,6 +152,17 @@ class Scenario:
         defaults; an unknown name raises ``TypeError`` naming it (a misspelt parameter cannot
         silently fall back to a default)."""
         return cls().replace(**parameters)
+
+    @classmethod
+    def from_namespace(cls, namespace: Mapping[str, Any]) -> Scenario:
+        """The scenario of a chapter's parameters cell, in one line: ``Scenario.from_namespace(globals())``.
+
+        Takes the names of ``namespace`` that are scenario parameters (:meth:`parameter_names`)
+        and ignores every other name (imports, the chapter's own parameters such as ``seed`` or
+        ``n_seeds``), so a chapter declares each parameter once, in its parameters cell, and
+        papermill's overrides reach the scenario without being listed again."""
+        names = cls.parameter_names()
+        return cls.from_parameters(**{name: namespace[name] for name in names if name in namespace})
 
     def replace(self, **parameters: Any) -> Scenario:
         """This scenario with the fields named by flat names (:meth:`parameter_names`) replaced,

@@ -65,6 +65,15 @@ def test_flat_parameters_round_trip_and_only_the_names_given_change(flat):
     assert s.replace() == s and Scenario().replace(**flat) == s
 
 
+@settings(max_examples=30, deadline=None)
+@given(flat_parameters())
+def test_a_chapters_namespace_gives_the_scenario_of_its_scenario_names_only(flat):
+    # a notebook's globals(): its parameters, other parameters of its own, imports
+    namespace = {**flat, "seed": 3, "n_seeds": 200, "executor": "physical", "Scenario": Scenario, "np": None}
+    assert Scenario.from_namespace(namespace) == Scenario.from_parameters(**flat)
+    assert Scenario.from_namespace({"seed": 1}) == Scenario()
+
+
 def test_the_defaults_are_the_pieces_defaults():
     s = Scenario()
     assert s.cell == CellSetup() and s.errors == Perturbation() and s.reward == RewardParameters.default()
