@@ -152,6 +152,7 @@ def test_make_lab_runs_the_lab_module():
     assert out.stdout.strip().splitlines()[-1].startswith(".venv/bin/python -m bookbuild.lab")
 
 
+@pytest.mark.slow
 def test_jupyterlab_reads_the_command_line_as_meant(tmp_path):
     """The values JupyterLab itself parses from the argv: "None" must become None (no news feed),
     the update checker must import, the kernel must be the project's."""

@@ -62,6 +62,7 @@ def test_book_notebooks_follow_the_toc():
     assert all(nb.parent == pipeline.NOTEBOOK_DIR for nb in notebooks)
 
 
+@pytest.mark.slow
 def test_run_writes_notebook_results_parameters_and_provenance(tmp_path):
     nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"), params="x: int = 1  # a\ny: int = 2  # b")
     out = tmp_path / "out"
@@ -123,6 +124,7 @@ def test_a_parameter_file_error_names_the_file_and_line(tmp_path, capsys):
     assert f"{tmp_path / 'p.yml'}, line 2: parameter 'x' (int): 'three' is not an integer" in err
 
 
+@pytest.mark.slow
 def test_failed_run_leaves_no_outputs(tmp_path, capsys):
     nb = _notebook(tmp_path / "bad.ipynb", RECORD.format(stem="bad") + "raise RuntimeError('boom')\n")
     out = tmp_path / "out"
@@ -141,6 +143,7 @@ def test_notebook_without_results_is_a_failure(tmp_path):
     assert list((tmp_path / "out").iterdir()) == []
 
 
+@pytest.mark.slow
 def test_notebook_recording_under_another_stem_is_a_failure(tmp_path):
     nb = _notebook(tmp_path / "mine.ipynb", RECORD.format(stem="someone_else"))
     with pytest.raises(PipelineError, match="wrote no results/mine.json"):
@@ -190,6 +193,7 @@ def test_sigterm_removes_the_staging_folder(tmp_path):
     assert not list(out.glob(".staging-*")) and not (out / "slow.ipynb").exists()
 
 
+@pytest.mark.slow
 def test_a_staging_folder_left_by_sigkill_is_swept_by_the_next_run(tmp_path):
     nb = _notebook(tmp_path / "sq.ipynb", RECORD.format(stem="sq"))
     out = tmp_path / "out"
