@@ -55,10 +55,14 @@ print("x =", x)
 # descriptor (outside pytest), as the marker written next shows
 PYBULLET = """\
 import os
+import sys
+import time
 
 import pybullet  # noqa: F401
 
 written = os.write(2, b"fd 2 reaches the notebook\\n")
+time.sleep(0.5)  # ipykernel reads fd 2 in a thread: bytes it has not read when the cell ends are lost
+sys.stderr.flush()
 """
 
 
