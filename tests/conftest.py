@@ -5,7 +5,9 @@ result does not depend on which examples happened to be drawn; locally it explor
 
 ``built_book`` is the one build of the whole book that every test inspecting the HTML, the
 executed chapters or their results shares (tests/book/ and tests/bookbuild/): built once per test
-run, also when pytest-xdist spreads the tests over several worker processes.
+run, also when pytest-xdist spreads the tests over several worker processes, with the parameters
+of :data:`BOOK_TEST_PARAMETERS` (smaller experiments and a 12 mm lens; every chapter, page and
+figure is still built).
 """
 
 import fcntl
@@ -21,6 +23,9 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, print_blob=True)
 settings.register_profile("dev", print_blob=True)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+#: The parameter file (``gmm-grasp book --params``) of the tests' shared build of the book.
+BOOK_TEST_PARAMETERS = Path(__file__).with_name("book_test_parameters.yml")
 
 
 @contextmanager
@@ -42,8 +47,16 @@ def _run_root(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def book_test_parameters() -> Path:
+    """The parameter file of the shared build (:data:`BOOK_TEST_PARAMETERS`): a test that builds
+    the book again to compare with that build passes it to ``build_book`` or ``--params``."""
+    return BOOK_TEST_PARAMETERS
+
+
+@pytest.fixture(scope="session")
 def built_book(tmp_path_factory):
-    """The book built once per test run into a copy: ``(html_dir, results_dir, timing)``.
+    """The book built once per test run into a copy, with :data:`BOOK_TEST_PARAMETERS`:
+    ``(html_dir, results_dir, timing)``.
 
     The copy leaves out ``_build`` and the executed ``chapters`` of the working tree, so the
     build executes every notebook itself (a few minutes) and never touches ``book/``. The first
@@ -63,7 +76,11 @@ def built_book(tmp_path_factory):
             shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
             try:
                 timing = build_book(
-                    book_dir=book, results_dir=results, jobs=os.cpu_count() or 1, log=lambda *a: None
+                    params_file=BOOK_TEST_PARAMETERS,
+                    book_dir=book,
+                    results_dir=results,
+                    jobs=os.cpu_count() or 1,
+                    log=lambda *a: None,
                 )
             except BaseException as exc:
                 failed.write_text(f"{type(exc).__name__}: {exc}", encoding="utf-8")

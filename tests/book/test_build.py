@@ -1,16 +1,14 @@
-"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML; execute the
-book's chapters with a book-wide override and check that it reached every chapter."""
+"""Build the whole book (papermill + Jupyter Book) into a copy and inspect the HTML, the executed
+chapters and their results; the build's book-wide lens reached every chapter."""
 
 import json
-import os
 import re
-import shutil
 from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
 
-from bookbuild.pipeline import BOOK_DIR, book_notebooks, execute_book
+from bookbuild.pipeline import book_notebooks
 from gmm_grasp.cell import CellSetup
 
 pytestmark = pytest.mark.slow
@@ -36,12 +34,6 @@ def _parse(path: Path) -> _Collector:
     c = _Collector()
     c.feed(path.read_text(encoding="utf-8"))
     return c
-
-
-def _copy_book(root: Path) -> Path:
-    book = root / "book"
-    shutil.copytree(BOOK_DIR, book, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
-    return book
 
 
 # built_book: the one build of the book shared by the whole test run (tests/conftest.py)
@@ -141,48 +133,30 @@ def test_simulation_chapter_embeds_a_self_contained_3d_view(built_book):
     assert not re.search(r'src="https?://', inner)  # three.js and the scene are inline
 
 
-#: Book-wide overrides that shrink the experiments' sizes (seeds, trials, sample counts) and none of
-#: the camera: the lens test executes every chapter a second time, at a fraction of a build's cost.
-SMALL_SIZES = {
-    "n_seeds": "4",
-    "executor": "kinematic",
-    "n_agreement": "4",
-    "n_compare_trials": "4",
-    "capture_directions": "2",
-    "n_seeds_efficiency": "2",
-    "sample_counts": "[0, 1, 2]",
-}
-
-
-def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(tmp_path, camera_chapters):
-    """``gmm-grasp book -p focal_length_mm 12``: every chapter that calibrates a camera uses the
-    12 mm lens (not the 8 mm default), and every chapter writes results/<its own stem>.json.
-    (With :data:`SMALL_SIZES` too: the lens reaches the calibration whatever the sizes.)"""
-    book = _copy_book(tmp_path)
-    results = tmp_path / "results"
-    execute_book(
-        {"focal_length_mm": "12", **SMALL_SIZES},
-        book_dir=book,
-        results_dir=results,
-        jobs=os.cpu_count() or 1,
-        log=lambda *a: None,
-    )
-    stems = [nb.stem for nb in book_notebooks(book)]
+def test_a_book_wide_lens_reaches_every_chapter_with_a_camera(built_book, camera_chapters):
+    """The shared build sets ``focal_length_mm: 12`` book-wide (tests/book_test_parameters.yml, as
+    ``gmm-grasp book -p focal_length_mm 12`` would): every chapter that calibrates a camera used the
+    12 mm lens (not the 8 mm default) and records it, and every chapter wrote
+    results/<its own stem>.json."""
+    _, results, _ = built_book
+    stems = [nb.stem for nb in book_notebooks()]
     assert sorted(p.name for p in results.glob("*.json")) == sorted(f"{s}.json" for s in stems)
     recorded = {}
     for stem in stems:
         data = json.loads((results / f"{stem}.json").read_text(encoding="utf-8"))
         assert data["notebook"] == stem
-        recorded[stem] = data["results"]
+        recorded[stem] = data
     # the chapters that calibrated a camera are exactly those that declare the lens
-    with_camera = {stem for stem, values in recorded.items() if "camera_focal_px" in values}
+    with_camera = {stem for stem, data in recorded.items() if "camera_focal_px" in data["results"]}
     assert with_camera == camera_chapters
     expected = CellSetup(focal_length_mm=12.0).focal_px
-    assert expected == pytest.approx(12e-3 / 4.4e-6)
+    assert expected == pytest.approx(12e-3 / 4.4e-6) != CellSetup().focal_px
     for stem in sorted(with_camera):
-        assert recorded[stem]["camera_focal_px"] == pytest.approx(expected, rel=1e-9), stem
-        if "focal_length_mm" in recorded[stem]:
-            assert recorded[stem]["focal_length_mm"] == 12.0, stem
+        values = recorded[stem]["results"]
+        assert recorded[stem]["parameters"]["focal_length_mm"] == 12.0, stem
+        assert values["camera_focal_px"] == pytest.approx(expected, rel=1e-9), stem
+        if "focal_length_mm" in values:
+            assert values["focal_length_mm"] == 12.0, stem
 
 
 RATES = ("original", "original_perturbed", "improved_sim", "improved_perturbed")
@@ -203,7 +177,9 @@ def test_the_results_contract_of_the_expansion_chapters(built_book):
     r6 = load("06_success_rates")
     assert r6["n_test"] == 60 and isinstance(r6["seed"], int)
     mc = r6["monte_carlo"]
-    assert mc["n_seeds"] >= 200
+    assert (
+        mc["n_seeds"] == json.loads((results / "06_success_rates.json").read_text())["parameters"]["n_seeds"]
+    )
     for name in RATES:
         rate, (lo, hi) = r6[f"success_rate_{name}"], r6[f"success_rate_{name}_ci95"]
         assert 0 <= lo <= rate <= hi <= 1, name

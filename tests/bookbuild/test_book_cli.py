@@ -44,9 +44,9 @@ def build(built_book, tmp_path_factory):
     return out
 
 
-def test_a_warm_build_runs_nothing_and_is_fast(build, tmp_path):
+def test_a_warm_build_runs_nothing_and_is_fast(build, book_test_parameters, tmp_path):
     default_results = _snapshot(RESULTS_DIR)
-    stdout, seconds = _book("--out", str(build), cwd=tmp_path)
+    stdout, seconds = _book("--out", str(build), "--params", str(book_test_parameters), cwd=tmp_path)
     assert _executed(stdout) == set()
     assert stdout.count("from the cache") == len(book_notebooks())
     assert "HTML: up to date" in stdout
@@ -54,10 +54,11 @@ def test_a_warm_build_runs_nothing_and_is_fast(build, tmp_path):
     assert _snapshot(RESULTS_DIR) == default_results  # the default book is not touched
 
 
-def test_one_chapters_parameter_reruns_it_and_its_readers_only(build, tmp_path):
+def test_one_chapters_parameter_reruns_it_and_its_readers_only(build, book_test_parameters, tmp_path):
     default_results = _snapshot(RESULTS_DIR)
     before = json.loads((build / "results" / "03_conditioning.json").read_text())
-    stdout, _ = _book("--out", str(build), "-p", "01_data.fit_focal", "true", cwd=tmp_path)
+    params = ("--params", str(book_test_parameters))
+    stdout, _ = _book("--out", str(build), *params, "-p", "01_data.fit_focal", "true", cwd=tmp_path)
     graph = dependency_graph(book_notebooks())
     readers = {stem for stem, reads in graph.items() if "01_data" in reads}
     assert readers == {"03_conditioning", "04_expansion"}
@@ -71,11 +72,12 @@ def test_one_chapters_parameter_reruns_it_and_its_readers_only(build, tmp_path):
         == before["parameters"]
     )
     assert _snapshot(RESULTS_DIR) == default_results
-    # the chapter's page shows the box with fit_focal highlighted, the other chapters' boxes none
+    # the chapter's page highlights fit_focal beside the lens of the build's parameter file; the
+    # pages of chapters that file does not reach (02_em) highlight nothing
     html = build / "book" / "_build" / "html"
     page = (html / "chapters" / "01_data.html").read_text(encoding="utf-8")
     changed = re.findall(r'<span class="gmm-param gmm-param-changed"[^>]*><code>(\w+) = ([^<]*)</code>', page)
-    assert changed == [("fit_focal", "true")]
+    assert sorted(changed) == [("fit_focal", "true"), ("focal_length_mm", "12.0")]
     assert "gmm-param-changed" not in (html / "chapters" / "02_em.html").read_text(encoding="utf-8")
     # Sphinx wraps each word of inline code in its own span: compare the page's text
     reproducing = re.sub(

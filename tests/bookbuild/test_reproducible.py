@@ -376,8 +376,8 @@ def _without_provenance(data: bytes) -> bytes:
 
 
 @pytest.mark.slow
-def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monkeypatch):
-    """A second build of the book (default parameters, into a copy) gives byte-identical results
+def test_two_builds_of_the_book_give_identical_files(built_book, book_test_parameters, tmp_path, monkeypatch):
+    """A second build of the book (the shared build's parameters, into a copy) gives byte-identical results
     JSONs, executed notebooks (the pipeline normalises them), figure files and HTML pages (but the
     "Reproducing this book" page, which has the build's timings); a failure lists every difference:
     file, chapter cell and output, MIME type, first differing bytes.
@@ -393,7 +393,11 @@ def test_two_builds_of_the_book_give_identical_files(built_book, tmp_path, monke
     copy_dir = tmp_path / "book"
     shutil.copytree(BOOK_DIR, copy_dir, ignore=shutil.ignore_patterns("_build", "chapters", ".staging-*"))
     build_book(
-        book_dir=copy_dir, results_dir=tmp_path / "results", jobs=os.cpu_count() or 1, log=lambda *a: None
+        params_file=book_test_parameters,
+        book_dir=copy_dir,
+        results_dir=tmp_path / "results",
+        jobs=os.cpu_count() or 1,
+        log=lambda *a: None,
     )
     commits = {
         json.loads(path.read_text(encoding="utf-8")).get("provenance", {}).get("git_commit")

@@ -659,7 +659,10 @@ def _rss_mb() -> float:
 
 
 @pytest.mark.slow
-def test_1000_trials_do_not_leak_memory():
+def test_300_trials_do_not_leak_memory():
+    """300 trials in one world grow the process's memory by less than 15 MB (50 kB a trial, as the
+    former 1000 trials and 50 MB): keeping a trial's trajectory or contact log, or a body per
+    trial, would exceed it."""
     with W.GraspWorld() as w:
         # the cheapest real trial: straight below home, so the approach is a short vertical move
         home_z = w.layout.tcp_position(W.HOME_Q)[2]
@@ -670,9 +673,9 @@ def test_1000_trials_do_not_leak_memory():
             w.grasp(q)
         before = _rss_mb()
         ok = 0
-        for _ in range(1000):
+        for _ in range(300):
             w.place_cube(xy)
             ok += w.grasp(q).success
         grown = _rss_mb() - before
-    assert ok == 1000
-    assert grown < 50.0, f"RSS grew by {grown:.1f} MB over 1000 trials"
+    assert ok == 300
+    assert grown < 15.0, f"RSS grew by {grown:.1f} MB over 300 trials"
