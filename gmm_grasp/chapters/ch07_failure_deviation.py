@@ -34,7 +34,7 @@ def failure_readings_summary(failures: pd.DataFrame) -> dict[str, Any]:
     ``n_failed_any`` (at least one failed), the failures of each method alone
     (``n_failed_<K>``), and ``fig11_nested_share``: the share of the Fig. 11 failures where the
     two other methods failed too (1 means the failure sets nest, and "fig11" = "all")."""
-    from gmm_grasp.experiments.success import failed_points
+    from gmm_grasp.experiments.failures import failed_points
 
     out: dict[str, Any] = {f"n_failed_{r}": len(failed_points(failures, r)) for r in ("fig11", "all", "any")}
     for combo, key in COMBO_KEYS.items():

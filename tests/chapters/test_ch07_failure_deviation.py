@@ -28,7 +28,8 @@ from gmm_grasp.chapters.ch07_failure_deviation import (
 )
 from gmm_grasp.chapters.style import COMBO_LABELS, commonality_summary
 from gmm_grasp.data import JOINT_NAMES, load_table1
-from gmm_grasp.experiments.success import PAPER_METHODS, deviation_ordering, failed_points, failure_table
+from gmm_grasp.experiments.failures import deviation_ordering, failed_points, failure_table
+from gmm_grasp.experiments.success import PAPER_METHODS
 
 
 def _json_ready(values):
