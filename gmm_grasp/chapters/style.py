@@ -7,7 +7,8 @@ grow downwards, square pixels; :func:`draw_areas`: the trained and the new area)
 figures and tables more than one chapter shows (the sweep panels of chapters 4 and 8, the success
 maps of Figs. 10-12 in chapters 6 and 8, the joint-deviation table of chapters 1 and 3, the
 failure commonality of chapters 6 and 7, the names of the (model, platform) combinations of
-chapters 6 and 7). A helper used by one chapter lives in that chapter's module.
+chapters 6 and 7, the capture radii chapters 4, 6 and 7 quote). A helper used by one chapter lives
+in that chapter's module.
 
 Figure functions take plain arrays, draw on a new :class:`matplotlib.figure.Figure` and return
 it; nothing is shown or saved here, so the notebooks decide how figures are displayed and tests
@@ -286,4 +287,18 @@ def commonality_summary(
         f"{key}_central_deg": float(central_deg),
         f"{key}_far_failure_rate_central": rate(far & central),
         f"{key}_far_failure_rate_outer": rate(far & ~central),
+    }
+
+
+def capture_radius_summary(capture_radius_mm: ArrayLike) -> dict[str, float]:
+    """The gripper's measured capture radii (mm, one per direction; chapter 5's table,
+    :attr:`~gmm_grasp.sim.executor.KinematicExecutor.capture_radius_mm`) as chapters quote them:
+    ``capture_radius_min_mm``, ``capture_radius_median_mm`` and ``capture_radius_max_mm``."""
+    radius = np.asarray(capture_radius_mm, dtype=float)
+    if radius.size == 0 or not np.all(np.isfinite(radius)):
+        raise ValueError(f"capture radii must be a non-empty array of finite numbers, got {radius!r}")
+    return {
+        "capture_radius_min_mm": float(radius.min()),
+        "capture_radius_median_mm": float(np.median(radius)),
+        "capture_radius_max_mm": float(radius.max()),
     }

@@ -104,6 +104,20 @@ def test_glued_numbers_reach_the_prose(built_book):
     assert "{glue" not in chapter and "{glue" not in intro  # every role was resolved
 
 
+def test_no_page_shows_markdown_that_did_not_render(built_book):
+    """A Markdown table cut in two by a blank line renders its second half as a paragraph of raw
+    ``| ... |`` text (as the intro's chapter 8 rows once did): no page has a paragraph, list item or
+    table cell whose text starts with a pipe, or a glue role left unresolved."""
+    html, _, _ = built_book
+    pages = sorted(html.glob("*.html")) + sorted((html / "chapters").glob("*.html"))
+    assert len(pages) > len(CHAPTER_FIGURES)
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        raw = re.findall(r"<(?:p|li|td)>\s*(\|[^<]{0,60})", text)
+        assert raw == [], f"{page.name}: unrendered Markdown {raw[:3]}"
+        assert "{glue" not in text, page.name
+
+
 @pytest.mark.parametrize("chapter", sorted(CHAPTER_FIGURES))
 def test_exercises_have_solutions(built_book, chapter):
     html, _, _ = built_book

@@ -124,3 +124,19 @@ def test_sweep_panels_share_one_success_scale_and_draw_each_sweep():
     assert [ax.get_xlabel() for ax in (s0, s1)] == ["p0", "p30"]
     assert any(line.get_label() == "paper" for line in s0.get_lines())
     assert fig.get_suptitle() == "t"
+
+
+def test_capture_radius_summary_quotes_the_measured_table():
+    from gmm_grasp.chapters.style import capture_radius_summary
+    from gmm_grasp.sim.executor import KinematicExecutor
+
+    radius = KinematicExecutor().capture_radius_mm
+    out = capture_radius_summary(radius)
+    assert out["capture_radius_min_mm"] == radius.min() and out["capture_radius_max_mm"] == radius.max()
+    assert out["capture_radius_min_mm"] <= out["capture_radius_median_mm"] <= out["capture_radius_max_mm"]
+    # the measured gripper is wider than the paper's 10 mm acceptance radius in every direction
+    assert out["capture_radius_min_mm"] > 10.0
+    assert capture_radius_summary([12.0, 20.0, 14.0])["capture_radius_median_mm"] == 14.0
+    for bad in ([], [1.0, float("nan")]):
+        with pytest.raises(ValueError, match="capture radii"):
+            capture_radius_summary(bad)
