@@ -16,6 +16,16 @@ the seed's stream** (the engine's "Random streams"): the state in which chapter 
 executed its test grasps. So the result is deterministic, the ``"improved"`` rows are chapter
 6's, and all models face identical noise (common random numbers: differences between models are
 the models' doing).
+
+Demonstrations made in the simulated cell
+-----------------------------------------
+:func:`noisy_demonstration_experiment` repeats :func:`baseline_experiment` with demonstrations an
+operator made in the simulated cell (:func:`gmm_grasp.sim.operator.demonstrate`, at Table 1's
+pixels, with a :class:`~gmm_grasp.sim.operator.DemonstrationError`), one draw per seed: every
+model learns from them, and the oracle calibrates its camera and gripper length from them
+(:meth:`Layout.from_demonstrations`) as a user of the real cell would, while the trials run in
+the true cell. Each seed's demonstrations come from a stream of their own
+(:func:`demonstration_stream`), so the seed's other streams are those of chapter 6.
 """
 
 from __future__ import annotations
@@ -33,10 +43,11 @@ from threadpoolctl import threadpool_limits
 
 from gmm_grasp.data import SampleSet, load_table1
 from gmm_grasp.experiments.baselines import fit_on_samples
-from gmm_grasp.experiments.models import default_models
+from gmm_grasp.experiments.models import BASELINE_MODELS, default_models
 from gmm_grasp.experiments.stats import bands, wilson_interval
 from gmm_grasp.experiments.success import (
     PLATFORMS,
+    as_seeds,
     experiment_lanes,
     points_frame,
     scenario_with,
@@ -46,6 +57,7 @@ from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.operator import DemonstrationError, demonstrate
 
 __all__ = [
     "SAMPLE_COUNTS",
@@ -53,7 +65,10 @@ __all__ = [
     "SampleEfficiencyResult",
     "baseline_experiment",
     "baseline_task",
+    "demonstration_error_task",
+    "demonstration_stream",
     "no_termination",
+    "noisy_demonstration_experiment",
     "sample_efficiency",
     "sample_efficiency_task",
     "summarize_rates",
@@ -218,6 +233,73 @@ def baseline_experiment(
         points=pd.concat(points, ignore_index=True) if keep_points else None,
         fit_seconds=ex.fit_seconds,
         n_test=n,
+        scenario=scenario,
+        elapsed_s=time.perf_counter() - t0,
+    )
+
+
+# --------------------------------------------------------------------------- noisy demonstrations
+#: Second entropy word of a seed's demonstration stream (:func:`demonstration_stream`).
+_DEMONSTRATION_STREAM = 0x0DE0
+
+
+def demonstration_stream(seed: int) -> np.random.Generator:
+    """The generator of seed ``seed``'s simulated demonstrations: entropy ``(seed, 0x0DE0)``, so
+    it is independent of the streams the engine spawns from ``SeedSequence(seed)``."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), _DEMONSTRATION_STREAM]))
+
+
+def noisy_demonstration_experiment(
+    seeds: int | Iterable[int],
+    error: DemonstrationError,
+    scenario: Scenario | None = None,
+    *,
+    layout: Layout | None = None,
+    names: Iterable[str] | None = None,
+    platforms: Iterable[str] = ("plain",),
+    start: SampleSet | None = None,
+) -> BaselineResult:
+    """Every model (registry ``names``, default all baselines) on chapter 6's test, each seed with
+    its own demonstrations made in the cell ``layout`` (the truth; default from Table 1) with
+    ``error`` at the pixels of ``start`` (default Table 1), from :func:`demonstration_stream`.
+
+    The models are fitted to those demonstrations (and each seed's self-taught samples); the
+    oracle's camera and gripper length are calibrated from them. The new area may touch the
+    demonstrations' hull (``allow_overlap``): noisy pixels of Table 1's last column scatter
+    across its edge. Returns a
+    :class:`BaselineResult` without per-point records; its table has one row per seed, model
+    and platform. Seeds run one after another (each has its own training set).
+    """
+    start = load_table1() if start is None else start
+    layout = Layout.from_demonstrations(start) if layout is None else layout
+    # the new area starts at Table 1's last column (x = 455 px): with noisy recorded pixels the
+    # hull of the demonstrations pokes a fraction of a pixel into it, which the overlap check
+    # (meant for areas chosen inside the demonstrations) would refuse
+    scenario = (Scenario() if scenario is None else scenario).replace(allow_overlap=True)
+    names = tuple(BASELINE_MODELS if names is None else names)
+    t0 = time.perf_counter()
+    tables, fit_seconds, n_test = [], {}, scenario.n_test
+    for seed in as_seeds(seeds):
+        demos = demonstrate(start.pixels, layout, error, demonstration_stream(seed), start=start)
+        calibrated = Layout.from_demonstrations(demos, layout.setup)
+        result = baseline_experiment(
+            [int(seed)],
+            scenario,
+            layout=layout,
+            demos=demos,
+            models=default_models(scenario, calibrated, names=names),
+            platforms=platforms,
+            keep_points=False,
+        )
+        tables.append(result.table)
+        for k, v in result.fit_seconds.items():
+            fit_seconds[k] = fit_seconds.get(k, 0.0) + v
+        n_test = result.n_test
+    return BaselineResult(
+        table=pd.concat(tables, ignore_index=True),
+        points=None,
+        fit_seconds=fit_seconds,
+        n_test=n_test,
         scenario=scenario,
         elapsed_s=time.perf_counter() - t0,
     )
@@ -495,3 +577,23 @@ def sample_efficiency_task(task) -> list[dict[str, Any]]:
 
 
 sample_efficiency_task.row_keys = ("k",)
+
+
+def demonstration_error_task(task) -> list[dict[str, Any]]:
+    """A sweep task: one model (``task.params["model"]``) on chapter 6's test, plain platform,
+    with each seed's demonstrations made in the simulated cell with the task's
+    ``guide_error_mm`` and ``pixel_noise_px`` (:func:`noisy_demonstration_experiment`). Optional
+    parameters as :func:`baseline_task`. One row per seed: the columns of
+    :attr:`BaselineResult.table`."""
+    scenario, layout, _ = _task_setup(task.params)
+    error = DemonstrationError(
+        guide_error_mm=float(task.params.get("guide_error_mm", 0.0)),
+        pixel_noise_px=float(task.params.get("pixel_noise_px", 0.0)),
+    )
+    result = noisy_demonstration_experiment(
+        task.seeds, error, scenario, layout=layout, names=[task.params["model"]]
+    )
+    return result.table.drop(columns=["model"]).to_dict("records")
+
+
+demonstration_error_task.row_keys = ("platform",)

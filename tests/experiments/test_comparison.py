@@ -188,3 +188,55 @@ def test_the_sweep_tasks_give_the_rows_of_the_experiments(layout):
     np.testing.assert_array_equal(eff.table["success_rate"].to_numpy(), ref["success_rate"].to_numpy())
     bad = run_sweep(baseline_task, grid("b", {"model": ["svm"]}, [0], None), serial=True, progress=False)
     assert "unknown model 'svm'" in bad.failures["message"].iloc[0]
+
+
+# --------------------------------------------------------------------------- noisy demonstrations
+def test_a_seeds_demonstration_stream_is_its_own():
+    from gmm_grasp.experiments.comparison import demonstration_stream
+
+    first = demonstration_stream(4).random(3)
+    np.testing.assert_array_equal(first, demonstration_stream(4).random(3))
+    assert not np.array_equal(first, demonstration_stream(5).random(3))
+    # none of the streams the engine spawns from the seed
+    for child in np.random.SeedSequence(4).spawn(8):
+        assert not np.array_equal(first, np.random.default_rng(child).random(3))
+
+
+def test_the_oracle_calibrates_from_the_demonstrations_it_is_given(layout):
+    from gmm_grasp.experiments.comparison import noisy_demonstration_experiment
+    from gmm_grasp.sim.operator import DemonstrationError
+
+    exact = noisy_demonstration_experiment([0, 1], DemonstrationError(), layout=layout, names=["oracle"])
+    assert set(exact.table["model"]) == {"oracle"} and set(exact.table["platform"]) == {"plain"}
+    assert exact.table["success_rate"].eq(1.0).all()
+    assert exact.table["mean_delta_d_mm"].max() < 0.01  # exact demonstrations: an exact camera
+    noisy = noisy_demonstration_experiment(
+        [0, 1], DemonstrationError(guide_error_mm=4.0, pixel_noise_px=1.0), layout=layout, names=["oracle"]
+    )
+    # a camera calibrated from noisy demonstrations misses the block centre by a visible amount
+    assert noisy.table["mean_delta_d_mm"].min() > 0.3
+    again = noisy_demonstration_experiment(
+        [1], DemonstrationError(guide_error_mm=4.0, pixel_noise_px=1.0), layout=layout, names=["oracle"]
+    )
+    assert again.table["mean_delta_d_mm"].iloc[0] == noisy.table["mean_delta_d_mm"].iloc[1]
+
+
+def test_noisy_demonstrations_are_what_every_model_learns_from(layout):
+    from gmm_grasp.experiments.comparison import demonstration_error_task, noisy_demonstration_experiment
+    from gmm_grasp.sim.operator import DemonstrationError
+
+    clean = noisy_demonstration_experiment([2], DemonstrationError(), layout=layout, names=["knn"])
+    noisy = noisy_demonstration_experiment(
+        [2], DemonstrationError(guide_error_mm=5.0), layout=layout, names=["knn"]
+    )
+    # the nearest demonstration's joints carry the guiding error straight into the grasp
+    assert noisy.table["mean_true_delta_d_mm"].iloc[0] != clean.table["mean_true_delta_d_mm"].iloc[0]
+    run = run_sweep(
+        demonstration_error_task,
+        grid("d", {"model": ["knn"], "guide_error_mm": [5.0]}, [2], None),
+        serial=True,
+        progress=False,
+    )
+    assert run.failures.empty
+    assert run.table["success_rate"].tolist() == noisy.table["success_rate"].tolist()
+    assert run.table["mean_delta_d_mm"].tolist() == noisy.table["mean_delta_d_mm"].tolist()

@@ -1,0 +1,121 @@
+"""Tests for gmm_grasp.sim.operator: hand-guided demonstrations in a simulated cell."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gmm_grasp.data import load_table1
+from gmm_grasp.robot.kinematics import tool_yaw
+from gmm_grasp.sim.executor import KinematicExecutor
+from gmm_grasp.sim.layout import Layout
+from gmm_grasp.sim.operator import DemonstrationError, demonstrate, guide_offsets
+
+TABLE1 = load_table1()
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return Layout.from_demonstrations(TABLE1)
+
+
+@pytest.fixture(scope="module")
+def executor(layout):
+    return KinematicExecutor(layout)
+
+
+def _grid(n_side=20):
+    xx, yy = np.meshgrid(np.linspace(240, 700, n_side), np.linspace(90, 300, n_side))
+    return np.c_[xx.ravel(), yy.ravel()]
+
+
+def _blocks(layout, pixels):
+    return layout.camera.backproject(pixels, layout.block_top_z)[:, :2]
+
+
+def test_without_error_the_tool_point_is_on_the_block_and_the_pixel_is_its_projection(layout):
+    px = _grid(5)
+    demos = demonstrate(px, layout, DemonstrationError(), np.random.default_rng(0), start=TABLE1)
+    assert demos.sample.tolist() == list(range(1, len(px) + 1))
+    np.testing.assert_allclose(demos.pixels, px, atol=1e-6)
+    tcp = layout.tcp_position(demos.joints)
+    np.testing.assert_allclose(tcp[:, :2], _blocks(layout, px), atol=1e-6)
+    # the tool keeps the orientation of the nearest demonstration, so the wrist stays on its branch
+    nearest = np.argmin(np.linalg.norm(px[:, None] - TABLE1.pixels[None], axis=-1), axis=1)
+    np.testing.assert_allclose(tool_yaw(demos.joints), tool_yaw(TABLE1.joints[nearest]), atol=1e-6)
+
+
+def test_table1_redemonstrated_without_error_is_table1_to_the_cameras_residual(layout):
+    demos = demonstrate(TABLE1.pixels, layout, DemonstrationError(), np.random.default_rng(0), start=TABLE1)
+    # Table 1's joints put the tool within the camera fit's residual (< 1 mm) of its blocks
+    moved_mm = np.linalg.norm(layout.tcp_position(demos.joints) - layout.tcp_position(TABLE1.joints), axis=1)
+    assert moved_mm.max() * 1000 < 1.5
+
+
+def test_the_guiding_error_has_its_spread_and_every_demonstration_grasps(layout, executor):
+    px = _grid(20)  # 400 demonstrations
+    sigma = 4.0
+    demos = demonstrate(
+        px, layout, DemonstrationError(guide_error_mm=sigma), np.random.default_rng(1), start=TABLE1
+    )
+    offset_mm = (layout.tcp_position(demos.joints)[:, :2] - _blocks(layout, px)) * 1000
+    # well inside the capture radius (>= 11.5 mm) conditioning barely trims a 4 mm Gaussian
+    assert np.std(offset_mm, axis=0) == pytest.approx([sigma, sigma], rel=0.15)
+    assert abs(np.mean(offset_mm)) < 0.5
+    # the operator only records grasps that close around the block
+    assert executor.run(demos.joints, _blocks(layout, px)).success.all()
+
+
+def test_a_guiding_error_near_the_gripper_tolerance_is_truncated_to_it(layout, executor):
+    rng = np.random.default_rng(2)
+    yaw = np.full(2000, -1.71)
+    off = guide_offsets(2000, 12.0, executor, yaw, rng) * 1000
+    direction = np.degrees(np.arctan2(-off[:, 1], -off[:, 0]) - yaw)
+    assert (np.hypot(off[:, 0], off[:, 1]) < executor.capture_radius(direction)).all()
+    assert np.std(off[:, 0]) < 12.0  # the tails beyond the gripper are gone
+    with pytest.raises(ValueError, match="capture radius"):
+        guide_offsets(50, 500.0, executor, yaw[:50], rng)
+
+
+def test_pixel_noise_has_its_spread_and_does_not_move_the_joints(layout):
+    px = _grid(20)
+    clean = demonstrate(px, layout, DemonstrationError(), np.random.default_rng(3), start=TABLE1)
+    noisy = demonstrate(
+        px, layout, DemonstrationError(pixel_noise_px=0.8), np.random.default_rng(3), start=TABLE1
+    )
+    np.testing.assert_array_equal(noisy.joints, clean.joints)
+    assert np.std(noisy.pixels - clean.pixels, axis=0) == pytest.approx([0.8, 0.8], rel=0.15)
+
+
+def test_the_same_seed_gives_the_same_demonstrations(layout):
+    err = DemonstrationError(guide_error_mm=3.0, pixel_noise_px=0.5)
+    a, b = (demonstrate(TABLE1.pixels, layout, err, np.random.default_rng(7), start=TABLE1) for _ in range(2))
+    np.testing.assert_array_equal(a.joints, b.joints)
+    np.testing.assert_array_equal(a.pixels, b.pixels)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"guide_error_mm": -1.0}, {"pixel_noise_px": float("nan")}, {"guide_error_mm": True}]
+)
+def test_bad_magnitudes_are_refused(kwargs):
+    with pytest.raises(ValueError, match="DemonstrationError"):
+        DemonstrationError(**kwargs)
+
+
+@pytest.mark.parametrize("pixels", [np.zeros((0, 2)), np.zeros((3, 3)), [[np.nan, 1.0]]])
+def test_bad_pixels_are_refused(layout, pixels):
+    with pytest.raises(ValueError, match="pixels"):
+        demonstrate(pixels, layout, DemonstrationError(), np.random.default_rng(0), start=TABLE1)
+
+
+def test_near_the_tolerance_every_recorded_demonstration_still_grasps(layout, executor):
+    """At σ = 9 mm many draws fall beyond the capture radius in their direction (11.5-32 mm):
+    the redraws must judge the direction as the executor does, or some recorded demonstrations
+    would not grasp."""
+    px = _grid(25)
+    demos = demonstrate(
+        px, layout, DemonstrationError(guide_error_mm=9.0), np.random.default_rng(4), start=TABLE1
+    )
+    trials = executor.run(demos.joints, _blocks(layout, px))
+    assert trials.success.all()
+    assert np.percentile(trials.delta_d_mm, 99) > 11.5  # the tolerance was really probed
