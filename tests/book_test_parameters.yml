@@ -15,3 +15,5 @@ detection_grid: 2                    # chapter 5: blocks per side of the detecti
 n_seeds_efficiency: 2                # chapter 8: seeds of the sample-efficiency curve (default 10)
 sample_counts: [0, 3, 6, 10, 20, 30] # chapter 8: the counts its prose quotes (default: 14 counts)
 focal_length_mm: 12                  # the lens, book-wide (default 8 mm)
+n_seeds_demonstrations: 2            # chapter 8: seeds of the noisy-demonstration sweep (default 20)
+guide_errors_mm: [0.0, 5.0]          # chapter 8: the guiding errors swept (default 5 values)

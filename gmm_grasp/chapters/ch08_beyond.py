@@ -4,7 +4,9 @@ Reports: the baselines (GPR, GMR, k-NN, the camera + IK oracle) against the impr
 chapter 6's test (:func:`baseline_summary`, :func:`baseline_table`), the success against the number
 of self-taught samples (:func:`sample_efficiency_curves`, :func:`sample_efficiency_summary`), the
 sensitivity sweeps read as panels for :func:`gmm_grasp.chapters.style.sweep_panels` and as numbers
-(:func:`sensitivity_panels`, :func:`sensitivity_readings`), and what each Dask sweep ran. Figure:
+(:func:`sensitivity_panels`, :func:`sensitivity_readings`), the success with demonstrations made
+by a simulated operator (:func:`model_curves`, :func:`demonstration_error_summary`), and what each
+Dask sweep ran. Figures: success against a swept quantity per model (:func:`model_success_curves`),
 the sample-efficiency curves (:func:`sample_efficiency`). Success in % where a key ends in
 ``_pct``."""
 
@@ -78,23 +80,58 @@ def baseline_table(summary: Mapping[str, Any], models: Sequence[str]) -> pd.Data
     return pd.DataFrame(rows).set_index("model")
 
 
-def sample_efficiency_curves(table: pd.DataFrame, *, n_test: int) -> dict[str, tuple[np.ndarray, ...]]:
-    """Per model of a sample-efficiency sweep table (one row per seed, model and count k:
-    :func:`~gmm_grasp.experiments.baselines.sample_efficiency_task`): k and the success rate in %
-    (mean, 5 %, 95 % of the seeds that had k samples)."""
+def model_curves(table: pd.DataFrame, x: str, *, n_test: int) -> dict[str, tuple[np.ndarray, ...]]:
+    """Per model of a sweep table (one row per seed, model and value of column ``x``, plain
+    platform): the values of ``x`` and the success rate in % (mean, 5 %, 95 % of the seeds that
+    have a rate there)."""
     from gmm_grasp.experiments.comparison import summarize_rates
 
-    s = summarize_rates(table.assign(platform="plain"), ["model", "k"], n_test)
+    s = summarize_rates(table.assign(platform="plain"), ["model", x], n_test)
     curves = {}
     for model, g in s.groupby("model", sort=False):
-        g = g.sort_values("k")
+        g = g.sort_values(x)
         curves[str(model)] = (
-            g["k"].to_numpy(int),
+            g[x].to_numpy(),
             100 * g["success_mean"].to_numpy(float),
             100 * g["success_p5"].to_numpy(float),
             100 * g["success_p95"].to_numpy(float),
         )
     return curves
+
+
+def sample_efficiency_curves(table: pd.DataFrame, *, n_test: int) -> dict[str, tuple[np.ndarray, ...]]:
+    """Per model of a sample-efficiency sweep table (one row per seed, model and count k:
+    :func:`~gmm_grasp.experiments.comparison.sample_efficiency_task`): k and the success rate in %
+    (mean, 5 %, 95 % of the seeds that had k samples)."""
+    return {m: (c[0].astype(int), *c[1:]) for m, c in model_curves(table, "k", n_test=n_test).items()}
+
+
+def demonstration_error_summary(
+    curves: Mapping[str, tuple[np.ndarray, ...]], table: pd.DataFrame
+) -> dict[str, Any]:
+    """What chapter 8 quotes from the noisy-demonstration sweep (one row per seed, model and
+    guiding error: :func:`~gmm_grasp.experiments.comparison.demonstration_error_task`): the
+    smallest and the largest guiding error (mm), the recorded pixels' noise (px), the seeds, and
+    each model's mean success (%) at both ends, ``demo_error_<model>_first_pct`` and
+    ``demo_error_<model>_last_pct``, and the largest loss of any model against its exact-demonstration
+    success (percentage points, at its worst error: ``demo_error_max_loss_pct``) with that model's
+    label (``demo_error_max_loss_label``)."""
+    errors = np.unique(table["guide_error_mm"].to_numpy(float))
+    out: dict[str, Any] = {
+        "demo_error_first_mm": float(errors[0]),
+        "demo_error_last_mm": float(errors[-1]),
+        "demo_error_pixel_noise_px": float(table["pixel_noise_px"].iloc[0]),
+        "demo_error_n_seeds": int(table["seed"].nunique()),
+    }
+    loss = {}
+    for model, (_, mean, _, _) in curves.items():
+        out[f"demo_error_{model}_first_pct"] = float(mean[0])
+        out[f"demo_error_{model}_last_pct"] = float(mean[-1])
+        loss[model] = float(mean[0] - np.min(mean))
+    worst = max(loss, key=loss.get)
+    out["demo_error_max_loss_pct"] = loss[worst]
+    out["demo_error_max_loss_label"] = MODELS[worst].label
+    return out
 
 
 def sample_efficiency_summary(
@@ -228,33 +265,46 @@ def sweep_run_summary(result: Any, name: str) -> dict[str, Any]:
     }
 
 
+def model_success_curves(
+    curves: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]], *, xlabel: str
+) -> Figure:
+    """Success in the new area against one swept quantity, one line per model (model -> (x,
+    mean, low, high), success in %) with its band across seeds, in the model's colour and under
+    its label from :data:`gmm_grasp.experiments.models.MODELS`; ``xlabel`` names the quantity
+    and its unit."""
+    if not curves:
+        raise ValueError("curves must name at least one model")
+    fig = Figure(figsize=(8.0, 4.6), layout="constrained")
+    ax = fig.subplots()
+    for model, (x, mean, lo, hi) in curves.items():
+        x, mean, lo, hi = (np.asarray(a, float) for a in (x, mean, lo, hi))
+        if not (x.shape == mean.shape == lo.shape == hi.shape):
+            raise ValueError(f"model {model!r}: x, mean, low and high must have the same shape")
+        spec = MODELS[model]  # a model missing from the registry is an error, not an uncoloured line
+        ax.fill_between(x, lo, hi, color=spec.colour, alpha=0.15, linewidth=0)
+        ax.plot(
+            x, mean, marker="o", markersize=3, color=spec.colour, label=f"{spec.label}: mean, 5–95 % of seeds"
+        )
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("grasp success in the new area (%)")
+    ax.set_ylim(0, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small", loc="lower right")
+    return fig
+
+
 def sample_efficiency(
     curves: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
     *,
     paper: tuple[int, float] | None = None,
 ) -> Figure:
-    """Success in the new area against the number of self-taught samples, one line per model
-    (model -> (k, mean, low, high), success in %) with its band across seeds, in the model's colour
-    and under its label from :data:`gmm_grasp.experiments.models.MODELS`; ``paper`` = (the
-    paper's sample count, its success in %) is drawn as a point."""
-    if not curves:
-        raise ValueError("curves must name at least one model")
-    fig = Figure(figsize=(8.0, 4.6), layout="constrained")
-    ax = fig.subplots()
-    for model, (k, mean, lo, hi) in curves.items():
-        k, mean, lo, hi = (np.asarray(a, float) for a in (k, mean, lo, hi))
-        if not (k.shape == mean.shape == lo.shape == hi.shape):
-            raise ValueError(f"model {model!r}: k, mean, low and high must have the same shape")
-        spec = MODELS[model]  # a model missing from the registry is an error, not an uncoloured line
-        color, label = spec.colour, spec.label
-        ax.fill_between(k, lo, hi, color=color, alpha=0.15, linewidth=0)
-        ax.plot(k, mean, marker="o", markersize=3, color=color, label=f"{label}: mean, 5–95 % of seeds")
+    """Success in the new area against the number of self-taught samples
+    (:func:`model_success_curves`); ``paper`` = (the paper's sample count, its success in %) is
+    drawn as a point."""
+    fig = model_success_curves(curves, xlabel="self-taught samples added to Table 1's 12 demonstrations")
     if paper is not None:
+        ax = fig.axes[0]
         ax.plot(*paper, marker="*", markersize=14, color="tab:red", linestyle="none",
                 label=f"the paper: {paper[0]} samples, {paper[1]:g} % (V-REP)")  # fmt: skip
-    ax.set_xlabel("self-taught samples added to Table 1's 12 demonstrations")
-    ax.set_ylabel("grasp success in the new area (%)")
-    ax.set_ylim(0, 102)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small", loc="lower right")
+        ax.legend(fontsize="small", loc="lower right")
     return fig

@@ -121,3 +121,42 @@ def test_sensitivity_panels_and_readings_follow_the_summary(sensitivity):
         "s_n_rows": len(sensitivity.table),
     }
     assert not any(isinstance(v, float) and math.isnan(v) for v in r.values())
+
+
+@pytest.fixture(scope="module")
+def demonstrations():
+    from gmm_grasp.experiments.comparison import demonstration_error_task
+
+    tasks = grid(
+        "d", {"model": ["knn", "oracle"], "guide_error_mm": [0.0, 5.0], "pixel_noise_px": [0.5]}, [0, 1], None
+    )
+    return run_sweep(demonstration_error_task, tasks, serial=True, progress=False)
+
+
+def test_the_noisy_demonstration_sweep_reads_as_curves_and_numbers(demonstrations):
+    from gmm_grasp.chapters.ch08_beyond import demonstration_error_summary, model_curves, model_success_curves
+
+    t = demonstrations.table
+    assert demonstrations.failures.empty and len(t) == 2 * 2 * 2
+    curves = model_curves(t, "guide_error_mm", n_test=60)
+    assert list(curves) == ["knn", "oracle"]
+    for model, (x, mean, lo, hi) in curves.items():
+        assert x.tolist() == [0.0, 5.0]
+        for j, e in enumerate(x):
+            rates = 100 * t[(t.model == model) & (t.guide_error_mm == e)]["success_rate"]
+            assert mean[j] == pytest.approx(rates.mean())
+        assert np.all(lo <= mean + 1e-9) and np.all(mean <= hi + 1e-9)
+    s = demonstration_error_summary(curves, t)
+    assert (s["demo_error_first_mm"], s["demo_error_last_mm"], s["demo_error_n_seeds"]) == (0.0, 5.0, 2)
+    assert s["demo_error_pixel_noise_px"] == 0.5
+    assert s["demo_error_oracle_first_pct"] == curves["oracle"][1][0]
+    losses = {m: c[1][0] - c[1].min() for m, c in curves.items()}
+    worst = max(losses, key=losses.get)
+    assert s["demo_error_max_loss_pct"] == losses[worst] >= 0
+    assert s["demo_error_max_loss_label"] == MODELS[worst].label
+    fig = model_success_curves(curves, xlabel="σ (mm)")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "σ (mm)" and "(%)" in ax.get_ylabel()
+    assert [to_hex(line.get_color()) for line in ax.get_lines()] == [to_hex(MODELS[m].colour) for m in curves]
+    with pytest.raises(KeyError):
+        model_success_curves({"svm": curves["knn"]}, xlabel="σ (mm)")
