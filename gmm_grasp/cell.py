@@ -105,6 +105,11 @@ class CellSetup:
         Table 1 sample number used for single-trial figures and measurements.
     new_area_px : (x_min, x_max, y_min, y_max)
         The untrained area of the self-taught expansion on the pixel plane, px (:data:`NEW_AREA_PX`).
+    capture_scale : float
+        The gripper's tolerance: its capture radii as a multiple of the table measured with the
+        simulated three-finger gripper (chapter 5; 1 = that gripper). Below 1 it stands for a
+        tighter gripper (a narrower opening, smaller pads) — the paper's gripper is not
+        described. Only the kinematic executor can honour a value other than 1.
 
     ``joint_dims`` and ``pixel_dims`` give the layout of the sample vector x = [a, o] (eq. 15).
     """
@@ -117,6 +122,7 @@ class CellSetup:
     table_top_z: float = 0.0
     reference_demonstration: int = REFERENCE_DEMONSTRATION
     new_area_px: tuple[float, float, float, float] = NEW_AREA_PX
+    capture_scale: float = 1.0
 
     joint_dims = JOINT_DIMS
     pixel_dims = PIXEL_DIMS
@@ -129,7 +135,7 @@ class CellSetup:
             and all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size)
         ):
             raise ValueError(f"sensor_size_px must be two positive integers, got {size!r}")
-        for name in ("focal_length_mm", "pixel_pitch_um", "acceptance_mm"):
+        for name in ("focal_length_mm", "pixel_pitch_um", "acceptance_mm", "capture_scale"):
             value = getattr(self, name)
             if not (_is_real(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
@@ -231,4 +237,5 @@ _PARAMETERS: dict[str, tuple[str, str, float | None]] = {
     "table_top_mm": ("cell", "table_top_z", 1000.0),
     "reference_demonstration": ("cell", "reference_demonstration", None),
     "new_area_px": ("cell", "new_area_px", None),
+    "capture_scale": ("cell", "capture_scale", None),
 }

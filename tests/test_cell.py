@@ -132,3 +132,12 @@ def test_to_parameters_is_the_inverse_of_from_parameters():
 def test_cell_is_immutable():
     with pytest.raises(AttributeError):
         CellSetup().focal_length_mm = 12.0  # type: ignore[misc]
+
+
+def test_the_grippers_tolerance_is_a_cell_parameter():
+    cell = CellSetup.from_parameters(capture_scale=0.5)
+    assert cell.capture_scale == 0.5 and CellSetup().capture_scale == 1.0
+    assert CellSetup.from_parameters(**cell.to_parameters()) == cell
+    for bad in (0.0, -1.0, float("inf"), True):
+        with pytest.raises(ValueError, match="capture_scale"):
+            CellSetup(capture_scale=bad)

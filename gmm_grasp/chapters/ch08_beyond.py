@@ -173,6 +173,7 @@ SENSITIVITY_LABELS: dict[str, tuple[str, Any]] = {
     "perturbation_scale": ("perturbation (× the stated magnitudes)", lambda v: v),
     "new_area_shift_px": ("new area moved right by (px)", lambda v: v),
     "n_demos": ("demonstrations (subset of Table 1)", lambda v: v),
+    "capture_scale": ("gripper's capture radii (× the measured table)", lambda v: v),
 }
 
 

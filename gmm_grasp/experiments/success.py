@@ -491,7 +491,13 @@ def experiment_lanes(
     # independent streams per seed: cell, self-taught run, test points, plain trials, perturbed trials
     streams = [np.random.SeedSequence(int(s)).spawn(5) for s in seeds]
     rng = [[np.random.default_rng(ss) for ss in row] for row in streams]
-    kinematic = KinematicExecutor(layout) if executor == "kinematic" else None  # its tables, built once
+    scale = c.cell.capture_scale  # the scenario's gripper, whatever cell the layout was built for
+    if executor != "kinematic" and scale != 1.0:
+        raise ValueError(
+            f"capture_scale = {scale:g}: only the kinematic executor can scale the gripper's capture "
+            f"radii; the {executor} executor grasps with the simulated gripper itself"
+        )
+    kinematic = KinematicExecutor(layout, capture_scale=scale) if executor == "kinematic" else None
     with contextlib.ExitStack() as opened:  # every platform closed on return (a physical one's world)
         plain = opened.enter_context(trials_for(executor, layout, Perturbation.none(), kinematic=kinematic))
         perturbed = [

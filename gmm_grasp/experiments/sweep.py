@@ -964,6 +964,7 @@ SCENARIO_PARAMETERS: tuple[str, ...] = (
     "acceptance_mm",
     "prior_mean_strength",
     "prior_cov_strength",
+    "capture_scale",
     "focal_length_mm",
     "pixel_pitch_um",
 )
@@ -981,6 +982,7 @@ def _defaults() -> dict[str, Any]:
         "perturbation_only": "all",
         "new_area_shift_px": 0.0,
         "n_demos": len(load_table1()),
+        "capture_scale": float(s["capture_scale"]),
         "focal_length_mm": float(s["focal_length_mm"]),
         "pixel_pitch_um": float(s["pixel_pitch_um"]),
     }
@@ -991,8 +993,9 @@ def _defaults() -> dict[str, Any]:
 #: prior's strengths in pseudo-demonstrations (κ₀ on the mean, ν₀ − d − 1 on the covariance;
 #: ``ImprovedModel``), a factor on every error magnitude of the perturbed platform
 #: (``Perturbation``), which of its errors are on (``"all"`` or one name of
-#: ``KINEMATIC_ERRORS``: that error alone), the new area's shift to the right (px) and the
-#: number of demonstrations (a random subset of Table 1 per seed); and the lens the cell's camera is
+#: ``KINEMATIC_ERRORS``: that error alone), the new area's shift to the right (px), the
+#: number of demonstrations (a random subset of Table 1 per seed), the gripper's tolerance (its
+#: capture radii × ``capture_scale``, ``CellSetup``); and the lens the cell's camera is
 #: calibrated with (``CellSetup``: focal length in mm, pixel pitch in µm), so that a chapter's lens
 #: reaches every task.
 SENSITIVITY_DEFAULTS: dict[str, Any] = _defaults()
@@ -1009,6 +1012,7 @@ SENSITIVITY_AXES: dict[str, tuple[Any, ...]] = {
     "perturbation_scale": (0.0, 1.0, 2.0, 4.0, 8.0),
     "new_area_shift_px": (0.0, 27.0, 54.0, 81.0, 108.0, 135.0, 162.0),
     "n_demos": (9, 10, 11, 12),
+    "capture_scale": (0.25, 0.5, 0.75, 1.0, 1.5),
 }
 
 #: Below d + 1 = 9 demonstrations the 8-dimensional Gaussian of eqs. 13-14 has a singular ML
@@ -1083,6 +1087,7 @@ SENSITIVITY_SIZES: dict[str, SweepSize] = {
             },
             "new_area_shift_px": {"new_area_shift_px": tuple(float(v) for v in range(0, 217, 18))},
             "n_demos": {"n_demos": (9, 10, 11, 12)},
+            "capture_scale": {"capture_scale": (0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5)},
             "kappa:lam": {
                 "kappa": (1.0, 2.0, 3.0, 4.0, 6.0),
                 "lam": tuple(_LN2 / h for h in (2.5, 5.0, 10.0)),

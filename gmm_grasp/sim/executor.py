@@ -229,6 +229,10 @@ class KinematicExecutor:
         Directions (deg, gripper frame) of a tabulated ``capture_radius_mm``.
     capture_relative_yaw_deg : float
         Block yaw minus tool yaw (deg, modulo 90) at which the table was measured.
+    capture_scale : float, optional
+        Multiplies the measured default table (a tighter or looser gripper); default the cell's
+        ``layout.setup.capture_scale`` (1: the measured gripper). Not applied to a table given
+        as ``capture_radius_mm``.
     lift_height : float
         Reported in ``block_pose_final`` of a successful kinematic trial (m).
     """
@@ -240,11 +244,19 @@ class KinematicExecutor:
         *,
         capture_directions_deg: ArrayLike | None = None,
         capture_relative_yaw_deg: float | None = None,
+        capture_scale: float | None = None,
         lift_height: float = 0.08,
     ):
         self.layout = Layout.from_demonstrations() if layout is None else layout
+        scale = self.layout.setup.capture_scale if capture_scale is None else capture_scale
+        if (
+            isinstance(scale, bool)
+            or not isinstance(scale, (int, float))
+            or not (np.isfinite(scale) and scale > 0)
+        ):
+            raise ValueError(f"capture_scale must be a finite number > 0, got {scale!r}")
         if capture_radius_mm is None:
-            radius = DEFAULT_CAPTURE_RADIUS_MM
+            radius = np.asarray(DEFAULT_CAPTURE_RADIUS_MM, dtype=float) * float(scale)
             dirs = (
                 DEFAULT_CAPTURE_DIRECTIONS_DEG if capture_directions_deg is None else capture_directions_deg
             )

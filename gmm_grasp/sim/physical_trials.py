@@ -131,6 +131,11 @@ class PhysicalTrials(ErrorModel):
         seed: int = 0,
         world: GraspWorld | None = None,
     ) -> None:
+        if layout.setup.capture_scale != 1.0:
+            raise ValueError(
+                f"capture_scale = {layout.setup.capture_scale:g}: physical trials grasp with the simulated "
+                "gripper itself, whose tolerance is what it is; scale it with the kinematic executor"
+            )
         super().__init__(layout, perturbation, errors=errors, seed=seed)
         self._owns_world = world is None
         if world is None:

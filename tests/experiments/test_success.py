@@ -243,3 +243,18 @@ def test_the_improved_model_beats_the_original_on_both_executors(layout, seed, e
     for platform in ("plain", "perturbed"):
         assert successes[("improved", platform)] > successes[("original", platform)], (platform, successes)
     assert result.run.n_new_samples > 0 and result.run.terminated
+
+
+def test_a_tighter_gripper_lowers_the_rates_but_not_the_samples(layout):
+    wide = run_experiment(0, layout=layout)
+    tight = run_experiment(0, Scenario().replace(capture_scale=0.25), layout=layout)
+    assert tight.run.n_new_samples == wide.run.n_new_samples  # accepted by Δd, not by grasps
+    rate = {
+        name: {c: r.evaluations[c].success_rate for c in COMBINATIONS}
+        for name, r in (("wide", wide), ("tight", tight))
+    }
+    for c in COMBINATIONS:
+        assert rate["tight"][c] <= rate["wide"][c], c
+    assert rate["tight"][("original", "plain")] < rate["wide"][("original", "plain")]
+    with pytest.raises(ValueError, match="capture_scale"):
+        run_experiment(0, Scenario().replace(capture_scale=0.25), layout=layout, executor="physical")

@@ -580,3 +580,18 @@ def test_perturbation_sweep():
     assert set(sweep.unvalidated) == {0.0, 30.0} and sweep.unvalidated[0.0] == 0
     s = sweep.summary(["success_improved_perturbed"])
     assert list(s.label) == [0.0, 30.0] and {"mean", "p5", "p95"} <= set(s.columns)
+
+
+def test_the_grippers_tolerance_is_a_sensitivity_axis():
+    assert SENSITIVITY_DEFAULTS["capture_scale"] == 1.0 and 1.0 in SENSITIVITY_AXES["capture_scale"]
+    rows = {
+        s: sensitivity_task(Task("capture_scale", {"capture_scale": s}, (0, 1, 2, 3))) for s in (0.25, 1.0)
+    }
+    tight, wide = (pd.DataFrame(rows[s]) for s in (0.25, 1.0))
+    assert (tight["capture_scale"] == 0.25).all() and (wide["capture_scale"] == 1.0).all()
+    # the same runs (samples are accepted by Δd), fewer grasps with a quarter of the tolerance
+    np.testing.assert_array_equal(tight["n_new_samples"], wide["n_new_samples"])
+    assert tight["success_original_plain"].mean() < wide["success_original_plain"].mean()
+    assert (tight["success_improved_plain"] <= wide["success_improved_plain"]).all()
+    with pytest.raises(ValueError, match="capture_scale"):
+        sensitivity_task(Task("capture_scale", {"capture_scale": 0.0}, (0,)))

@@ -203,3 +203,26 @@ def test_physical_and_kinematic_agree_on_300_boundary_trials(world):
     out = compare_executors(world, 300, seed=2024)
     assert 0.35 < out["physical"].mean() < 0.65
     assert out["agreement"] >= 0.95, out["agreement"]
+
+
+def test_the_capture_scale_narrows_the_measured_gripper_and_only_it():
+    from gmm_grasp.cell import CellSetup
+
+    layout = Layout.from_demonstrations()
+    np.testing.assert_array_equal(
+        np.sort(K.KinematicExecutor(layout, capture_scale=0.5).capture_radius_mm),
+        np.sort(0.5 * np.asarray(K.DEFAULT_CAPTURE_RADIUS_MM)),
+    )
+    tight = Layout.from_demonstrations(setup=CellSetup(capture_scale=0.25))
+    np.testing.assert_allclose(
+        K.KinematicExecutor(tight).capture_radius_mm, 0.25 * K.KinematicExecutor(layout).capture_radius_mm
+    )
+    # an explicit table is taken as given
+    assert K.KinematicExecutor(tight, capture_radius_mm=7.0).capture_radius_mm.tolist() == [7.0]
+    with pytest.raises(ValueError, match="capture_scale"):
+        K.KinematicExecutor(layout, capture_scale=0.0)
+    # a block 8 mm off the tool point: inside the measured gripper (>= 11.5 mm), outside a quarter of it
+    q = layout.reference_joints
+    xy = layout.tcp_position(q)[:2] + [0.008, 0.0]
+    assert K.KinematicExecutor(layout).trial(q, xy).success
+    assert not K.KinematicExecutor(tight).trial(q, xy).success

@@ -223,3 +223,10 @@ def test_shapes_are_checked_and_a_foreign_world_is_refused(layout, plain):
         plain.execute(DEMOS.joints[:2], np.zeros((3, 2)), np.zeros((2, 2)), np.random.default_rng(0))
     with pytest.raises(ValueError, match="layout"):
         PhysicalTrials(Layout.from_demonstrations(), world=plain.world)
+
+
+def test_physical_trials_refuse_a_scaled_gripper():
+    from gmm_grasp.cell import CellSetup
+
+    with pytest.raises(ValueError, match="capture_scale"):
+        PhysicalTrials(Layout.from_demonstrations(setup=CellSetup(capture_scale=0.5)))
