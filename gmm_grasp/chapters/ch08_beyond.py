@@ -13,6 +13,7 @@ the sample-efficiency curves (:func:`sample_efficiency`). Success in % where a k
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -134,6 +135,52 @@ def demonstration_error_summary(
     return out
 
 
+def samples_to_target(
+    table: pd.DataFrame,
+    model: str,
+    target_pct: float,
+    *,
+    n_boot: int = 2000,
+    percentiles: tuple[float, float] = (5.0, 95.0),
+    seed: int = 0,
+) -> tuple[int | None, float | None, float | None]:
+    """The fewest self-taught samples k on the grid after which ``model``'s mean success over the
+    seeds reaches ``target_pct`` (None if it never does), and a bootstrap interval of that k over
+    the seeds: the seeds are resampled with replacement ``n_boot`` times, each resample's mean
+    curve gives its own k (a resample that never reaches the target counts as beyond the grid),
+    and ``percentiles`` of those k are returned (None where they lie beyond the grid).
+
+    ``table``: one row per seed, model and k (:func:`~gmm_grasp.experiments.comparison.sample_efficiency_task`),
+    success in ``success_rate`` (0-1); seeds without k samples are NaN there and left out of
+    that k's mean."""
+    sel = table[table["model"] == model]
+    wide = sel.pivot_table(index="seed", columns="k", values="success_rate", aggfunc="first", dropna=False)
+    ks = wide.columns.to_numpy(int)
+    rates = 100 * wide.to_numpy(float)  # (seeds, k)
+
+    beyond = len(ks)  # the index of "not reached on this grid"
+
+    def first_k(means: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            hit = means >= target_pct
+        return np.where(hit.any(axis=-1), np.argmax(hit, axis=-1), beyond)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a k no resampled seed reached: NaN mean
+        point = int(first_k(np.nanmean(rates, axis=0)[None])[0])
+        rng = np.random.default_rng(seed)
+        draws = rng.integers(0, len(rates), size=(n_boot, len(rates)))
+        boot = first_k(np.nanmean(rates[draws], axis=1))
+    # percentiles taken among the resamples' own k (no interpolation between grid counts)
+    lo = int(np.percentile(boot, percentiles[0], method="lower"))
+    hi = int(np.percentile(boot, percentiles[1], method="higher"))
+    return (
+        None if point == beyond else int(ks[point]),
+        None if lo == beyond else float(ks[lo]),
+        None if hi == beyond else float(ks[hi]),
+    )
+
+
 def sample_efficiency_summary(
     curves: Mapping[str, tuple[np.ndarray, ...]],
     table: pd.DataFrame,
@@ -143,7 +190,9 @@ def sample_efficiency_summary(
 ) -> dict[str, Any]:
     """The numbers chapter 8 quotes from the curves: each model's mean success at the quoted
     counts, and the fewest samples after which its mean success reaches ``target_pct`` (the
-    paper's 81.7 %; None if it never does on the grid)."""
+    paper's 81.7 %; None if it never does on the grid) with its bootstrap interval over the seeds
+    (:func:`samples_to_target`: ``_k_to_target_low`` / ``_high``, None beyond the grid) and a text
+    that says both."""
     out: dict[str, Any] = {
         "efficiency_n_seeds": int(table["seed"].nunique()),
         "efficiency_k_max": int(table["k"].max()),
@@ -154,10 +203,20 @@ def sample_efficiency_summary(
             hit = np.flatnonzero(k == c)
             if hit.size:
                 out[f"efficiency_{model}_k{c}_pct"] = float(mean[hit[0]])
-        reach = np.flatnonzero(mean >= target_pct)
-        out[f"efficiency_{model}_k_to_target"] = int(k[reach[0]]) if reach.size else None
+        point, lo, hi = samples_to_target(table, model, target_pct)
+        out[f"efficiency_{model}_k_to_target"] = point
+        out[f"efficiency_{model}_k_to_target_low"] = lo
+        out[f"efficiency_{model}_k_to_target_high"] = hi
+        beyond = f"more than {int(k.max())}"
+        low = f"{lo:g}" if lo is not None else beyond
+        high = f"{hi:g}" if hi is not None else beyond
+        spread = (
+            f"every resample of the seeds: {low}"
+            if low == high
+            else f"5–95 % over resampled seeds: {low} to {high}"
+        )
         out[f"efficiency_{model}_k_to_target_text"] = (
-            str(int(k[reach[0]])) if reach.size else f"more than {int(k.max())}"
+            f"{point if point is not None else beyond} samples ({spread})"
         )
     out["efficiency_target_pct"] = target_pct
     return out

@@ -531,8 +531,8 @@ def sample_efficiency(
 
 # --------------------------------------------------------------------------- as sweep tasks (Dask)
 #: The self-taught sample counts of the sample-efficiency curve, chapter 8's default grid: every
-#: count up to the paper's six, then coarser to 30.
-SAMPLE_COUNTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
+#: count up to eight (around the paper's six and where 81.7 % is reached), then coarser to 30.
+SAMPLE_COUNTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 15, 20, 25, 30)
 
 
 def _task_setup(params: Mapping[str, Any]) -> tuple[Scenario, Layout, Any]:

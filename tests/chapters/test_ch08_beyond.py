@@ -160,3 +160,29 @@ def test_the_noisy_demonstration_sweep_reads_as_curves_and_numbers(demonstration
     assert [to_hex(line.get_color()) for line in ax.get_lines()] == [to_hex(MODELS[m].colour) for m in curves]
     with pytest.raises(KeyError):
         model_success_curves({"svm": curves["knn"]}, xlabel="σ (mm)")
+
+
+def _efficiency_table(curves_pct):
+    """A sample-efficiency table of given per-seed curves: {seed: [success % at k = 0, 2, 4]}."""
+    import pandas as pd
+
+    rows = [
+        {"seed": s, "model": "improved", "k": k, "success_rate": r / 100}
+        for s, curve in curves_pct.items()
+        for k, r in zip((0, 2, 4), curve)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_samples_to_target_and_its_interval_over_seeds():
+    from gmm_grasp.chapters.ch08_beyond import samples_to_target
+
+    same = _efficiency_table({s: [50, 85, 90] for s in range(5)})
+    assert samples_to_target(same, "improved", 81.7) == (2, 2.0, 2.0)  # no spread, no interval
+    spread = _efficiency_table({0: [50, 70, 90], 1: [50, 95, 95], 2: [50, 85, 95], 3: [50, 60, 70]})
+    point, lo, hi = samples_to_target(spread, "improved", 81.7, n_boot=4000)
+    assert point == 4  # the mean at k = 2 is 77.5 %, at k = 4 it is 87.5 %
+    assert lo == 2.0  # resamples rich in seeds 1 and 2 reach it at k = 2
+    assert hi is None  # and some (seed 3 drawn four times) never do on this grid
+    assert samples_to_target(spread, "improved", 81.7, n_boot=4000) == (point, lo, hi)  # seeded
+    assert samples_to_target(spread, "improved", 99.0) == (None, None, None)
