@@ -16,8 +16,14 @@ Conventions (everything below uses these):
 * Pixels: continuous ``(u, v)`` = (column, row) with ``(0, 0)`` at the *centre* of the
   top-left pixel (OpenCV). Pixel ``(i, j)`` of an image array ``img[j, i]`` covers
   ``[i - 0.5, i + 0.5] x [j - 0.5, j + 0.5]``; the image centre is ``((W-1)/2, (H-1)/2)``.
-* Intrinsics: square pixels, zero skew, ``u = f x/z + cx``, ``v = f y/z + cy``; no lens
-  distortion (the paper gives none).
+* Intrinsics: square pixels, zero skew, ``u = f x'' + cx``, ``v = f y'' + cy``, where
+  ``(x'', y'')`` is the normalised point ``(x/z, y/z)`` after OpenCV's radial-tangential lens
+  distortion ``(k1, k2, p1, p2, k3)`` (:attr:`Camera.distortion`; default none, the paper gives
+  none): with ``r² = x² + y²``, ``x'' = x (1 + k1 r² + k2 r⁴ + k3 r⁶) + 2 p1 x y + p2 (r² + 2x²)``
+  and ``y'' = y (1 + …) + p1 (r² + 2y²) + 2 p2 x y``. :meth:`Camera.rays` and
+  :meth:`Camera.backproject` undo it by fixed-point iteration, as ``cv2.undistortPoints``
+  does; pybullet renders pinhole images only, so :meth:`Camera.pybullet_matrices` refuses a
+  distorted camera.
 
 The default focal length and image size are those of the default work cell
 (:class:`gmm_grasp.cell.CellSetup`: the paper's 1600 x 1200 sensor, and the assumed 8 mm lens and
@@ -80,6 +86,9 @@ class Camera:
         ``(cx, cy)`` in pixels; ``None`` means the image centre ``((W-1)/2, (H-1)/2)``.
     image_size : (int, int)
         ``(width, height)`` in pixels.
+    distortion : (k1, k2, p1, p2, k3)
+        OpenCV's radial (k1, k2, k3) and tangential (p1, p2) lens distortion coefficients, on
+        normalised coordinates (dimensionless); all zero (default): a pinhole.
     """
 
     rotation: NDArray[np.float64]
@@ -87,6 +96,7 @@ class Camera:
     focal_px: float = DEFAULT_FOCAL_PX
     principal_point: tuple[float, float] | None = None
     image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE
+    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         R = np.array(self.rotation, dtype=float)
@@ -110,6 +120,15 @@ class Camera:
         )
         if len(pp) != 2 or not np.all(np.isfinite(pp)):
             raise ValueError(f"principal_point must be two finite numbers, got {self.principal_point!r}")
+        try:
+            dist = tuple(float(c) for c in self.distortion)
+        except (TypeError, ValueError):
+            dist = ()
+        if len(dist) != 5 or not np.all(np.isfinite(dist)):
+            raise ValueError(
+                f"distortion must be five finite numbers (k1, k2, p1, p2, k3), got {self.distortion!r}"
+            )
+        object.__setattr__(self, "distortion", dist)
         R.setflags(write=False)
         t.setflags(write=False)
         # frozen dataclass: bypass __setattr__ to store normalised, read-only values
@@ -142,6 +161,55 @@ class Camera:
         f = self.focal_px
         return np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
 
+    @property
+    def is_distorted(self) -> bool:
+        """True if any lens distortion coefficient is non-zero."""
+        return any(c != 0.0 for c in self.distortion)
+
+    def distort(self, normalised: ArrayLike) -> NDArray[np.float64]:
+        """Normalised image points (..., 2) ``(x/z, y/z)`` -> distorted ones (OpenCV's model,
+        module docstring); the identity for an undistorted camera."""
+        xy = np.asarray(normalised, dtype=float)
+        if not self.is_distorted:
+            return xy
+        k1, k2, p1, p2, k3 = self.distortion
+        x, y = xy[..., 0], xy[..., 1]
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        return np.stack(
+            [
+                x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
+            ],
+            axis=-1,
+        )
+
+    def undistort(
+        self, distorted: ArrayLike, *, iterations: int = 100, tol: float = 1e-14
+    ) -> NDArray[np.float64]:
+        """The inverse of :meth:`distort`, by fixed-point iteration from the distorted point (as
+        ``cv2.undistortPoints``); raises ValueError where it does not converge (a point beyond
+        the range in which the distortion is invertible)."""
+        d = np.asarray(distorted, dtype=float)
+        if not self.is_distorted:
+            return d
+        k1, k2, p1, p2, k3 = self.distortion
+        xy = d.copy()
+        for _ in range(iterations):
+            x, y = xy[..., 0], xy[..., 1]
+            r2 = x * x + y * y
+            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+            dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+            new = np.stack([(d[..., 0] - dx) / radial, (d[..., 1] - dy) / radial], axis=-1)
+            done = np.max(np.abs(new - xy), initial=0.0) < tol
+            xy = new
+            if done:
+                break
+        if not np.all(np.isfinite(xy)) or np.max(np.abs(self.distort(xy) - d), initial=0.0) > 1e-9:
+            raise ValueError("lens distortion cannot be undone for some pixel (outside its invertible range)")
+        return xy
+
     # ------------------------------------------------------------------ geometry
     def to_camera(self, points: ArrayLike) -> NDArray[np.float64]:
         """World points (..., 3) m -> camera-frame points (..., 3) m."""
@@ -162,16 +230,18 @@ class Camera:
                 f"{int(np.count_nonzero(z <= _MIN_DEPTH))} point(s) are behind the camera (depth <= 0)"
             )
         cx, cy = self.principal_point
+        if self.is_distorted:
+            xy = self.distort(np.stack([pc[..., 0] / z, pc[..., 1] / z], axis=-1))
+            return np.stack([self.focal_px * xy[..., 0] + cx, self.focal_px * xy[..., 1] + cy], axis=-1)
         return np.stack([self.focal_px * pc[..., 0] / z + cx, self.focal_px * pc[..., 1] / z + cy], axis=-1)
 
     def rays(self, pixels: ArrayLike) -> NDArray[np.float64]:
         """Unit viewing directions in the world frame (..., 3) for pixels (..., 2)."""
         uv = _as_points(pixels, 2, "pixels")
         cx, cy = self.principal_point
-        d_cam = np.stack(
-            [(uv[..., 0] - cx) / self.focal_px, (uv[..., 1] - cy) / self.focal_px, np.ones(uv.shape[:-1])],
-            axis=-1,
-        )
+        xy = np.stack([(uv[..., 0] - cx) / self.focal_px, (uv[..., 1] - cy) / self.focal_px], axis=-1)
+        xy = self.undistort(xy)
+        d_cam = np.concatenate([xy, np.ones(uv.shape[:-1] + (1,))], axis=-1)
         d = d_cam @ self.rotation  # = (R.T @ d_cam.T).T: camera -> world
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
@@ -266,6 +336,7 @@ class Camera:
             focal_px=self.focal_px * factor,
             principal_point=((cx + 0.5) * factor - 0.5, (cy + 0.5) * factor - 0.5),
             image_size=(int(round(size[0])), int(round(size[1]))),
+            distortion=self.distortion,  # defined on normalised coordinates: unchanged
         )
 
     def cropped(self, x0: int, y0: int, width: int, height: int) -> Camera:
@@ -291,6 +362,7 @@ class Camera:
             focal_px=self.focal_px,
             principal_point=(cx - int(x0), cy - int(y0)),
             image_size=(int(width), int(height)),
+            distortion=self.distortion,
         )
 
     # ------------------------------------------------------------------ pybullet
@@ -311,7 +383,15 @@ class Camera:
         ``P[0, 2] = 1 - 2 cx / W`` and ``P[1, 2] = 2 (cy + 1) / H - 1``. A hardware OpenGL
         renderer samples at pixel centres (i + 0.5) and would show the image shifted by half
         a pixel.
+
+        Raises ValueError for a distorted camera: pybullet renders pinhole images, and a render
+        that ignored the distortion would disagree with :meth:`project`.
         """
+        if self.is_distorted:
+            raise ValueError(
+                f"pybullet renders pinhole images only; this camera has lens distortion {self.distortion} "
+                "(render through its undistorted copy and distort the image instead)"
+            )
         if not (0 < near < far) or not np.isfinite(far):
             raise ValueError(f"need 0 < near < far, got near={near}, far={far}")
         w, h = self.image_size

@@ -131,4 +131,5 @@ class CellErrors:
             focal_px=calibrated.focal_px,
             principal_point=calibrated.principal_point,
             image_size=calibrated.image_size,
+            distortion=calibrated.distortion,
         )

@@ -493,3 +493,78 @@ def test_pybullet_render_matches_project_full_resolution():
     heights = np.array([0.0, 0.05, 0.1, 0.02, 0.188, 0.0, 0.15, 0.08])
     err = _render_vs_project(cam, targets, heights, radius_px)[0]
     assert np.abs(err).max() < 0.5, err
+
+
+# --------------------------------------------------------------------------- lens distortion
+#: Coefficients of a typical 8 mm machine-vision lens on a 1/1.8" sensor (barrel, small tangential).
+LENS = (-0.12, 0.05, 4e-4, -3e-4, -0.01)
+
+
+def _overhead(distortion=LENS, **kw):
+    """A camera 0.9 m above the table looking down, with ``distortion``."""
+    pose = Camera.looking_at([0.3, 0.0, 0.9], [0.32, 0.01, 0.0], [1.0, 0.0, 0.0])
+    return Camera(pose.rotation, pose.translation, distortion=distortion, **kw)
+
+
+def _table_points(n=200, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.c_[rng.uniform(-0.05, 0.65, n), rng.uniform(-0.4, 0.4, n), rng.uniform(0.0, 0.05, n)]
+
+
+def test_distorted_projection_is_opencvs():
+    import cv2
+
+    cam = _overhead()
+    pts = _table_points()
+    rvec, _ = cv2.Rodrigues(cam.rotation)
+    ref, _ = cv2.projectPoints(pts, rvec, cam.translation, cam.intrinsic_matrix, np.array(cam.distortion))
+    np.testing.assert_allclose(cam.project(pts), ref.reshape(-1, 2), atol=1e-8)
+    # and it really distorts: pixels move by up to tens of pixels at the image edge
+    assert np.abs(cam.project(pts) - _overhead((0, 0, 0, 0, 0)).project(pts)).max() > 5.0
+
+
+def test_undistortion_is_opencvs_and_backprojection_inverts_projection():
+    import cv2
+
+    cam = _overhead()
+    pts = _table_points()
+    px = cam.project(pts)
+    ref = cv2.undistortPointsIter(
+        px.reshape(-1, 1, 2),
+        cam.intrinsic_matrix,
+        np.array(cam.distortion),
+        np.eye(3),
+        np.eye(3),
+        (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14),
+    ).reshape(-1, 2)
+    cx, cy = cam.principal_point
+    ours = cam.undistort(np.c_[(px[:, 0] - cx) / cam.focal_px, (px[:, 1] - cy) / cam.focal_px])
+    np.testing.assert_allclose(ours, ref, atol=1e-9)
+    back = cam.backproject(px, pts[:, 2])
+    np.testing.assert_allclose(back, pts, atol=1e-9)  # metres: nanometres
+
+
+def test_an_undistorted_camera_is_the_pinhole_bit_for_bit():
+    pinhole = _overhead((0, 0, 0, 0, 0))
+    pts = _table_points()
+    pc = pinhole.to_camera(pts)
+    cx, cy = pinhole.principal_point
+    f = pinhole.focal_px
+    expected = np.stack([f * pc[:, 0] / pc[:, 2] + cx, f * pc[:, 1] / pc[:, 2] + cy], axis=-1)
+    np.testing.assert_array_equal(pinhole.project(pts), expected)
+    assert not pinhole.is_distorted and pinhole.pybullet_matrices()
+
+
+def test_distortion_travels_with_the_camera_and_pybullet_refuses_it():
+    cam = _overhead()
+    pts = _table_points(50)
+    window = cam.cropped(100, 50, 400, 300)
+    np.testing.assert_allclose(window.project(pts), cam.project(pts) - [100, 50], atol=1e-9)
+    half = cam.scaled(0.5)
+    np.testing.assert_allclose(half.project(pts), (cam.project(pts) + 0.5) * 0.5 - 0.5, atol=1e-9)
+    assert window.distortion == half.distortion == cam.distortion
+    with pytest.raises(ValueError, match="pinhole"):
+        cam.pybullet_matrices()
+    for bad in ((0.1, 0.0), (np.nan, 0, 0, 0, 0), "k1"):
+        with pytest.raises(ValueError, match="distortion"):
+            _overhead(bad)
