@@ -7,7 +7,8 @@ result does not depend on which examples happened to be drawn; locally it explor
 executed chapters or their results shares (tests/book/ and tests/bookbuild/): built once per test
 run, also when pytest-xdist spreads the tests over several worker processes, with the parameters
 of :data:`BOOK_TEST_PARAMETERS` (smaller experiments and a 12 mm lens; every chapter, page and
-figure is still built).
+figure is still built). ``layout`` and ``draw`` are the calibrated cell and one experiment that the
+library's tests share.
 """
 
 import fcntl
@@ -23,6 +24,23 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, print_blob=True)
 settings.register_profile("dev", print_blob=True)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@pytest.fixture(scope="session")
+def layout():
+    """The cell calibrated from Table 1 (default assumptions), shared by every test that needs one."""
+    from gmm_grasp.sim.layout import Layout
+
+    return Layout.from_demonstrations()
+
+
+@pytest.fixture(scope="session")
+def draw(layout):
+    """The whole experiment for seed 0 with the kinematic executor."""
+    from gmm_grasp.experiments.success import run_experiment
+
+    return run_experiment(0, layout=layout)
+
 
 #: The parameter file (``gmm-grasp book --params``) of the tests' shared build of the book.
 BOOK_TEST_PARAMETERS = Path(__file__).with_name("book_test_parameters.yml")

@@ -290,15 +290,29 @@ def commonality_summary(
     }
 
 
-def capture_radius_summary(capture_radius_mm: ArrayLike) -> dict[str, float]:
+def capture_radius_summary(
+    capture_radius_mm: ArrayLike, acceptance_mm: float | None = None
+) -> dict[str, Any]:
     """The gripper's measured capture radii (mm, one per direction; chapter 5's table,
     :attr:`~gmm_grasp.sim.executor.KinematicExecutor.capture_radius_mm`) as chapters quote them:
-    ``capture_radius_min_mm``, ``capture_radius_median_mm`` and ``capture_radius_max_mm``."""
+    ``capture_radius_min_mm``, ``capture_radius_median_mm`` and ``capture_radius_max_mm``; given
+    ``acceptance_mm``, also how the radii compare with it, as words for the prose
+    (``capture_vs_acceptance``: "wider than" in every direction, "narrower than" in every
+    direction, or "in some directions narrower than")."""
     radius = np.asarray(capture_radius_mm, dtype=float)
     if radius.size == 0 or not np.all(np.isfinite(radius)):
         raise ValueError(f"capture radii must be a non-empty array of finite numbers, got {radius!r}")
-    return {
+    out: dict[str, Any] = {
         "capture_radius_min_mm": float(radius.min()),
         "capture_radius_median_mm": float(np.median(radius)),
         "capture_radius_max_mm": float(radius.max()),
     }
+    if acceptance_mm is not None:
+        out["capture_vs_acceptance"] = (
+            "everywhere wider than"
+            if radius.min() > acceptance_mm
+            else "everywhere narrower than"
+            if radius.max() < acceptance_mm
+            else "in some directions narrower than"
+        )
+    return out

@@ -137,6 +137,13 @@ def test_capture_radius_summary_quotes_the_measured_table():
     # the measured gripper is wider than the paper's 10 mm acceptance radius in every direction
     assert out["capture_radius_min_mm"] > 10.0
     assert capture_radius_summary([12.0, 20.0, 14.0])["capture_radius_median_mm"] == 14.0
+    assert "capture_vs_acceptance" not in out
+    words = {a: capture_radius_summary([12.0, 20.0], a)["capture_vs_acceptance"] for a in (10.0, 15.0, 25.0)}
+    assert words == {
+        10.0: "everywhere wider than",
+        15.0: "in some directions narrower than",
+        25.0: "everywhere narrower than",
+    }
     for bad in ([], [1.0, float("nan")]):
         with pytest.raises(ValueError, match="capture radii"):
             capture_radius_summary(bad)

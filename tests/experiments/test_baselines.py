@@ -29,14 +29,8 @@ from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.perception.calibration import position_error
 from gmm_grasp.robot.kinematics import tool_axis, tool_yaw
 from gmm_grasp.scenario import Scenario
-from gmm_grasp.sim.layout import Layout
 
 SEEDS = [3, 0, 7]
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
 
 
 @pytest.fixture(scope="module")

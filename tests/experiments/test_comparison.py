@@ -18,14 +18,8 @@ from gmm_grasp.experiments.monte_carlo import monte_carlo
 from gmm_grasp.experiments.sweep import grid, run_sweep
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.scenario import Scenario
-from gmm_grasp.sim.layout import Layout
 
 SEEDS = [3, 0, 7]
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
 
 
 @pytest.fixture(scope="module")

@@ -9,28 +9,17 @@ import pytest
 
 from gmm_grasp.data import JOINT_NAMES
 from gmm_grasp.experiments.failures import FAILURE_READINGS, deviation_ordering, failed_points, failure_table
-from gmm_grasp.experiments.success import COMBINATIONS, PAPER_FIGURES, PAPER_METHODS, run_experiment
-from gmm_grasp.sim.layout import Layout
+from gmm_grasp.experiments.success import COMBINATIONS, PAPER_FIGURES, PAPER_METHODS
 
 
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
-
-
-@pytest.fixture(scope="module")
-def result(layout):
-    return run_experiment(0, layout=layout)
-
-
-def test_failure_table(layout, result):
-    table = failure_table(result.points())
+def test_failure_table(layout, draw):
+    table = failure_table(draw.points())
     assert len(table) > 0 and (table.n_failed > 0).all()
     for m, p in COMBINATIONS:
         assert f"success_{m}_{p}" in table and f"delta_d_mm_{m}_{p}" in table
-    failed_somewhere = (~result.points().success).groupby(result.points().point).any()
+    failed_somewhere = (~draw.points().success).groupby(draw.points().point).any()
     assert set(table.point) == set(failed_somewhere[failed_somewhere].index)
-    with_joints = failure_table(result.points(), layout)
+    with_joints = failure_table(draw.points(), layout)
     for m, p in COMBINATIONS:
         assert set(with_joints[f"worst_joint_{m}_{p}"]) <= set(JOINT_NAMES)
     # where the original model failed on the plain platform, a joint is off by a visible amount
@@ -60,8 +49,8 @@ def test_failed_points_under_each_reading():
         failed_points(table, "some")
 
 
-def test_deviation_ordering_per_seed(result):
-    points = result.points()
+def test_deviation_ordering_per_seed(draw):
+    points = draw.points()
     out = deviation_ordering(points, "fig11")
     assert out.seed.tolist() == [0] and list(out.columns[:2]) == ["seed", "n_failed"]
     failed = failed_points(failure_table(points), "fig11")

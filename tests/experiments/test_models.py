@@ -10,12 +10,6 @@ from gmm_grasp.experiments.comparison import baseline_experiment
 from gmm_grasp.experiments.models import BASELINE_MODELS, MODELS, PAPER_MODELS, default_models
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.scenario import Scenario
-from gmm_grasp.sim.layout import Layout
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
 
 
 def test_every_model_has_its_name_a_label_and_a_colour_of_its_own():

@@ -14,15 +14,9 @@ from gmm_grasp.experiments.monte_carlo import (
     one_error_at_a_time,
 )
 from gmm_grasp.experiments.success import COMBINATIONS, run_experiment
-from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
 
 SEEDS = [3, 0, 7, 11]
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
 
 
 @pytest.fixture(scope="module")

@@ -15,17 +15,11 @@ from gmm_grasp.experiments.self_taught import STOP_REASONS, SelfTaughtRun, check
 from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.sim.executor import KinematicExecutor
-from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import Perturbation
 from gmm_grasp.sim.trials import KinematicTrials
 
 DEMOS = load_table1()
 KAPPA = RewardParameters.default().kappa
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
 
 
 @pytest.fixture(scope="module")

@@ -20,47 +20,36 @@ from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import Scenario
-from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.trials import KinematicTrials
 
 DEMOS = load_table1()
 
 
-@pytest.fixture(scope="module")
-def layout():
-    return Layout.from_demonstrations()
-
-
-@pytest.fixture(scope="module")
-def result(layout):
-    return run_experiment(0, layout=layout)
-
-
-def test_the_experiment_record(result):
-    assert isinstance(result, ExperimentResult) and result.seed == 0
-    assert result.scenario == Scenario()
-    assert result.test_pixels.shape == (60, 2) and result.new_area.contains(result.test_pixels).all()
-    assert set(result.evaluations) == set(COMBINATIONS)
-    for (m, p), ev in result.evaluations.items():
+def test_the_experiment_record(draw):
+    assert isinstance(draw, ExperimentResult) and draw.seed == 0
+    assert draw.scenario == Scenario()
+    assert draw.test_pixels.shape == (60, 2) and draw.new_area.contains(draw.test_pixels).all()
+    assert set(draw.evaluations) == set(COMBINATIONS)
+    for (m, p), ev in draw.evaluations.items():
         assert isinstance(ev, GraspEvaluation) and (ev.model, ev.platform) == (m, p) and ev.n == 60
-        np.testing.assert_array_equal(ev.target_pixel, result.test_pixels)
-    assert result.improved_model is result.run.model
-    assert result.improved_model.n_new_samples_ == result.run.n_new_samples
-    assert result.original_model.n_new_samples_ == 0
+        np.testing.assert_array_equal(ev.target_pixel, draw.test_pixels)
+    assert draw.improved_model is draw.run.model
+    assert draw.improved_model.n_new_samples_ == draw.run.n_new_samples
+    assert draw.original_model.n_new_samples_ == 0
 
 
-def test_both_models_face_the_same_blocks_seen_the_same_way(result):
+def test_both_models_face_the_same_blocks_seen_the_same_way(draw):
     for p in ("plain", "perturbed"):
-        a, b = result.evaluations[("original", p)].outcomes, result.evaluations[("improved", p)].outcomes
+        a, b = draw.evaluations[("original", p)].outcomes, draw.evaluations[("improved", p)].outcomes
         np.testing.assert_array_equal(a.block_xy, b.block_xy)
         np.testing.assert_array_equal(a.block_pixel, b.block_pixel)
-    plain = result.evaluations[("original", "plain")].outcomes
-    pert = result.evaluations[("original", "perturbed")].outcomes
+    plain = draw.evaluations[("original", "plain")].outcomes
+    pert = draw.evaluations[("original", "perturbed")].outcomes
     assert not np.array_equal(plain.block_xy, pert.block_xy)  # the perturbed cell places differently
 
 
-def test_summary_table(result):
-    s = result.summary()
+def test_summary_table(draw):
+    s = draw.summary()
     assert list(zip(s.model, s.platform)) == list(COMBINATIONS)
     assert list(s.paper_figure) == [PAPER_FIGURES[c] for c in COMBINATIONS]
     assert (s.n == 60).all()
@@ -70,17 +59,17 @@ def test_summary_table(result):
         rate = s[f"{what}_rate"]
         for kind in ("wilson", "cp"):
             assert (s[f"{what}_{kind}_low"] <= rate).all() and (rate <= s[f"{what}_{kind}_high"]).all()
-    row = result.row()
+    row = draw.row()
     for m, p in COMBINATIONS:
-        ev = result.evaluations[(m, p)]
+        ev = draw.evaluations[(m, p)]
         assert row[f"success_{m}_{p}"] == pytest.approx(ev.success_rate)
         assert row[f"within_{m}_{p}"] == pytest.approx(ev.within_rate)
-    assert row["n_new_samples"] == result.run.n_new_samples and row["n_tries"] == result.run.n_tries
-    assert row["terminated"] == result.run.terminated
+    assert row["n_new_samples"] == draw.run.n_new_samples and row["n_tries"] == draw.run.n_tries
+    assert row["terminated"] == draw.run.terminated
 
 
-def test_points_table(result):
-    pts = result.points()
+def test_points_table(draw):
+    pts = draw.points()
     assert len(pts) == 4 * 60
     for col in [
         "seed",
@@ -103,7 +92,7 @@ def test_points_table(result):
     assert all(f"pred_{j}" in pts.columns and f"reached_{j}" in pts.columns for j in JOINT_NAMES)
     assert (pts.distance_px >= 0).all() and (pts.seed == 0).all()
     one = pts[(pts.model == "improved") & (pts.platform == "perturbed")]
-    ev = result.evaluations[("improved", "perturbed")]
+    ev = draw.evaluations[("improved", "perturbed")]
     np.testing.assert_array_equal(one.success.to_numpy(), ev.outcomes.success)
     np.testing.assert_allclose(one[[f"pred_{j}" for j in JOINT_NAMES]].to_numpy(), ev.predicted_joints)
     np.testing.assert_allclose(one.delta_d_mm.to_numpy(), ev.outcomes.delta_d_mm)
@@ -120,25 +109,25 @@ def test_the_improved_model_beats_the_original_in_the_new_area(layout, seed):
         assert row[f"within_improved_{p}"] > row[f"within_original_{p}"]
 
 
-def test_the_experiment_is_determined_by_its_seed(layout, result):
+def test_the_experiment_is_determined_by_its_seed(layout, draw):
     again = run_experiment(0, layout=layout)
-    assert again.row() == result.row()
-    pd.testing.assert_frame_equal(again.points(), result.points())
+    assert again.row() == draw.row()
+    pd.testing.assert_frame_equal(again.points(), draw.points())
     other = run_experiment(1, layout=layout)
-    assert not np.array_equal(other.test_pixels, result.test_pixels)
+    assert not np.array_equal(other.test_pixels, draw.test_pixels)
 
 
-def test_test_points_do_not_depend_on_the_self_taught_run(layout, result):
+def test_test_points_do_not_depend_on_the_self_taught_run(layout, draw):
     longer = RewardParameters(s_r=1.0, lam=np.log(2) / 5, s_r_prime=0.0, kappa=5.0)
     r = run_experiment(0, layout=layout, reward=longer)
-    assert r.run.n_tries > result.run.n_tries
-    np.testing.assert_array_equal(r.test_pixels, result.test_pixels)
+    assert r.run.n_tries > draw.run.n_tries
+    np.testing.assert_array_equal(r.test_pixels, draw.test_pixels)
     for m, p in COMBINATIONS:
-        a, b = r.evaluations[(m, p)].outcomes, result.evaluations[(m, p)].outcomes
+        a, b = r.evaluations[(m, p)].outcomes, draw.evaluations[(m, p)].outcomes
         np.testing.assert_array_equal(a.block_pixel, b.block_pixel)
     orig = ("original", "perturbed")
     np.testing.assert_array_equal(
-        r.evaluations[orig].outcomes.success, result.evaluations[orig].outcomes.success
+        r.evaluations[orig].outcomes.success, draw.evaluations[orig].outcomes.success
     )
 
 
