@@ -60,11 +60,17 @@ bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do [ -e "$$b" ] || continue; echo "== $$b"; $(BIN)/python "$$b" || exit 1; done
 
 # Regenerate environment.lock from pyproject.toml (all extras, every wheel's sha256).
+# Left out of the lock on purpose: jsonschema (via nbformat, in every chapter's kernel, and via
+# jupyter-events) imports each optional format checker it finds, and rfc3987-syntax compiles ~35
+# Earley parsers with lark at import, 2 s per process (jsonschema#1428). jsonschema then skips the
+# "iri" formats, which no notebook, Jupyter Book or JupyterLab schema uses.
+LOCK_OMIT := --no-emit-package rfc3987-syntax --no-emit-package lark
+
 lock:
 	$(PYTHON) -m venv .tools
 	.tools/bin/python -m pip install --quiet uv==$(UV_VERSION)
 	.tools/bin/uv pip compile --quiet pyproject.toml --extra test --generate-hashes \
-	    --custom-compile-command "make lock" \
+	    --custom-compile-command "make lock" $(LOCK_OMIT) \
 	    --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
 	    --output-file environment.lock
 

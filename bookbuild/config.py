@@ -16,9 +16,15 @@ the shipped data and the lock live, and the headline numbers ``compare`` lists f
     data = "data"
     lock = "environment.lock"
     example-run = "06_success_rates -p acceptance_mm 5"
+    workers-parameter = "n_workers"
 
     [tool.bookbuild.headlines]
     "06_success_rates" = ['success_rate_\\w+']
+
+``workers-parameter`` names the parameter by which a chapter says how many worker processes of
+its own it starts (a Dask LocalCluster, say), 0 meaning one per core: a chapter that declares it
+and runs with 0 is already parallel over the machine, so the build runs it with no other chapter
+beside it (two such chapters side by side would each get half the cores and oversubscribe them).
 
 Directories are relative to the project root (the folder holding ``pyproject.toml``, which is
 the parent of this package: the tool is installed in editable mode from the project). Nothing here
@@ -55,6 +61,7 @@ class Config:
     data: Path = Path("data")
     lock: Path = Path("environment.lock")
     example_run: str = ""
+    workers_parameter: str = ""
     headlines: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     @classmethod
@@ -65,7 +72,7 @@ class Config:
         if missing:
             raise ConfigError(f"{source}: missing {', '.join(missing)}")
         known = {"command", "kernel", "packages", "quiet-imports", "notebooks", "book", "results"}
-        known |= {"data", "lock", "example-run", "headlines"}
+        known |= {"data", "lock", "example-run", "workers-parameter", "headlines"}
         unknown = sorted(set(table) - known)
         if unknown:
             raise ConfigError(f"{source}: unknown key(s) {', '.join(unknown)}")
@@ -94,6 +101,7 @@ class Config:
             data=directory("data"),
             lock=root / table.get("lock", "environment.lock"),
             example_run=str(table.get("example-run", "")),
+            workers_parameter=str(table.get("workers-parameter", "")),
             headlines={stem: tuple(patterns) for stem, patterns in headlines.items()},
         )
 

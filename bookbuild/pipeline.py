@@ -409,6 +409,13 @@ class _Chapter:
     def stem(self) -> str:
         return self.notebook.stem
 
+    @property
+    def runs_alone(self) -> bool:
+        """It starts one worker process per core of its own (``workers-parameter`` 0, see
+        :mod:`bookbuild.config`), so no other chapter runs beside it."""
+        name = CONFIG.workers_parameter
+        return bool(name) and name in self.values and self.values[name] == 0
+
 
 class _Inline(cf.Executor):
     """Runs each task at submission (``--jobs 1``): same scheduling code, no worker processes."""
@@ -471,7 +478,8 @@ def execute_book(
 
     A book-wide override reaches every chapter that declares the parameter, a scoped one
     (``CHAPTER.NAME``) its chapter. A chapter runs after the chapters it reads
-    (:func:`~bookbuild.cache.dependency_graph`), at most ``jobs`` at a time; it is skipped when
+    (:func:`~bookbuild.cache.dependency_graph`), at most ``jobs`` at a time, and alone when it starts
+    worker processes over every core itself (:attr:`_Chapter.runs_alone`); it is skipped when
     its fingerprint equals the manifest's and its outputs are intact (``force`` runs everything).
     Each chapter's executed notebook (``<book_dir>/chapters/``) and results JSON (``results_dir``)
     move into place together when it succeeds; a failure stops the build after the running
@@ -542,7 +550,8 @@ def execute_book(
                         break
                     if not set(graph[stem]) <= done:
                         continue
-                    pending.remove(stem)
+                    if any(c.runs_alone for c, _, _ in running.values()):
+                        break
                     ch = chapters[stem]
                     fp = fingerprint(ch, manifest.loaded(stem))
                     out_nb, out_json = (
@@ -551,9 +560,13 @@ def execute_book(
                     )
                     why = ["--force"] if force else manifest.stale(stem, fp, out_nb, out_json)
                     if not why:
+                        pending.remove(stem)
                         done.add(stem)
                         log(f"{ch.notebook.name}: from the cache (nothing it depends on changed)")
                         continue
+                    if ch.runs_alone and running:
+                        continue  # it starts when the running chapters have finished
+                    pending.remove(stem)
                     log(f"executing {ch.notebook.name} ({'; '.join(why)}) ...")
                     stage = staging.staging_dir(layout.book_dir)
                     future = pool.submit(_execute_timed, str(ch.notebook), overridden[stem], str(stage))

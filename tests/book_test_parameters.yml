@@ -23,3 +23,4 @@ inverse_population_size: 12          # chapter 9: the inverse question's particl
 inverse_generations: 1               # chapter 9: its generations (default 2)
 recovery_population_size: 12         # chapter 9: the recovery check's particles (default 60)
 n_predictive: 8                      # chapter 9: worlds drawn per posterior (default 40)
+n_workers: 1                         # chapters 8, 9: one Dask worker each, so the two run side by side (default 0: one per core, each chapter alone)

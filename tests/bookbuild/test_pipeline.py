@@ -406,13 +406,29 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     for stem in "pqr":
         meta = {"bookbuild": {"reads": ["p"]}} if stem == "r" else None
         _notebook(src / f"{stem}.ipynb", body.format(stem=stem), metadata=meta)
-    book = _toc(tmp_path / "book", ["p", "q", "r"])
+    # w starts worker processes over every core itself (pyproject's workers-parameter at 0)
+    _notebook(src / "w.ipynb", body.format(stem="w"), params="n_workers: int = 0  # one per core")
+    book = _toc(tmp_path / "book", ["p", "q", "w", "r"])
     results = tmp_path / "results"
     timing, _ = _execute(src, book, results, jobs=2)
-    assert sorted(timing) == ["p", "q", "r"]
-    span = {s: _results(results / f"{s}.json")["results"] for s in "pqr"}
+    assert sorted(timing) == ["p", "q", "r", "w"]
+    span = {s: _results(results / f"{s}.json")["results"] for s in "pqrw"}
     assert span["p"]["start"] < span["q"]["end"] and span["q"]["start"] < span["p"]["end"]  # overlapped
     assert span["r"]["start"] >= span["p"]["end"]  # r reads p: it waited
+    # w was ready from the start, but ran with no other chapter beside it
+    assert all(span[o]["end"] <= span["w"]["start"] or span[o]["start"] >= span["w"]["end"] for o in "pqr")
+
+
+@pytest.mark.parametrize(
+    ("params", "alone"),
+    [("n_workers: int = 0  # c", True), ("n_workers: int = 2  # c", False), ("x: int = 0  # c", False)],
+)
+def test_a_chapter_runs_alone_only_when_it_starts_a_worker_per_core(tmp_path, params, alone):
+    path = _notebook(tmp_path / "a.ipynb", "pass", params=params)
+    declared = pipeline.notebook_parameters(path)
+    chapter = pipeline._Chapter(path, declared, pipeline._effective(declared, {}))
+    assert chapter.runs_alone is alone
+    assert pipeline._Chapter(path, declared, {**chapter.values, "n_workers": 3}).runs_alone is False
 
 
 @pytest.mark.slow
