@@ -220,18 +220,18 @@ def capture_radius_record(
     with that gripper (``CellSetup(gripper=gripper)``; or ``world``) with the reference
     demonstration's pose and the block at yaw ``block_yaw_deg`` (base frame; default 0), and
     return it as the record of ``measured/capture_radius.json`` (the default gripper, yaw 0),
-    ``capture_radius_<gripper>.json`` (another member, yaw 0) or ``capture_radius_yaw<d>.json``
-    (the default gripper, block yaw d degrees: the yaw axis of the executor's table, see
-    :data:`gmm_grasp.sim.executor.CAPTURE_YAW_NAMES`) (radii rounded to 0.01 mm). ``hi_mm`` (a failure) defaults to the open radius + 8 mm (40 mm
-    for the default gripper): there a finger lands on the block's top. ~15 s for the 72
-    directions of the default gripper."""
+    ``capture_radius_<gripper>.json`` (another member, yaw 0), ``capture_radius_yaw<d>.json``
+    (the default gripper, block yaw d degrees) or ``capture_radius_<gripper>_yaw<d>.json``
+    (another member at block yaw d): the yaw axis of the executor's tables, see
+    :data:`gmm_grasp.sim.executor.CAPTURE_YAW_MEMBER_NAMES` (radii rounded to 0.01 mm).
+    ``hi_mm`` (a failure) defaults to the open radius + 8 mm (40 mm for the default gripper):
+    there a finger lands on the block's top. ~15 s for the 72 directions of the default
+    gripper."""
     from gmm_grasp.cell import CellSetup
     from gmm_grasp.sim.layout import Layout
     from gmm_grasp.sim.world import GraspWorld
 
     spec = gripper_spec(gripper)
-    if gripper != "default" and block_yaw_deg != 0.0:
-        raise ValueError("tables at other block yaws are measured for the default gripper only")
     if hi_mm is None:
         hi_mm = round(spec.open_radius * 1000.0 + 8.0, 6)
     dirs = np.arange(0.0, 360.0, 5.0) if directions_deg is None else np.asarray(directions_deg, float)
@@ -317,26 +317,16 @@ def capture_radius_record(
         "commit": code_version(),
         "notes": "",
     }
-    if gripper == "default" and block_yaw_deg == 0.0:
-        return record
-    if gripper == "default":
-        # the default gripper at another block yaw: a node of the executor's yaw axis
-        yaw_name = f"{block_yaw_deg:g}".replace("-", "m").replace(".", "p")
-        record["quantity"] = f"capture radius of the three-finger gripper, block yaw {block_yaw_deg:g} deg"
-        record["description"] += (
-            f" Measured with the block turned by {block_yaw_deg:g} deg about the vertical from the "
-            "stored table's placement (measured/capture_radius.json, block yaw 0): one node of the "
-            "relative-yaw axis along which KinematicExecutor interpolates the default gripper's "
-            "capture radius (gmm_grasp.sim.executor.CAPTURE_YAW_NAMES)."
-        )
-        record["command"] = f".venv/bin/python -m gmm_grasp.sim.measured capture_radius_yaw{yaw_name}"
-        record["notes"] = (
-            "Same world, pose, bisection and directions as measured/capture_radius.json; only the "
-            "block's yaw differs. As there, where the boundary is not a single radius (where the "
-            "closing fingers sweep the block in from far off) bisection finds one of the transitions."
-        )
-        return record
-    # another member of the family: its name, its geometry and its world in the record
+    if gripper != "default":
+        _as_member(record, gripper, spec, dirs)
+    if block_yaw_deg != 0.0:
+        _as_yaw_node(record, gripper, block_yaw_deg)
+    return record
+
+
+def _as_member(record: dict[str, Any], gripper: str, spec, dirs: NDArray[np.float64]) -> None:
+    """Rewrite the default gripper's ``record`` (in place) as that of the family member
+    ``gripper``: its name, its geometry and its world."""
     record["quantity"] = f"capture radius of the three-finger gripper, family member {gripper!r}"
     record["description"] += (
         f" The gripper is the family member {gripper!r} of gmm_grasp.robot.gripper.GRIPPER_FAMILY "
@@ -369,7 +359,33 @@ def capture_radius_record(
         "boundary is not a single radius (between two fingers, where the closing fingers sweep "
         "the block in from far off) bisection finds one of the transitions."
     )
-    return record
+
+
+def _as_yaw_node(record: dict[str, Any], gripper: str, block_yaw_deg: float) -> None:
+    """Rewrite the block-yaw-0 ``record`` of ``gripper`` (in place) as its table at block yaw
+    ``block_yaw_deg``: a node of the executor's relative-yaw axis."""
+    yaw_name = f"{block_yaw_deg:g}".replace("-", "m").replace(".", "p")
+    base = "capture_radius" if gripper == "default" else f"capture_radius_{gripper}"
+    record["quantity"] += f", block yaw {block_yaw_deg:g} deg"
+    whose = "the default gripper's" if gripper == "default" else f"the {gripper!r} gripper's"
+    names = "CAPTURE_YAW_NAMES" if gripper == "default" else f"CAPTURE_YAW_MEMBER_NAMES[{gripper!r}]"
+    record["description"] += (
+        f" Measured with the block turned by {block_yaw_deg:g} deg about the vertical from the "
+        f"stored table's placement (measured/{base}.json, block yaw 0): one node of the "
+        f"relative-yaw axis along which KinematicExecutor interpolates {whose} "
+        f"capture radius (gmm_grasp.sim.executor.{names})."
+    )
+    record["command"] = f".venv/bin/python -m gmm_grasp.sim.measured {base}_yaw{yaw_name}"
+    same = (
+        f"Same world, pose, bisection and directions as measured/{base}.json; only the block's yaw differs."
+    )
+    if gripper == "default":
+        record["notes"] = (
+            f"{same} As there, where the boundary is not a single radius (where the closing "
+            "fingers sweep the block in from far off) bisection finds one of the transitions."
+        )
+    else:
+        record["notes"] = f"{same} {record['notes']}"
 
 
 def height_tolerance_record(

@@ -102,6 +102,7 @@ from numpy.typing import ArrayLike, NDArray
 from gmm_grasp.robot.gripper import (
     DEFAULT_GRIPPER,
     FINGER_OUTER_RADIUS,
+    GRIPPER_FAMILY,
     PAD_HEIGHT,
     GripperSpec,
     gripper_spec,
@@ -118,6 +119,7 @@ __all__ = [
     "DEFAULT_CAPTURE_DIRECTIONS_DEG",
     "DEFAULT_CAPTURE_RADIUS_MM",
     "DEFAULT_CAPTURE_RELATIVE_YAW_DEG",
+    "CAPTURE_YAW_MEMBER_NAMES",
     "CAPTURE_YAW_NAMES",
     "CaptureTable",
     "KinematicTrials",
@@ -202,34 +204,46 @@ def gripper_capture_table(member: str = "default") -> CaptureTable:
     return _TABLE if name == "capture_radius" else read_capture_table(name=name)
 
 
-#: The default gripper's stored capture tables along the block's yaw: the block's yaw (deg, base
-#: frame, in the reference pose) at which each was measured -> its stored measurement. Relative
-#: yaws 8.14° + 15°·k (the tables' ``relative_yaw``), the whole 90° period.
-CAPTURE_YAW_NAMES: Mapping[float, str] = MappingProxyType(
+#: The block's yaws (deg, base frame, in the reference pose) at which every member's capture table
+#: is stored: 0 (the member's table, :func:`capture_table_name`) and every 15° on, relative yaws
+#: 8.14° + 15°·k, the whole 90° period.
+_YAW_NODES_DEG: tuple[float, ...] = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
+
+#: Every gripper-family member's stored capture tables along the block's yaw: member -> (the
+#: block's yaw, deg, base frame, in the reference pose, at which the table was measured -> its
+#: stored measurement). ``capture_radius[_<member>]`` at yaw 0, ``..._yaw<d>`` at yaw d.
+CAPTURE_YAW_MEMBER_NAMES: Mapping[str, Mapping[float, str]] = MappingProxyType(
     {
-        0.0: "capture_radius",
-        15.0: "capture_radius_yaw15",
-        30.0: "capture_radius_yaw30",
-        45.0: "capture_radius_yaw45",
-        60.0: "capture_radius_yaw60",
-        75.0: "capture_radius_yaw75",
+        member: MappingProxyType(
+            {
+                d: name if d == 0.0 else f"{name}_yaw{d:g}"
+                for d in _YAW_NODES_DEG
+                for name in [capture_table_name(member)]
+            }
+        )
+        for member in GRIPPER_FAMILY
     }
 )
+
+#: The default gripper's stored capture tables along the block's yaw (its entry of
+#: :data:`CAPTURE_YAW_MEMBER_NAMES`): the block's yaw (deg, base frame, in the reference pose) at
+#: which each was measured -> its stored measurement. Relative yaws 8.14° + 15°·k (the tables'
+#: ``relative_yaw``), the whole 90° period.
+CAPTURE_YAW_NAMES: Mapping[float, str] = CAPTURE_YAW_MEMBER_NAMES["default"]
 
 
 def capture_yaw_tables(member: str = "default") -> tuple[CaptureTable, ...]:
     """The measured capture tables of the gripper-family member ``member`` along the block's
-    relative yaw, sorted by it: the six of :data:`CAPTURE_YAW_NAMES` for the default gripper, the
-    member's one table for the others. Checked: the same directions in every table, distinct
-    relative yaws (MeasurementFileError naming the file otherwise)."""
-    if member != "default":
-        return (gripper_capture_table(member),)
+    relative yaw, sorted by it: the six of :data:`CAPTURE_YAW_MEMBER_NAMES` ``[member]``. Checked:
+    the same directions in every table as in the member's own (:func:`gripper_capture_table`),
+    distinct relative yaws (MeasurementFileError naming the file otherwise)."""
+    own = gripper_capture_table(member)  # ValueError for a name outside the family
     tables = [
-        _TABLE if n == "capture_radius" else read_capture_table(name=n) for n in CAPTURE_YAW_NAMES.values()
+        own if d == 0.0 else read_capture_table(name=n) for d, n in CAPTURE_YAW_MEMBER_NAMES[member].items()
     ]
     for t in tables:
-        if not np.array_equal(t.directions_deg, _TABLE.directions_deg):
-            raise t.source.error("values.direction must be the stored table's (capture_radius.json)")
+        if not np.array_equal(t.directions_deg, own.directions_deg):
+            raise t.source.error(f"values.direction must be those of {own.source.path.name}")
     tables.sort(key=lambda t: t.relative_yaw_deg)
     yaws = [t.relative_yaw_deg for t in tables]
     if len(set(yaws)) != len(yaws):

@@ -8,7 +8,8 @@ choices. Each lives in ``gmm_grasp/sim/measured/<name>.json`` together with how 
   the default gripper; ``capture_radius_<member>.json`` the same for the other members of the
   gripper family (:data:`gmm_grasp.robot.gripper.GRIPPER_FAMILY`: ``narrow``, ``wide``);
   ``capture_radius_yaw<d>.json`` (d = 15, 30, 45, 60, 75) the default gripper's at block yaw d°
-  (the stored table's placement turned by d°): the relative-yaw axis of the executor's table;
+  (the stored table's placement turned by d°) and ``capture_radius_<member>_yaw<d>.json`` the
+  other members' at the same yaws: the relative-yaw axis of the executor's tables;
 * ``height_tolerance.json`` - the fingertips' minimum clearance above the table and the pads'
   minimum overlap with the block (:mod:`gmm_grasp.sim.executor`);
 * ``home_q.json`` - the home pose :data:`gmm_grasp.sim.world.HOME_Q`.
@@ -81,7 +82,9 @@ DATA_DIR = Path(__file__).resolve().parent
 NAMES: tuple[str, ...] = (
     "capture_radius",
     "capture_radius_narrow",
+    *(f"capture_radius_narrow_yaw{d}" for d in (15, 30, 45, 60, 75)),
     "capture_radius_wide",
+    *(f"capture_radius_wide_yaw{d}" for d in (15, 30, 45, 60, 75)),
     "capture_radius_yaw15",
     "capture_radius_yaw30",
     "capture_radius_yaw45",

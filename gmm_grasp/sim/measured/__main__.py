@@ -32,11 +32,11 @@ def _capture_radius_member(member: str) -> Callable[[], dict[str, Any]]:
     return build
 
 
-def _capture_radius_yaw(block_yaw_deg: float) -> Callable[[], dict[str, Any]]:
+def _capture_radius_yaw(block_yaw_deg: float, member: str = "default") -> Callable[[], dict[str, Any]]:
     def build() -> dict[str, Any]:
         from gmm_grasp.sim.capture import capture_radius_record
 
-        return capture_radius_record(block_yaw_deg=block_yaw_deg)
+        return capture_radius_record(gripper=member, block_yaw_deg=block_yaw_deg)
 
     return build
 
@@ -66,6 +66,14 @@ BUILDERS: dict[str, tuple[str, Callable[[], dict[str, Any]]]] = {
             f"576 physical trials (block yaw {d} deg), ~20 s",
             _capture_radius_yaw(float(d)),
         )
+        for d in (15, 30, 45, 60, 75)
+    },
+    **{
+        f"capture_radius_{member}_yaw{d}": (
+            f"{trials} physical trials ({member} gripper, block yaw {d} deg), ~{seconds} s",
+            _capture_radius_yaw(float(d), member),
+        )
+        for member, trials, seconds in (("narrow", 504, 15), ("wide", 576, 20))
         for d in (15, 30, 45, 60, 75)
     },
     "height_tolerance": ("351 physical trials, ~13 s", _height_tolerance),
