@@ -40,38 +40,43 @@ i.e. a relative yaw of 8.1° (:data:`DEFAULT_CAPTURE_RELATIVE_YAW_DEG`).
 
 The block's yaw
 ---------------
-For the default gripper the capture radius is tabulated along the relative yaw too: the stored
-table and five more measured with the block turned by 15°, 30°, 45°, 60° and 75°
-(``measured/capture_radius_yaw<d>.json``, :data:`CAPTURE_YAW_NAMES`), i.e. every 15° of θ
-starting at 8.14°, the whole period. :meth:`KinematicExecutor.capture_radius` interpolates
+For every member of the gripper family the capture radius is tabulated along the relative yaw
+too: the member's stored table and five more measured with the block turned by 15°, 30°, 45°, 60°
+and 75° (``measured/capture_radius[_<member>]_yaw<d>.json``, :data:`CAPTURE_YAW_MEMBER_NAMES`;
+the default gripper's :data:`CAPTURE_YAW_NAMES`), i.e. every 15° of θ starting at 8.14°, the
+whole period. :meth:`KinematicExecutor.capture_radius` interpolates
 ``r(ψ, θ)`` bilinearly, periodic in both (360° in ψ, 90° in θ): linear in ψ within each table
 (as before), then linear in θ between the two tables bracketing it. The yaw matters per
-direction, not on the whole: every table spans 11.5-32.9 mm with a median of 18.0-18.3 mm, but
-a table differs from the stored one by a median of 2.7-4.8 mm and up to 13.6 mm in a direction
-(the pattern of fingers against the cube's faces turns with the block). The six tables were all
-measured; the gripper's symmetries are checks, not substitutes. The three-fold rotation,
-``r(ψ + 120°, θ + 30°) = r(ψ, θ)``, holds to the bisection's step (0.16 mm): each table
-against the one 30° before it rolled by 120° differs by a median of 0.15-0.16 mm, by at most
-0.63-1.56 mm in the sectors where the boundary is not a single radius. The mirror through
-finger 0, ``r(-ψ, -θ) = r(ψ, θ)``, would map 45°-90° of θ onto 45°-0°, but it maps the grid
-θ = 8.14° + 15°·k onto 6.86° + 15°·k, off the grid; checked at the nearest pair (the 75° table
-at θ = 83.14°, mirrored, against the stored one at 8.14° ≡ -81.86°, 1.28° apart) it agrees to a
-median of 0.31 mm, at most 0.94 mm.
+direction, not on the whole: every default table spans 11.5-32.9 mm with a median of
+18.0-18.3 mm, but a table differs from the stored one by a median of 2.7-4.8 mm and up to
+13.6 mm in a direction (the pattern of fingers against the cube's faces turns with the block);
+the narrow gripper's span 1.5-27.3 mm (median 4.0-4.3 mm) and differ from its yaw-0 table by a
+median of 2.0-5.0 mm, up to 23.4 mm; the wide gripper's span 19.6-36.3 mm (median 25.7-25.9 mm),
+2.8-4.9 mm, up to 11.4 mm. The six tables of each member were all measured; the gripper's
+symmetries are checks, not substitutes. The three-fold rotation, ``r(ψ + 120°, θ + 30°) =
+r(ψ, θ)``, holds to the bisection's step (0.16 mm for the default gripper, 0.23 mm narrow,
+0.19 mm wide): each table against the one 30° before it rolled by 120° differs by a median of
+0.15-0.16 mm (narrow 0-0.23, wide 0.19), by at most 0.63-1.56 mm (narrow 0.47-1.40, wide
+1.88-2.62) in the sectors where the boundary is not a single radius. The mirror through finger
+0, ``r(-ψ, -θ) = r(ψ, θ)``, would map 45°-90° of θ onto 45°-0°, but it maps the grid θ = 8.14° +
+15°·k onto 6.86° + 15°·k, off the grid; checked at the nearest pair for the default gripper (the
+75° table at θ = 83.14°, mirrored, against the stored one at 8.14° ≡ -81.86°, 1.28° apart) it
+agrees to a median of 0.31 mm, at most 0.94 mm.
 
 :meth:`KinematicExecutor.run` takes the blocks' yaws (base frame, rad). Without them
 (``block_yaw=None``, the default, and what the trials pass when
 :attr:`~gmm_grasp.sim.perturbation.Perturbation.block_yaw_deg` is 0) every block is taken at the
 stored table's relative yaw, today's rule, decided exactly as before. With them each trial's
-relative yaw is ``block yaw - tool yaw`` of its joints. The other gripper-family members have one
-table (block yaw 0); for them, and for a table passed in, a relative yaw more than 2° from the
-table's warns, as before (measure a table for that configuration with
-:func:`gmm_grasp.sim.capture.measure_capture_radius` and pass it in).
+relative yaw is ``block yaw - tool yaw`` of its joints. For a table passed in (one table for
+every yaw) a relative yaw more than 2° from the table's warns, as before (measure a table for
+that configuration with :func:`gmm_grasp.sim.capture.measure_capture_radius` and pass it in).
 
 Where the numbers live
 ----------------------
 The measured parameters are data, not code: ``gmm_grasp/sim/measured/capture_radius.json`` (the
-table and its relative yaw; ``capture_radius_yaw<d>.json`` the tables at the other yaws) and ``gmm_grasp/sim/measured/height_tolerance.json`` (the two height
-thresholds), each with its units, the conditions of the measurement, its date and the command
+table and its relative yaw; ``capture_radius_yaw<d>.json`` the tables at the other yaws,
+``capture_radius_<member>[_yaw<d>].json`` the other members') and
+``gmm_grasp/sim/measured/height_tolerance.json`` (the two height thresholds), each with its units, the conditions of the measurement, its date and the command
 that regenerates it (``python -m gmm_grasp.sim.measured capture_radius``, ``... height_tolerance``;
 see :mod:`gmm_grasp.sim.measured`). They are read once, at import, into the read-only module constants
 below (:func:`read_capture_table`, :func:`read_height_thresholds`); a malformed file stops the
@@ -82,7 +87,8 @@ The gripper family
 Those constants are the default gripper's. The executor decides trials for the member of the
 gripper family (:data:`gmm_grasp.robot.gripper.GRIPPER_FAMILY`) named by the cell,
 ``layout.setup.gripper`` (or its ``gripper`` argument): it reads that member's physically
-measured table (``measured/capture_radius_<member>.json``, :func:`gripper_capture_table`) and
+measured tables (``measured/capture_radius_<member>.json``, :func:`gripper_capture_table`, and
+its yaw tables, :func:`capture_yaw_tables`) and
 takes the member's geometry (pad height, outer finger radius) for steps 2 and 3; the physical
 world builds the same member, so the two executors grasp with the same gripper.
 ``capture_scale`` still multiplies whichever table is read.
@@ -433,8 +439,8 @@ class KinematicExecutor:
 
     @property
     def covers_yaw(self) -> bool:
-        """True if the capture radius is tabulated along the block's relative yaw (the default
-        gripper's measured tables), False if one table stands for every yaw."""
+        """True if the capture radius is tabulated along the block's relative yaw (the member's
+        measured tables), False if one table stands for every yaw (a table passed in)."""
         return len(self.capture_yaws_deg) > 1
 
     def capture_radius(
@@ -482,8 +488,8 @@ class KinematicExecutor:
 
         ``block_yaw`` (n,) rad (base frame): each trial's capture radius is interpolated at
         its relative yaw ``block_yaw - tool yaw`` (module docstring, "The block's yaw"). None
-        (default): every block at the nominal table's relative yaw, today's rule. A gripper with
-        one table warns for relative yaws more than 2° from it.
+        (default): every block at the nominal table's relative yaw, today's rule. A table passed
+        in (one for every yaw) warns for relative yaws more than 2° from it.
         """
         q = np.atleast_2d(np.asarray(joints, dtype=float))
         xy = np.atleast_2d(np.asarray(block_xy, dtype=float))

@@ -153,13 +153,27 @@ def test_a_members_stored_table_matches_a_fresh_measurement(member):
 
 
 @pytest.mark.slow
-def test_a_yaw_tables_stored_radii_match_a_fresh_measurement():
-    """The 30° table re-measured towards each finger (~24 trials): the same radii."""
-    table = K.read_capture_table(name="capture_radius_yaw30")
+@pytest.mark.parametrize(("member", "yaw"), [("default", 30), ("narrow", 45), ("wide", 15)])
+def test_a_yaw_tables_stored_radii_match_a_fresh_measurement(member, yaw):
+    """A yaw table re-measured towards each finger (~24 trials): the same radii, the same
+    record (command, relative yaw, conditions but the number of trials)."""
+    name = K.CAPTURE_YAW_MEMBER_NAMES[member][float(yaw)]
+    table = K.read_capture_table(name=name)
     picks = np.flatnonzero(np.isin(table.directions_deg, [0.0, 120.0, 240.0]))
-    fresh = capture_radius_record(table.directions_deg[picks], block_yaw_deg=30.0)
+    fresh = capture_radius_record(table.directions_deg[picks], gripper=member, block_yaw_deg=float(yaw))
     np.testing.assert_allclose(fresh["values"]["radius"]["value"], table.radius_mm[picks], atol=0.01)
-    assert fresh["command"] == table.source.command
+    assert fresh["command"] == table.source.command and fresh["quantity"] == table.source.quantity
     assert fresh["values"]["relative_yaw"]["value"] == table.relative_yaw_deg
-    with pytest.raises(ValueError, match="default gripper"):
-        capture_radius_record([0.0], gripper="narrow", block_yaw_deg=15.0)
+    ignore = {"trials", "direction_step_deg"}
+    assert {k: v for k, v in fresh["conditions"].items() if k not in ignore} == {
+        k: v for k, v in _plain(table.source.conditions).items() if k not in ignore
+    }
+
+
+def _plain(obj):
+    """A measurement's read-only conditions as plain dicts and lists (as a record holds them)."""
+    if hasattr(obj, "items"):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, tuple):
+        return [_plain(v) for v in obj]
+    return obj

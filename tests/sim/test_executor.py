@@ -143,48 +143,68 @@ def test_trial_returns_the_physical_result_type(ex, layout):
 def test_other_block_yaw_warns_only_where_one_table_stands_for_every_yaw(ex, layout):
     q = DEMOS.joints[:2]
     xy = layout.tcp_position(q)[:, :2]
-    narrow = K.KinematicExecutor(layout, gripper="narrow")  # one table, measured at block yaw 0
-    assert ex.covers_yaw and not narrow.covers_yaw
+    one_table = K.KinematicExecutor(  # a table passed in: measured at one relative yaw
+        layout,
+        K.DEFAULT_CAPTURE_RADIUS_MM,
+        capture_directions_deg=K.DEFAULT_CAPTURE_DIRECTIONS_DEG,
+        capture_relative_yaw_deg=K.DEFAULT_CAPTURE_RELATIVE_YAW_DEG,
+    )
+    members = [K.KinematicExecutor(layout, gripper=m) for m in ("narrow", "default", "wide")]
+    assert all(e.covers_yaw for e in members) and not one_table.covers_yaw
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        narrow.run(q, xy, block_yaw=[0.0, np.pi / 2])  # a square: 90 deg is the same block
-        ex.run(q, xy, block_yaw=[0.3, 0.0])  # the default gripper's tables cover every yaw
+        one_table.run(q, xy, block_yaw=[0.0, np.pi / 2])  # a square: 90 deg is the same block
+        for e in members:  # every member's tables cover every yaw
+            e.run(q, xy, block_yaw=[0.3, 0.0])
     with pytest.warns(UserWarning, match="relative to"):
-        narrow.run(q, xy, block_yaw=[0.3, 0.0])
+        one_table.run(q, xy, block_yaw=[0.3, 0.0])
 
 
 # ----------------------------------------------------------------- the block's yaw
 
 
-def test_the_yaw_tables_cover_the_period_every_15_deg(ex):
-    tables = K.capture_yaw_tables()
-    assert [t.source.path.stem for t in tables] == list(K.CAPTURE_YAW_NAMES.values())
+@pytest.fixture(scope="module", params=["narrow", "default", "wide"])
+def member_ex(request, layout):
+    """The executor of each gripper-family member, in the default cell."""
+    return K.KinematicExecutor(layout, gripper=request.param)
+
+
+def test_the_yaw_tables_cover_the_period_every_15_deg(member_ex):
+    ex = member_ex
+    tables = K.capture_yaw_tables(ex.gripper)
+    names = K.CAPTURE_YAW_MEMBER_NAMES[ex.gripper]
+    assert [t.source.path.stem for t in tables] == list(names.values())
+    if ex.gripper == "default":
+        assert names is K.CAPTURE_YAW_NAMES
+    assert tables[0].source is K.gripper_capture_table(ex.gripper).source
     np.testing.assert_allclose(ex.capture_yaws_deg, 8.14 + 15.0 * np.arange(6), atol=1e-9)
     assert ex.capture_radius_grid_mm.shape == (6, 72)
-    np.testing.assert_array_equal(ex.capture_radius_grid_mm[0], K.DEFAULT_CAPTURE_RADIUS_MM)
+    np.testing.assert_array_equal(ex.capture_radius_grid_mm[0], ex.capture_table.radius_mm)
     for t, row in zip(tables, ex.capture_radius_grid_mm):
         np.testing.assert_array_equal(row, t.radius_mm)
         np.testing.assert_array_equal(t.directions_deg, K.DEFAULT_CAPTURE_DIRECTIONS_DEG)
-    (wide,) = K.capture_yaw_tables("wide")  # the other members: their one table
-    assert wide.source.path.stem == "capture_radius_wide"
+    with pytest.raises(ValueError, match="unknown gripper"):
+        K.capture_yaw_tables("huge")
 
 
-def test_capture_radius_at_a_tabulated_yaw_is_that_table(ex):
+def test_capture_radius_at_a_tabulated_yaw_is_that_table(member_ex):
+    ex = member_ex
     d = np.r_[K.DEFAULT_CAPTURE_DIRECTIONS_DEG, 2.5, 357.5, 123.4]
-    for y, row in zip(ex.capture_yaws_deg, ex.capture_radius_grid_mm):
-        expected = np.interp(d, K.DEFAULT_CAPTURE_DIRECTIONS_DEG, row, period=360.0)
+    for t in K.capture_yaw_tables(ex.gripper):  # each stored table at its own relative yaw
+        expected = np.interp(d, t.directions_deg, t.radius_mm, period=360.0)
         for shift in (0.0, 90.0, -90.0, 270.0):  # periodic in 90 deg (the cube's symmetry)
-            np.testing.assert_array_equal(ex.capture_radius(d, y + shift), expected)
-        np.testing.assert_allclose(ex.capture_radius(d + 360.0, y), expected, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(ex.capture_radius(d, t.relative_yaw_deg + shift), expected)
+        np.testing.assert_allclose(
+            ex.capture_radius(d + 360.0, t.relative_yaw_deg), expected, rtol=0, atol=1e-12
+        )
     # the nominal yaw is the table of the yaw-blind rule, bit for bit
-    np.testing.assert_array_equal(
-        ex.capture_radius(d, K.DEFAULT_CAPTURE_RELATIVE_YAW_DEG), ex.capture_radius(d)
-    )
+    np.testing.assert_array_equal(ex.capture_radius(d, ex.capture_relative_yaw_deg), ex.capture_radius(d))
 
 
 @pytest.mark.parametrize("i", range(6))
 @pytest.mark.parametrize("frac", [0.25, 0.5, 0.9])
-def test_capture_radius_between_two_yaws_is_the_linear_blend(ex, i, frac):
+def test_capture_radius_between_two_yaws_is_the_linear_blend(member_ex, i, frac):
+    ex = member_ex
     d = np.r_[K.DEFAULT_CAPTURE_DIRECTIONS_DEG, 2.5, 181.0]
     grid = ex.capture_radius_grid_mm
     a = np.interp(d, K.DEFAULT_CAPTURE_DIRECTIONS_DEG, grid[i], period=360.0)
@@ -269,6 +289,41 @@ def test_physical_and_kinematic_agree_on_60_boundary_trials(world):
     out = compare_executors(world, 60, seed=123)
     assert 0.25 < out["physical"].mean() < 0.75  # drawn around the boundary
     assert out["agreement"] >= 0.90, out["agreement"]
+
+
+def test_a_turned_block_in_the_narrow_gripper_is_grasped_as_the_interpolated_yaw_says():
+    """Six physical trials with the narrow gripper, the block turned by 22.5 deg (between the
+    15 and 30 deg tables, so the radius is interpolated): in the six directions where the
+    interpolated radius differs most from the yaw-0 table's, the block at the midpoint of the two
+    radii. The physical gripper does what the yaw-aware rule says in all six, and so the
+    opposite of what the yaw-blind rule says. (Over 100 trials at random yaws and directions
+    1.5 mm either side of the interpolated boundary: 99/100 agree for narrow and for wide,
+    66/100 and 77/100 yaw-blind.)"""
+    from gmm_grasp.cell import CellSetup
+    from gmm_grasp.sim.world import GraspWorld
+
+    narrow = Layout.from_demonstrations(setup=CellSetup(gripper="narrow"))
+    ex = K.KinematicExecutor(narrow)
+    q = narrow.joints_or_reference(None)
+    yaw = np.radians(22.5)
+    relative = np.degrees(yaw - kin.tool_yaw(q, narrow.dh))
+    dirs = K.DEFAULT_CAPTURE_DIRECTIONS_DEG
+    r, r0 = ex.capture_radius(dirs, relative), ex.capture_radius(dirs)
+    pick = np.argsort(-np.abs(r - r0))[:6]
+    assert np.abs(r - r0)[pick].min() > 4.0  # the yaw moves the boundary by > 4 mm there
+    mid = 0.5 * (r[pick] + r0[pick])
+    xy = K.capture_placements(narrow, q, mid, dirs[pick])[range(6), range(6)]
+    qq = np.broadcast_to(q, (6, 6))
+    aware = ex.run(qq, xy, block_yaw=np.full(6, yaw)).success
+    blind = ex.run(qq, xy).success
+    assert 0 < aware.sum() < 6  # both outcomes among the six
+    with GraspWorld(layout=narrow) as w:
+        physical = []
+        for p in xy:
+            w.place_cube(p, yaw)
+            physical.append(w.grasp(q).success)
+    np.testing.assert_array_equal(physical, aware)
+    assert np.all(aware != blind)
 
 
 def test_a_wrong_capture_radius_would_be_caught(world):

@@ -279,42 +279,59 @@ def test_every_family_member_has_its_stored_capture_table():
     assert np.all(np.diff(stats, axis=0) > 0), stats
 
 
+@pytest.mark.parametrize("member", ["default", "narrow", "wide"])
 @pytest.mark.parametrize("yaw", [15, 30, 45, 60, 75])
-def test_each_yaw_table_is_stored_with_its_command_and_conditions(yaw):
-    """The default gripper's tables at other block yaws: each parses, passes the table's checks,
-    carries its regeneration command, was measured as the stored table but for the block's yaw,
-    and sits at relative yaw (block yaw - tool yaw) mod 90; the radii span the stored table's
-    range (the yaw turns the pattern over the directions, :mod:`gmm_grasp.sim.executor`)."""
+def test_each_yaw_table_is_stored_with_its_command_and_conditions(member, yaw):
+    """Every member's tables at other block yaws: each parses, passes the table's checks, carries
+    its regeneration command, was measured as the member's stored table but for the block's yaw
+    (at a clean commit), and sits at relative yaw (block yaw - tool yaw) mod 90; the radii span
+    the member's stored table's range (the yaw turns the pattern over the directions,
+    :mod:`gmm_grasp.sim.executor`)."""
     from gmm_grasp.sim.measured.__main__ import BUILDERS
 
-    name = f"capture_radius_yaw{yaw}"
-    assert K.CAPTURE_YAW_NAMES[float(yaw)] == name and name in BUILDERS
+    base = K.capture_table_name(member)
+    name = f"{base}_yaw{yaw}"
+    assert K.CAPTURE_YAW_MEMBER_NAMES[member][float(yaw)] == name and name in BUILDERS
+    if member == "default":
+        assert K.CAPTURE_YAW_NAMES[float(yaw)] == name
     table = K.read_capture_table(name=name)
-    m, ref = table.source, measured.load("capture_radius")
+    m, ref = table.source, measured.load(base)
     assert m is measured.load(name)
     assert m.command == f".venv/bin/python -m gmm_grasp.sim.measured {name}"
-    assert m.condition("block_yaw_deg") == float(yaw)
-    for key in ("reference_demonstration", "tool_yaw_deg", "lo_mm", "hi_mm", "tol_mm", "trials", "world"):
+    assert m.condition("block_yaw_deg") == float(yaw) and ref.condition("block_yaw_deg") == 0.0
+    same = ["reference_demonstration", "tool_yaw_deg", "lo_mm", "hi_mm", "tol_mm", "trials", "world"]
+    if member != "default":
+        same += ["gripper", "gripper_spec_mm", "direction_step_deg"]
+        assert m.condition("gripper") == member and member in m.quantity and f"{yaw} deg" in m.quantity
+    for key in same:
         assert m.condition(key) == ref.condition(key), key
     assert m.commit is not None and not m.commit.endswith("+dirty")
     assert table.relative_yaw_deg == pytest.approx((yaw - m.condition("tool_yaw_deg")) % 90.0, abs=0.01)
-    np.testing.assert_array_equal(table.directions_deg, K.DEFAULT_CAPTURE_DIRECTIONS_DEG)
-    r, r0 = table.radius_mm, K.DEFAULT_CAPTURE_RADIUS_MM
-    assert r.max() < m.condition("hi_mm") - m.condition("tol_mm")
+    own = K.gripper_capture_table(member)
+    np.testing.assert_array_equal(table.directions_deg, own.directions_deg)
+    r, r0 = table.radius_mm, own.radius_mm
+    assert r.max() < m.condition("hi_mm") - m.condition("tol_mm")  # hi_mm was a failure
     assert abs(np.median(r) - np.median(r0)) < 0.5 and abs(r.min() - r0.min()) < 0.5
-    assert np.median(np.abs(r - r0)) > 2.0  # but direction by direction the yaw matters
+    # but direction by direction the yaw matters (the 75 deg table is 15 deg from the 0 deg one,
+    # mod 90, the least different; the narrow gripper's differs by a median of 2.0 mm)
+    assert np.median(np.abs(r - r0)) > (2.0 if member == "default" else 1.5)
 
 
-def test_the_yaw_tables_show_the_grippers_threefold_symmetry():
+@pytest.mark.parametrize(("member", "max_mm"), [("default", 1.6), ("narrow", 1.6), ("wide", 2.7)])
+def test_the_yaw_tables_show_the_grippers_threefold_symmetry(member, max_mm):
     """Turning gripper and block by 120° together changes nothing: r(ψ + 120°, θ + 30°) = r(ψ, θ).
     Each table against the one measured 30° of block yaw before it, rolled by 120° (24 entries):
-    a median difference of one bisection step (0.16 mm) or less, at most 1.6 mm (the sectors where
-    the boundary is not a single radius)."""
-    tables = {d: K.read_capture_table(name=n).radius_mm for d, n in K.CAPTURE_YAW_NAMES.items()}
-    for d, r in tables.items():
-        later = tables[(d + 30.0) % 90.0]
-        diff = np.abs(later - np.roll(r, 24))
-        assert np.median(diff) <= 0.16 + 1e-9 and diff.max() < 1.6, (d, np.median(diff), diff.max())
+    a median difference of at most one bisection step (0.16 mm default, 0.23 mm narrow, 0.19 mm
+    wide) plus the rounding, at most ``max_mm`` (the sectors where the boundary is not a single
+    radius: 1.56 mm default, 1.40 mm narrow, 2.62 mm wide)."""
+    names = K.CAPTURE_YAW_MEMBER_NAMES[member]
+    tables = {d: K.read_capture_table(name=n) for d, n in names.items()}
+    src = tables[0.0].source
+    step = (src.condition("hi_mm") - src.condition("lo_mm")) / 2 ** src.condition("trials_per_direction")
+    for d, t in tables.items():
+        later = tables[(d + 30.0) % 90.0].radius_mm
+        diff = np.abs(later - np.roll(t.radius_mm, 24))
+        assert np.median(diff) <= step + 0.01 and diff.max() < max_mm, (d, np.median(diff), diff.max())
 
 
 def test_the_member_regeneration_commands_are_registered():
@@ -322,3 +339,8 @@ def test_the_member_regeneration_commands_are_registered():
 
     assert set(BUILDERS) == set(measured.NAMES)
     assert "narrow" in BUILDERS["capture_radius_narrow"][0] and "wide" in BUILDERS["capture_radius_wide"][0]
+    for member in ("narrow", "wide"):
+        for yaw in (15, 30, 45, 60, 75):
+            assert (
+                f"{member} gripper, block yaw {yaw} deg" in BUILDERS[f"capture_radius_{member}_yaw{yaw}"][0]
+            )

@@ -73,7 +73,7 @@ BUILDERS: dict[str, tuple[str, Callable[[], dict[str, Any]]]] = {
             f"{trials} physical trials ({member} gripper, block yaw {d} deg), ~{seconds} s",
             _capture_radius_yaw(float(d), member),
         )
-        for member, trials, seconds in (("narrow", 504, 15), ("wide", 576, 20))
+        for member, trials, seconds in (("narrow", 504, 12), ("wide", 576, 13))
         for d in (15, 30, 45, 60, 75)
     },
     "height_tolerance": ("351 physical trials, ~13 s", _height_tolerance),
