@@ -262,6 +262,9 @@ def noisy_demonstration_experiment(
     """Every model (registry ``names``, default all baselines) on chapter 6's test, each seed with
     its own demonstrations made in the cell ``layout`` (the truth; default from Table 1) with
     ``error`` at the pixels of ``start`` (default Table 1), from :func:`demonstration_stream`.
+    ``error`` carries the blocks' yaw during the demonstrations too
+    (``DemonstrationError.block_yaw_deg``, default 0: the demonstrations of before, bit for bit);
+    the test blocks' yaws are the scenario's (``Perturbation.block_yaw_deg``, perturbed platform).
 
     The models are fitted to those demonstrations (and each seed's self-taught samples); the
     oracle's camera and gripper length are calibrated from them. The new area may touch the
@@ -582,13 +585,15 @@ sample_efficiency_task.row_keys = ("k",)
 def demonstration_error_task(task) -> list[dict[str, Any]]:
     """A sweep task: one model (``task.params["model"]``) on chapter 6's test, plain platform,
     with each seed's demonstrations made in the simulated cell with the task's
-    ``guide_error_mm`` and ``pixel_noise_px`` (:func:`noisy_demonstration_experiment`). Optional
-    parameters as :func:`baseline_task`. One row per seed: the columns of
+    ``guide_error_mm``, ``pixel_noise_px`` and (optional, default 0) ``block_yaw_deg``
+    (:class:`~gmm_grasp.sim.operator.DemonstrationError`, :func:`noisy_demonstration_experiment`).
+    Optional parameters as :func:`baseline_task`. One row per seed: the columns of
     :attr:`BaselineResult.table`."""
     scenario, layout, _ = _task_setup(task.params)
     error = DemonstrationError(
         guide_error_mm=float(task.params.get("guide_error_mm", 0.0)),
         pixel_noise_px=float(task.params.get("pixel_noise_px", 0.0)),
+        block_yaw_deg=float(task.params.get("block_yaw_deg", 0.0)),
     )
     result = noisy_demonstration_experiment(
         task.seeds, error, scenario, layout=layout, names=[task.params["model"]]

@@ -16,6 +16,11 @@ operator (:func:`gmm_grasp.sim.operator.demonstrate`):
 * ``capture_scale`` — the gripper's tolerance, the measured capture table × this factor
   (:attr:`gmm_grasp.cell.CellSetup.capture_scale`).
 
+The operator may also put the blocks down turned (:func:`realize_world`'s ``block_yaw_deg``, σ
+of each block's yaw, :attr:`~gmm_grasp.sim.operator.DemonstrationError.block_yaw_deg`; default 0,
+every block at the stored capture table's yaw): not part of θ, it only changes which guiding
+offsets close around the block.
+
 What θ does not fix is pinned by Table 1 and drawn around it (:func:`realize_world`): the gripper
 length from the demonstrations' flange height, and the camera's pose — refitted to Table 1's
 pixels through the true lens and arm, then drawn from that fit's uncertainty for the pixel error
@@ -44,7 +49,7 @@ from gmm_grasp.perception.calibration import CameraFit, refine_pose
 from gmm_grasp.perception.camera import Camera
 from gmm_grasp.robot.kinematics import UR3_DH, flange_position, perturbed_dh, ur3_fk
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.operator import DemonstrationError, demonstrate
+from gmm_grasp.sim.operator import DemonstrationError, record_demonstrations
 
 _PAPER_TABLE1 = load_table1()
 
@@ -105,11 +110,15 @@ class TrueWorld:
     demonstrations the operator made in it.
 
     ``unknowns`` is the θ it was drawn from; ``calibrated`` the cell a user would calibrate from
-    the demonstrations (pinhole camera, nominal arm), as the oracle of chapter 8 does."""
+    the demonstrations (pinhole camera, nominal arm), as the oracle of chapter 8 does.
+    ``demonstration_block_yaw`` (n,) rad: the yaws (base frame) of the blocks the demonstrations
+    were made at, None when they were all at the stored capture table's relative yaw
+    (:func:`realize_world`'s ``block_yaw_deg`` 0)."""
 
     unknowns: CellUnknowns
     layout: Layout
     demonstrations: SampleSet
+    demonstration_block_yaw: NDArray[np.float64] | None = None
 
     @property
     def calibrated(self) -> Layout:
@@ -172,12 +181,13 @@ def realize_world(
     *,
     setup: CellSetup | None = None,
     table1: SampleSet | None = None,
+    block_yaw_deg: float = 0.0,
 ) -> TrueWorld:
     """Draw one world from θ = ``unknowns`` and make the demonstrations in it.
 
     Order of the draws from ``rng``: the arm's DH errors, the camera's pose, the demonstrations
     (:func:`~gmm_grasp.sim.operator.demonstrate` at Table 1's pixels, keeping Table 1's tool
-    orientations).
+    orientations; the blocks' yaws last within them).
 
     Parameters
     ----------
@@ -189,7 +199,14 @@ def realize_world(
         ``capture_scale`` is replaced by θ's.
     table1 : SampleSet, optional
         The demonstrations the world must agree with (default the paper's Table 1).
+    block_yaw_deg : float >= 0
+        σ of the yaw of each block the operator demonstrates at, degrees
+        (:attr:`DemonstrationError.block_yaw_deg`: the guiding error is conditioned on closing at
+        it; drawn after everything else, so 0, the default, leaves the world as before, bit for
+        bit). Not part of θ: the paper says nothing about it, but nothing lines a hand-placed
+        cube up either.
     """
+    error = replace(unknowns.demonstration_error, block_yaw_deg=block_yaw_deg)  # validated here
     table1 = load_table1() if table1 is None else table1
     setup = (CellSetup() if setup is None else setup).replace_parameters(capture_scale=unknowns.capture_scale)
     dh = perturbed_dh(rng, unknowns.arm_error, unknowns.arm_error) if unknowns.arm_error > 0 else UR3_DH
@@ -208,8 +225,8 @@ def realize_world(
         reference_joints=_reference_joints(table1, setup),
         dh=dh,
     )
-    demos = demonstrate(table1.pixels, layout, unknowns.demonstration_error, rng, start=table1)
-    return TrueWorld(unknowns, layout, demos)
+    demos = record_demonstrations(table1.pixels, layout, error, rng, start=table1)
+    return TrueWorld(unknowns, layout, demos.samples, demos.block_yaw)
 
 
 def table1_rms_px(world: TrueWorld) -> float:

@@ -234,3 +234,54 @@ def test_noisy_demonstrations_are_what_every_model_learns_from(layout):
     assert run.failures.empty
     assert run.table["success_rate"].tolist() == noisy.table["success_rate"].tolist()
     assert run.table["mean_delta_d_mm"].tolist() == noisy.table["mean_delta_d_mm"].tolist()
+
+
+def test_the_blocks_yaw_reaches_the_demonstrations_only_when_asked(layout):
+    """DemonstrationError.block_yaw_deg and the task's ``block_yaw_deg``: at 0 (the default) the
+    rows of before, bit for bit; at 45° seed 2's operator guides one demonstration again (its
+    first offset would not close at its block's yaw), which knn carries into its grasps; the task
+    gives the experiment's rows."""
+    from gmm_grasp.data import load_table1
+    from gmm_grasp.experiments.comparison import (
+        demonstration_error_task,
+        demonstration_stream,
+        noisy_demonstration_experiment,
+    )
+    from gmm_grasp.experiments.sweep import Task
+    from gmm_grasp.sim.executor import KinematicExecutor
+    from gmm_grasp.sim.operator import DemonstrationError, record_demonstrations
+
+    start = load_table1()
+    before = noisy_demonstration_experiment([2], DemonstrationError(5.0), layout=layout, names=["knn"])
+    zero = noisy_demonstration_experiment(
+        [2], DemonstrationError(5.0, block_yaw_deg=0.0), layout=layout, names=["knn"]
+    )
+    turned = noisy_demonstration_experiment(
+        [2], DemonstrationError(5.0, block_yaw_deg=45.0), layout=layout, names=["knn"]
+    )
+    columns = ["success_rate", "mean_delta_d_mm", "mean_true_delta_d_mm"]
+    pd.testing.assert_frame_equal(zero.table[columns], before.table[columns])
+    assert turned.table["mean_true_delta_d_mm"].iloc[0] != before.table["mean_true_delta_d_mm"].iloc[0]
+    # the demonstrations the experiment learnt from: one moved, all close at their blocks' yaws
+    rec = record_demonstrations(
+        start.pixels,
+        layout,
+        DemonstrationError(5.0, block_yaw_deg=45.0),
+        demonstration_stream(2),
+        start=start,
+    )
+    ex = KinematicExecutor(layout)
+    assert ex.run(rec.samples.joints, rec.block_xy, block_yaw=rec.block_yaw).success.all()
+    assert np.sum(~ex.run(rec.samples.joints, rec.block_xy).success) == 1
+    run = run_sweep(
+        demonstration_error_task,
+        grid("d", {"model": ["knn"], "guide_error_mm": [5.0], "block_yaw_deg": [0.0, 45.0]}, [2], None),
+        serial=True,
+        progress=False,
+    )
+    assert run.failures.empty
+    for yaw, expected in ((0.0, before), (45.0, turned)):
+        rows = run.table[run.table["block_yaw_deg"] == yaw]
+        assert rows[columns].to_numpy().tolist() == expected.table[columns].to_numpy().tolist()
+    with pytest.raises(ValueError, match=r"DemonstrationError\.block_yaw_deg"):
+        demonstration_error_task(Task("d", {"model": "knn", "block_yaw_deg": -1.0}, (2,)))

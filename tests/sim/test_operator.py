@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from gmm_grasp.data import load_table1
-from gmm_grasp.robot.kinematics import flange_position, perturbed_dh, tool_axis, tool_yaw
+from gmm_grasp.robot.kinematics import flange_position, perturbed_dh, tcp_shifted, tool_axis, tool_yaw
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
-from gmm_grasp.sim.operator import DemonstrationError, demonstrate, guide_offsets
+from gmm_grasp.sim.operator import DemonstrationError, demonstrate, guide_offsets, record_demonstrations
 
 TABLE1 = load_table1()
 
@@ -165,3 +165,125 @@ def test_on_a_perturbed_arm_every_guided_demonstration_grasps(true_layout, arm):
     offset_mm = (_true_tcp(demos.joints, arm, true_layout.tcp_offset)[:, :2] - blocks) * 1000
     assert np.std(offset_mm, axis=0) == pytest.approx([6.0, 6.0], rel=0.2)
     assert KinematicExecutor(true_layout).run(demos.joints, blocks).success.all()
+
+
+# ----------------------------------------------------------------- the block's yaw
+
+
+def _as_before(pixels, layout, executor, error, rng):
+    """The operator before the block's yaw, written out independently of the module: Gaussian
+    offsets redrawn by rounds while beyond the nominal capture radius, then the pixel noise."""
+    nearest = np.argmin(np.linalg.norm(pixels[:, None] - TABLE1.pixels[None], axis=-1), axis=1)
+    q0 = TABLE1.joints[nearest]
+    block = _blocks(layout, pixels)
+    n = len(pixels)
+    centred = tcp_shifted(q0, np.c_[block - layout.tcp_position(q0)[:, :2], np.zeros(n)], layout.tcp_offset)
+    yaw = tool_yaw(centred)
+    offsets, todo = np.zeros((n, 2)), np.arange(n)
+    while error.guide_error_mm > 0 and todo.size:
+        draw = rng.normal(0.0, error.guide_error_mm, (todo.size, 2))
+        psi = np.degrees(np.arctan2(-draw[:, 1], -draw[:, 0]) - yaw[todo])
+        inside = np.hypot(draw[:, 0], draw[:, 1]) < executor.capture_radius(psi)
+        offsets[todo[inside]] = draw[inside] * 1e-3
+        todo = todo[~inside]
+    joints = tcp_shifted(centred, np.c_[offsets, np.zeros(n)], layout.tcp_offset)
+    seen = layout.camera.project(np.c_[block, np.full(n, layout.block_top_z)])
+    if error.pixel_noise_px > 0:
+        seen = seen + rng.normal(0.0, error.pixel_noise_px, seen.shape)
+    return joints, seen
+
+
+@pytest.mark.parametrize("error", [DemonstrationError(9.0, 0.5), DemonstrationError(pixel_noise_px=0.8)])
+def test_without_a_yaw_the_demonstrations_and_the_stream_are_those_of_before(layout, executor, error):
+    px = _grid(15)
+    joints, seen = _as_before(px, layout, executor, error, ref := np.random.default_rng(4))
+    for err in (error, DemonstrationError(error.guide_error_mm, error.pixel_noise_px, block_yaw_deg=0.0)):
+        rng = np.random.default_rng(4)
+        rec = record_demonstrations(px, layout, err, rng, start=TABLE1)
+        assert rec.block_yaw is None
+        np.testing.assert_array_equal(rec.samples.joints, joints)
+        np.testing.assert_array_equal(rec.samples.pixels, seen)
+        np.testing.assert_array_equal(rec.block_xy, _blocks(layout, px))
+        assert rng.bit_generator.state == ref.bit_generator.state  # nothing more drawn
+        np.testing.assert_array_equal(
+            demonstrate(px, layout, err, np.random.default_rng(4), start=TABLE1).joints, joints
+        )
+
+
+def test_with_a_yaw_every_demonstration_closes_at_its_yaw_and_the_yaw_matters(layout, executor):
+    """σ 9 mm, yaw σ 45°, 625 blocks: replayed with its block's yaw every demonstration grasps; a
+    yaw-blind replay of the same demonstrations fails on some (30 here), and so would the
+    demonstrations made without the yaw, replayed at these yaws. The yaw comes after every other
+    draw: the pixels are those without it, and a block whose offset did not have to change keeps
+    its joints bit for bit."""
+    px = _grid(25)
+    err = DemonstrationError(guide_error_mm=9.0, pixel_noise_px=0.5, block_yaw_deg=45.0)
+    rec = record_demonstrations(px, layout, err, np.random.default_rng(4), start=TABLE1)
+    before = demonstrate(px, layout, DemonstrationError(9.0, 0.5), np.random.default_rng(4), start=TABLE1)
+    blocks = _blocks(layout, px)
+    np.testing.assert_array_equal(rec.block_xy, blocks)
+    assert rec.block_yaw.shape == (len(px),)
+    assert executor.run(rec.samples.joints, blocks, block_yaw=rec.block_yaw).success.all()
+    blind = executor.run(rec.samples.joints, blocks).success
+    assert 10 <= np.sum(~blind) <= 60, np.sum(~blind)  # the yaw matters for a few percent
+    assert not executor.run(before.joints, blocks, block_yaw=rec.block_yaw).success.all()
+    np.testing.assert_array_equal(rec.samples.pixels, before.pixels)
+    kept = np.all(rec.samples.joints == before.joints, axis=1)
+    assert 0.85 < kept.mean() < 1.0
+    # a block whose offset changed had one that did not close at its yaw, or took an earlier draw
+    # that the yaw-blind rule had refused
+    old_at_yaw = executor.run(before.joints, blocks, block_yaw=rec.block_yaw).success
+    assert np.all(~old_at_yaw[~kept] | ~blind[~kept])
+    assert np.all(old_at_yaw[kept])
+
+
+def test_the_blocks_yaws_have_their_spread_and_leave_a_centred_grasp_alone(layout):
+    """2000 blocks, yaw σ 30°: the yaws' standard deviation within 5 standard errors (σ/√(2n) =
+    0.47°) of 30°, their mean within 5 σ/√n = 3.4° of 0. Without a guiding error the yaw moves
+    nothing: the joints and pixels are those of the same stream without it."""
+    px = np.tile(_grid(20), (5, 1))
+    sigma = 30.0
+    rec = record_demonstrations(
+        px,
+        layout,
+        DemonstrationError(pixel_noise_px=0.3, block_yaw_deg=sigma),
+        np.random.default_rng(6),
+        start=TABLE1,
+    )
+    yaw_deg = np.degrees(rec.block_yaw)
+    n = len(px)
+    assert abs(np.std(yaw_deg) - sigma) < 5 * sigma / np.sqrt(2 * n)
+    assert abs(np.mean(yaw_deg)) < 5 * sigma / np.sqrt(n)
+    plain = demonstrate(
+        px, layout, DemonstrationError(pixel_noise_px=0.3), np.random.default_rng(6), start=TABLE1
+    )
+    np.testing.assert_array_equal(rec.samples.joints, plain.joints)
+    np.testing.assert_array_equal(rec.samples.pixels, plain.pixels)
+
+
+def test_the_narrow_gripper_conditions_on_its_own_yaw_tables():
+    """A narrow-gripper cell (capture radius 1.5-27 mm, median 4 mm): the guiding error is
+    conditioned on the narrow gripper's yaw tables, so every demonstration closes at its yaw."""
+    from gmm_grasp.cell import CellSetup
+
+    narrow = Layout.from_demonstrations(TABLE1, setup=CellSetup(gripper="narrow"))
+    ex = KinematicExecutor(narrow)
+    px = _grid(15)
+    err = DemonstrationError(guide_error_mm=2.0, block_yaw_deg=45.0)
+    rec = record_demonstrations(px, narrow, err, np.random.default_rng(8), start=TABLE1)
+    assert ex.covers_yaw
+    assert ex.run(rec.samples.joints, rec.block_xy, block_yaw=rec.block_yaw).success.all()
+    assert not ex.run(rec.samples.joints, rec.block_xy).success.all()
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), True, "45"])
+def test_a_bad_yaw_sigma_is_refused_naming_the_field(bad):
+    with pytest.raises(ValueError, match=r"DemonstrationError\.block_yaw_deg"):
+        DemonstrationError(block_yaw_deg=bad)
+
+
+def test_the_error_must_be_a_demonstration_error(layout):
+    with pytest.raises(TypeError, match="DemonstrationError"):
+        record_demonstrations(
+            TABLE1.pixels, layout, {"guide_error_mm": 1.0}, np.random.default_rng(0), start=TABLE1
+        )

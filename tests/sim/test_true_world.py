@@ -239,3 +239,46 @@ def test_table2_deviation_draws_pixel_noise_only_when_theta_has_it():
     np.testing.assert_array_equal(a, table2_deviation_mm(world, TABLE2, np.random.default_rng(1)))
     # 1 px of noise is ~0.4 mm on the table
     assert np.max(np.abs(a - b)) < 3.0
+
+
+# ----------------------------------------------------------------------------- the blocks' yaw
+#: A θ whose guiding error reaches the gripper's tolerance (σ 6 mm, capture × 0.7).
+LOOSE = CellUnknowns(guide_error_mm=6.0, pixel_noise_px=0.4, radial_k1=-0.1, arm_error=0.4, capture_scale=0.7)
+
+
+def test_without_a_yaw_the_world_is_the_one_of_before():
+    """block_yaw_deg = 0 (the default) draws nothing more: the same world as the call without it,
+    bit for bit, and no yaws."""
+    a = realize_world(NOISY, np.random.default_rng(7))
+    b = realize_world(NOISY, np.random.default_rng(7), block_yaw_deg=0.0)
+    for x, y in zip(_world_arrays(a), _world_arrays(b), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert a.demonstration_block_yaw is None and b.demonstration_block_yaw is None
+
+
+def test_with_a_yaw_every_demonstration_closes_at_its_blocks_yaw():
+    """The yaws come last: the world's camera, arm and gripper and the recorded pixels are those
+    without them; each demonstration, replayed in the world with its block's yaw, grasps. At this
+    seed two of them had to be guided again (the yaw-blind replay fails on them)."""
+    from gmm_grasp.sim.executor import KinematicExecutor
+
+    before = realize_world(LOOSE, np.random.default_rng(4))
+    world = realize_world(LOOSE, np.random.default_rng(4), block_yaw_deg=45.0)
+    for x, y in zip(_world_arrays(before)[:5], _world_arrays(world)[:5], strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(world.demonstrations.pixels, before.demonstrations.pixels)
+    L = world.layout
+    blocks = L.camera.backproject(TABLE1.pixels, L.block_top_z)[:, :2]
+    ex = KinematicExecutor(L)
+    assert world.demonstration_block_yaw.shape == (len(TABLE1),)
+    assert ex.run(world.demonstrations.joints, blocks, block_yaw=world.demonstration_block_yaw).success.all()
+    assert ex.run(before.demonstrations.joints, blocks).success.all()
+    blind = ex.run(world.demonstrations.joints, blocks).success
+    changed = np.any(world.demonstrations.joints != before.demonstrations.joints, axis=1)
+    assert np.sum(~blind) == 2 and np.sum(changed) == 2
+
+
+@pytest.mark.parametrize("bad", [-5.0, math.nan])
+def test_a_bad_yaw_sigma_is_refused_naming_the_field(bad):
+    with pytest.raises(ValueError, match=r"DemonstrationError\.block_yaw_deg"):
+        realize_world(CellUnknowns(), np.random.default_rng(0), block_yaw_deg=bad)
