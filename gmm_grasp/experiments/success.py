@@ -58,7 +58,6 @@ from gmm_grasp.experiments.self_taught import (
 from gmm_grasp.experiments.stats import clopper_pearson_interval, wilson_interval
 from gmm_grasp.model import checks
 from gmm_grasp.model.improved import ImprovedModel, ImprovedModelStack
-from gmm_grasp.robot.kinematics import UR3_DH, dh_equal
 from gmm_grasp.scenario import Scenario
 from gmm_grasp.sim.executor import KinematicExecutor
 from gmm_grasp.sim.layout import Layout
@@ -461,8 +460,9 @@ def experiment_lanes(
         all of them are closed when the engine returns (a physical one's world; their errors and
         cameras remain). The gripper is the scenario's (``cell.gripper``, ``cell.capture_scale``),
         whatever cell the layout was built for. Only the kinematic one takes a scenario with
-        ``capture_scale`` != 1, a gripper other than the layout's, or a layout whose arm is not the
-        nominal UR3 (``layout.dh``); others raise ValueError.
+        ``capture_scale`` != 1 or a gripper other than the layout's; others raise ValueError.
+        Both simulate the layout's arm ``layout.dh``, the nominal UR3 or another (the physical one
+        drives its nominal URDF to the nominal-equivalent joints, :mod:`gmm_grasp.sim.world`).
 
     Random streams
     --------------
@@ -500,12 +500,6 @@ def experiment_lanes(
         raise ValueError(
             f"capture_scale = {scale:g}: only the kinematic executor can scale the gripper's capture "
             f"radii; the {executor} executor grasps with the simulated gripper itself"
-        )
-    if executor != "kinematic" and not dh_equal(layout.dh, UR3_DH):
-        raise ValueError(
-            "layout.dh is not the nominal UR3_DH: only the kinematic executor can simulate an arm "
-            f"with kinematic-parameter errors; the {executor} executor moves the URDF arm, which is "
-            "the nominal one"
         )
     gripper = c.cell.gripper  # the scenario's gripper member, like its capture_scale
     if executor != "kinematic" and gripper != layout.setup.gripper:

@@ -43,6 +43,23 @@ wrist 1 + wrist 3 is determined): the package returns no solution there, while 1
 solves again. A top-down grasp has wrist 2 ~ pi/2, far from it. The package checks each solution's forward kinematics against the
 pose element by element to 1e-9 and drops those that miss, which is why a pose's rotation must be
 orthonormal to that precision (checked here, with a clear error, rather than returning NaN).
+
+Another arm on the nominal one
+------------------------------
+An arm whose kinematic parameters differ from the nominal ones (its absolute-accuracy error,
+:func:`~gmm_grasp.robot.kinematics.perturbed_dh`), driven to joints ``q``, puts its flange at
+``ur3_fk(q, dh)``. The nominal arm reaches that same flange pose at
+:func:`nominal_equivalent_joints` ``(q, dh) = ur3_ik(ur3_fk(q, dh), reference=q)``, the analytic
+solution nearest ``q`` (for the parameter errors of an uncalibrated arm a few mrad from ``q``:
+over Table 1's poses the largest joint difference is 6.6 mrad for the median of 200 draws of
+σ = 0.5 mm / 0.5 mrad, 16 at most). A simulator whose arm model is the nominal one (the pybullet URDF) thus moves its flange - and whatever is rigidly
+on it - exactly as the other arm would, by driving its joints to the nominal-equivalent ones;
+only the links between base and flange sit slightly differently (the joint angles differ by
+those milliradians, and the other arm's link lengths are not the model's).
+:func:`arm_equivalent_joints` is the inverse: the other arm's joints for a nominal pose (what
+that arm's controller would report). Near a singularity no nominal solution may lie near ``q``
+(the nominal arm would have to swing its joints round to follow a small change of the pose);
+both then raise :class:`NoNearbySolutionError`.
 """
 
 from __future__ import annotations
@@ -51,9 +68,28 @@ import numpy as np
 import ur_analytic_ik
 from numpy.typing import ArrayLike, NDArray
 
-from gmm_grasp.robot.kinematics import N_JOINTS, UR3_JOINT_LOWER, UR3_JOINT_UPPER
+from gmm_grasp.robot.kinematics import (
+    N_JOINTS,
+    UR3_DH,
+    UR3_JOINT_LOWER,
+    UR3_JOINT_UPPER,
+    DHParameters,
+    dh_equal,
+    geometric_jacobian,
+    ur3_fk,
+)
 
-__all__ = ["DEMONSTRATION_REFERENCE", "MAX_SOLUTIONS", "ORTHONORMAL_TOL", "ur3_ik", "ur3_ik_all"]
+__all__ = [
+    "DEMONSTRATION_REFERENCE",
+    "EQUIVALENT_MAX_DISTANCE",
+    "MAX_SOLUTIONS",
+    "ORTHONORMAL_TOL",
+    "NoNearbySolutionError",
+    "arm_equivalent_joints",
+    "nominal_equivalent_joints",
+    "ur3_ik",
+    "ur3_ik_all",
+]
 
 #: The most analytic solutions a UR pose has (2 shoulder x 2 wrist x 2 elbow).
 MAX_SOLUTIONS = 8
@@ -70,7 +106,24 @@ DEMONSTRATION_REFERENCE.flags.writeable = False
 #: solutions to 1e-9 per element, so a rotation off by more would silently lose every solution.
 ORTHONORMAL_TOL = 1e-9
 
+#: How far (rad, largest joint difference) a nominal-equivalent joint vector may lie from the
+#: joints it stands for (:func:`nominal_equivalent_joints`). The difference is linear in the
+#: parameter errors and grows towards a singularity. Measured with
+#: :func:`~gmm_grasp.robot.kinematics.perturbed_dh`: over Table 1's top-down poses and 200 draws
+#: at most 16 mrad at σ = 0.5 mm / 0.5 mrad (6.6 for the median draw), 31 at 1 / 1, 63 at 2 / 2; over 1041
+#: random configurations away from singularities (|sin| of elbow and wrist 2 > 0.5, wrist centre
+#: 0.15 m off the base axis) and 30 draws at most 75 mrad at 0.5 / 0.5, 142 at 1 / 1. Farther
+#: means a pose so near a singularity that the nominal arm cannot follow the other one with a
+#: small joint motion.
+EQUIVALENT_MAX_DISTANCE = 0.25
+
 _TWO_PI = 2.0 * np.pi
+
+
+class NoNearbySolutionError(ValueError):
+    """No nominal joint vector near the given one reaches the other arm's flange pose
+    (:func:`nominal_equivalent_joints`, :func:`arm_equivalent_joints`): unreachable for the
+    nominal arm, or near a singularity."""
 
 
 def _validated_poses(poses: ArrayLike, name: str = "poses") -> NDArray[np.float64]:
@@ -223,3 +276,164 @@ def ur3_ik(poses: ArrayLike, reference: ArrayLike | None = None) -> NDArray[np.f
     q = rep[np.arange(len(rep)), best]
     q[~np.isfinite(dist[np.arange(len(rep)), best])] = np.nan
     return q.reshape(lead + (N_JOINTS,))
+
+
+def _validated_q(q: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        out = np.array(q, dtype=float)  # a copy: the nominal arm returns it as its own
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric joint angles (rad), got {q!r}") from exc
+    if out.ndim == 0 or out.shape[-1] != N_JOINTS:
+        raise ValueError(
+            f"{name} must have shape (..., {N_JOINTS}) joint angles in rad, got shape {out.shape}"
+        )
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name} must be finite; got {int(np.sum(~np.isfinite(out)))} NaN/infinite entries")
+    return out
+
+
+def _validated_dh(dh: DHParameters) -> DHParameters:
+    try:
+        values = np.array([np.asarray(field, dtype=float) for field in dh])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"dh must be DHParameters (d, a, alpha, theta_offset of 6 values each), got {dh!r}"
+        ) from exc
+    if values.shape != (4, N_JOINTS) or not np.all(np.isfinite(values)):
+        raise ValueError(
+            f"dh must hold four finite parameter sets of {N_JOINTS} values (d, a, alpha, theta_offset), "
+            f"got shape {values.shape}"
+        )
+    return dh
+
+
+def _far_rows(q_eff: NDArray, q: NDArray, max_distance: float) -> NDArray[np.bool_]:
+    """(N,) rows of the flattened (N, 6) pair that are unreachable or farther than ``max_distance``."""
+    with np.errstate(invalid="ignore"):
+        dist = np.abs(q_eff - q).max(axis=-1)
+    return ~(dist <= max_distance)  # NaN (unreachable) counts as far
+
+
+def _refuse(far: NDArray[np.bool_], q: NDArray, what: str, max_distance: float) -> None:
+    idx = np.flatnonzero(far)
+    raise NoNearbySolutionError(
+        f"{len(idx)} joint vector(s) of {what} (first: row {int(idx[0])}, "
+        f"{np.round(q[idx[0]], 4).tolist()} rad) have no nominal solution within {max_distance:g} rad: "
+        "the pose is unreachable for the nominal arm or near a singularity (wrist 2 near 0 or pi, "
+        "elbow stretched, wrist centre on the base axis)"
+    )
+
+
+def _nominal_equivalent(q: NDArray, dh: DHParameters) -> NDArray:
+    """(N, 6) the nominal arm's analytic solution nearest each row of ``q`` (N, 6) for the flange
+    pose of the arm ``dh``; NaN rows where there is none."""
+    return ur3_ik(ur3_fk(q, dh), reference=q)
+
+
+def nominal_equivalent_joints(
+    q: ArrayLike, dh: DHParameters, *, max_distance: float = EQUIVALENT_MAX_DISTANCE
+) -> NDArray[np.float64]:
+    """The nominal UR3's joints that put its flange where the arm ``dh`` puts it at ``q``.
+
+    ``ur3_fk(nominal_equivalent_joints(q, dh)) == ur3_fk(q, dh)`` to rounding (1e-9 tested): the
+    analytic solution (:func:`ur3_ik`) of the flange pose ``ur3_fk(q, dh)`` nearest ``q`` (module
+    docstring, *Another arm on the nominal one*). How a simulator built on the nominal arm model
+    moves its flange as an arm with kinematic-parameter errors would.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 6)
+        Joint angles of the arm ``dh`` (rad, controller order), finite.
+    dh : DHParameters
+        The arm's kinematic parameters (e.g. :func:`~gmm_grasp.robot.kinematics.perturbed_dh`).
+        The nominal :data:`~gmm_grasp.robot.kinematics.UR3_DH` (equal by
+        :func:`~gmm_grasp.robot.kinematics.dh_equal`) maps ``q`` to itself, exactly.
+    max_distance : float
+        Largest joint difference (rad) between a solution and ``q`` (default
+        :data:`EQUIVALENT_MAX_DISTANCE`).
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        Joint angles of the nominal arm, rad; each joint's representative inside the URDF limits
+        nearest ``q``'s (as :func:`ur3_ik` chooses).
+
+    Raises
+    ------
+    ValueError
+        If ``q`` is not (..., 6) finite, or ``dh`` not four finite sets of six parameters.
+    NoNearbySolutionError
+        (a ValueError) If for some row no nominal solution lies within ``max_distance`` of ``q``.
+    """
+    q = _validated_q(q, "q")
+    dh = _validated_dh(dh)
+    if dh_equal(dh, UR3_DH):
+        return q
+    flat = q.reshape(-1, N_JOINTS)
+    q_eff = _nominal_equivalent(flat, dh)
+    far = _far_rows(q_eff, flat, max_distance)
+    if far.any():
+        _refuse(far, flat, "q", max_distance)
+    return q_eff.reshape(q.shape)
+
+
+def arm_equivalent_joints(
+    q_nominal: ArrayLike,
+    dh: DHParameters,
+    *,
+    max_distance: float = EQUIVALENT_MAX_DISTANCE,
+    tol: float = 1e-12,
+    max_iter: int = 10,
+) -> NDArray[np.float64]:
+    """The inverse of :func:`nominal_equivalent_joints`: the joints of the arm ``dh`` that put its
+    flange where the nominal UR3 puts it at ``q_nominal`` (..., 6) rad - what that arm's
+    controller reports when the nominal model stands at ``q_nominal``.
+
+    Newton's method on the arm ``dh``'s geometric Jacobian
+    (:func:`~gmm_grasp.robot.kinematics.geometric_jacobian`) from ``q_nominal``, all rows at once,
+    until the flange's position (m) and orientation (rad) errors are below ``tol``: two or three
+    steps for millimetre parameter errors. The nominal arm returns ``q_nominal`` itself.
+
+    Raises ValueError for bad input as :func:`nominal_equivalent_joints`, and
+    :class:`NoNearbySolutionError` if it has not converged after ``max_iter`` steps or ends more
+    than ``max_distance`` (rad, any joint) from ``q_nominal`` (near a singularity).
+    """
+    target = _validated_q(q_nominal, "q_nominal")
+    dh = _validated_dh(dh)
+    if dh_equal(dh, UR3_DH):
+        return target
+    flat = target.reshape(-1, N_JOINTS)
+    goal = ur3_fk(flat)
+    q = flat.copy()
+    err = np.inf
+    with np.errstate(invalid="ignore", over="ignore"):
+        for _ in range(max_iter + 1):
+            T, J = geometric_jacobian(q, 0.0, dh)
+            if not np.all(np.isfinite(J)):
+                break
+            e = np.concatenate([goal[:, :3, 3] - T[:, :3, 3], _rotation_error(goal, T)], axis=-1)
+            err = float(np.abs(e).max())
+            if err <= tol:
+                break
+            try:
+                q = q + np.linalg.solve(J, e[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                break
+    if not err <= tol:
+        raise NoNearbySolutionError(
+            f"arm_equivalent_joints did not converge to {tol:g} in {max_iter} Newton steps (flange error "
+            f"{err:.3g}): q_nominal is near a singularity"
+        )
+    far = _far_rows(q, flat, max_distance)
+    if far.any():
+        _refuse(far, flat, "q_nominal", max_distance)
+    return q.reshape(target.shape)
+
+
+def _rotation_error(goal: NDArray, T: NDArray) -> NDArray:
+    """(N, 3) the small rotation (rad, base frame) from ``T``'s orientation to ``goal``'s: the
+    axial vector of the skew part of ``R_goal R_T^T``."""
+    Re = goal[:, :3, :3] @ np.swapaxes(T[:, :3, :3], -1, -2)
+    return 0.5 * np.stack(
+        [Re[:, 2, 1] - Re[:, 1, 2], Re[:, 0, 2] - Re[:, 2, 0], Re[:, 1, 0] - Re[:, 0, 1]], axis=-1
+    )

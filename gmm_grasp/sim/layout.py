@@ -22,8 +22,11 @@ Choices, and why (the paper states none of these numbers; the assumptions themse
   built for another one (``dh``: the *true* arm of the simulated cell, e.g. one drawn by
   :func:`~gmm_grasp.robot.kinematics.perturbed_dh`, an uncalibrated arm's absolute accuracy). The
   demonstrations' joints are that arm's joints, so gripper length and camera are derived with
-  its forward kinematics, and every TCP of the cell is that arm's. The pybullet world moves the
-  URDF, which is the nominal arm: only the kinematic executor can simulate another.
+  its forward kinematics, and every TCP of the cell is that arm's. Both executors simulate it:
+  the kinematic one from that arm's forward kinematics, the pybullet world by driving its URDF,
+  which is the nominal arm, to the joints at which the URDF's flange (and so the gripper) stands
+  where that arm's would (:func:`~gmm_grasp.robot.ik.nominal_equivalent_joints`; only the links
+  between base and flange then differ slightly from the true arm's).
 """
 
 from __future__ import annotations

@@ -37,10 +37,25 @@ each call, drawn in the kinematic executor's order (joint noise for all trials, 
 noise). The same seed and the same rng give bit-identical :class:`Outcomes`: pybullet is
 deterministic and ``place_cube`` resets the world before every block.
 
+The arm is the layout's true arm ``layout.dh``, as on the kinematic executor: for an arm with
+kinematic-parameter errors (:func:`~gmm_grasp.robot.kinematics.perturbed_dh`) the world drives
+the nominal URDF to the joints at which its flange stands where that arm's would
+(:mod:`gmm_grasp.sim.world`, *The arm*), so the gripper, the reached TCP, Δd and the tool pixel are
+the true arm's, and ``reached_joints`` the arm's own joints (commanded + offset + noise + the
+controller's tracking residual). Only the links between base and flange stand slightly
+differently from a truly perturbed arm's. On blocks placed where the arm's error flips the
+outcome (inside the capture radius for the nominal arm, outside for the true one, or the other
+way round, by ~1.9 mm) the two executors agree (``tests/sim/test_physical_trials.py``: 8 of 8;
+24 of 24 over the twelve demonstrations). Measured once near the capture boundary (10 arms of
+σ = 0.5 mm / 0.5 mrad, 20 trials each at Table 1's joints, blocks 0.5-2 mm inside or outside the
+true arm's capture radius): 192 of 200 agree (196 of 200 at the same offsets with the nominal
+arm; the rule blind to the arm's error, 150), and pybullet's tool0 at the reached pose lies within
+2e-5 mm of the true arm's flange for the reported joints.
+
 A plain physical executor (``Perturbation.none()``) agrees with the plain fast one on the
 outcomes (measured in ``tests/sim/test_physical_trials.py``), and its observed pixels lie within
-1 px of the kinematic executor's projections (detection error < 0.5 px, the reached TCP within
-micrometres of the commanded one).
+1 px of the kinematic executor's projections (detection error < 0.5 px, the reached TCP ~0.06 mm
+from the commanded one).
 """
 
 from __future__ import annotations
@@ -49,7 +64,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gmm_grasp.robot.gripper import gripper_spec
-from gmm_grasp.robot.kinematics import UR3_DH, dh_equal
 from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.perturbation import CellErrors, Perturbation
 from gmm_grasp.sim.trials import ErrorModel, Outcomes
@@ -116,8 +130,9 @@ class PhysicalTrials(ErrorModel):
     ----------
     layout : Layout
         The cell as calibrated from the demonstrations (its camera is the *calibrated* camera).
-        Its arm must be the nominal one (``layout.dh`` equal to ``UR3_DH``: the URDF's) and its
-        gripper the measured one (``capture_scale`` 1); other layouts are refused (ValueError).
+        Its arm ``layout.dh`` is the cell's true arm, the nominal UR3 or another (the world drives
+        the URDF to the nominal-equivalent joints, module docstring); its gripper must be the
+        measured one (``capture_scale`` 1), other layouts are refused (ValueError).
         The world grasps with the layout's gripper-family member (``layout.setup.gripper``).
     perturbation : Perturbation
         Error magnitudes; ``Perturbation.none()`` (default) is the plain simulation.
@@ -148,12 +163,6 @@ class PhysicalTrials(ErrorModel):
             raise ValueError(
                 f"capture_scale = {layout.setup.capture_scale:g}: physical trials grasp with the simulated "
                 "gripper itself, whose tolerance is what it is; scale it with the kinematic executor"
-            )
-        if not dh_equal(layout.dh, UR3_DH):
-            raise ValueError(
-                "layout.dh is not the nominal UR3_DH: physical trials move the URDF arm, whose "
-                "kinematics are the nominal ones and cannot be perturbed; simulate an arm with "
-                "kinematic-parameter errors with the kinematic executor"
             )
         super().__init__(layout, perturbation, errors=errors, seed=seed)
         self._owns_world = world is None

@@ -20,7 +20,10 @@ __all__ = ["REASONS", "TrialResult", "Trajectory"]
 class Trajectory:
     """A recorded physical trial (``GraspWorld(record=True)``), one row per physics step.
 
-    ``t`` (T,) s from the start of the trial; ``arm_q`` (T, 6) rad; ``gripper_q`` (T, 3) m (finger
+    ``t`` (T,) s from the start of the trial; ``arm_q`` (T, 6) rad, the URDF's joint states (for
+    a layout whose arm is not the nominal UR3, the nominal-equivalent of that arm's joints,
+    :meth:`~gmm_grasp.sim.world.GraspWorld.urdf_joints`: what a viewer replays with
+    ``set_visual_state``); ``gripper_q`` (T, 3) m (finger
     travel, 0 = open); ``block_pose`` (T, 7) position (m) + quaternion (x, y, z, w);
     ``phases``: phase name -> (start time, end time) in s, in execution order
     (``approach``, ``descend``, ``close``, ``lift``, ``hold``; a trial stopped early has fewer).
@@ -69,7 +72,9 @@ class TrialResult:
         the grasp pose has settled, just before the gripper closes (for a trial stopped earlier -
         a protective stop - where the arm stopped); commanded + any execution error
         (``GraspWorld.grasp(..., joint_error=...)``) + the controller's residual tracking error.
-        NaN when no motion was attempted. None if the executor does not report it.
+        The joints of the layout's arm ``layout.dh`` (for another arm than the nominal one, not
+        the URDF's: :meth:`~gmm_grasp.sim.world.GraspWorld.from_urdf_joints`). NaN when no
+        motion was attempted. None if the executor does not report it.
     reached_tcp : ndarray (3,) or None
         Physical: the TCP position (m, UR base frame) at the same moment, from pybullet's link
         state (not from our kinematics). NaN / None as ``reached_joints``.

@@ -11,6 +11,29 @@ Scene
 * **World frame = UR base frame** (``kinematics.ur3_fk``): the URDF's root ``base_link`` is
   the UR base rotated 180° about z, so the body is loaded with orientation Rz(180°), which puts
   the link ``base`` exactly on the world frame. The base stands on the table top (z = 0).
+* **The arm**: ROS-Industrial's UR3 URDF, whose kinematics are the nominal
+  :data:`~gmm_grasp.robot.kinematics.UR3_DH`. A layout whose true arm is another one (``layout.dh``,
+  e.g. drawn by :func:`~gmm_grasp.robot.kinematics.perturbed_dh`: an uncalibrated arm's absolute
+  accuracy) is simulated on it through the flange, which carries the gripper rigidly and so
+  decides the grasp: wherever that arm is commanded joints ``q`` (every motor reference of a
+  trial, the commanded joints plus the execution error; the home pose), the URDF is driven to
+  the nominal-equivalent joints ``nominal_equivalent_joints(q, layout.dh)``
+  (:mod:`gmm_grasp.robot.ik`), at which its flange stands where the true arm's would,
+  ``ur3_fk(q, layout.dh)`` (to rounding; pybullet's tool0 within 1e-6 m, tested), and the
+  velocity references by the rate of change of the difference. The controller plans the
+  pre-grasp pose, the descent and the lift from the commanded joints with the nominal model (the
+  one it knows, :func:`_vertical_line`), as a real arm's controller would; the kinematic executor
+  decides the grasp from the same true flange (``ur3_fk(q, layout.dh)``). So flange, gripper, TCP,
+  the block's contacts, the rendered gripper and every measured outcome are the true arm's; only
+  the links between base and flange differ slightly from a truly perturbed arm's (they stand at
+  the URDF's joint angles, milliradians from the arm's, with the URDF's link lengths), which can
+  matter only for a collision of the arm itself. ``reached_joints`` are the arm's joints, what its
+  controller reports (:func:`~gmm_grasp.robot.ik.arm_equivalent_joints` of the URDF's joint
+  state); :meth:`GraspWorld.arm_q` and a recorded :class:`Trajectory` hold the URDF's. The
+  nominal arm (``layout.dh`` equal to ``UR3_DH``) maps nothing: its trials are bit for bit what
+  they were before other arms existed. Mapping a trial's ~200 references and reading the arm's
+  joints back costs ~12 ms of CPU (analytic IK per reference): 32 against 20 ms per trial, measured
+  over 200 trials near the capture boundary.
 * **Table**: a static box, top at ``layout.table_top_z``, x ∈ [-0.30, 0.70] m,
   y ∈ [-0.55, 0.45] m (the work area x ∈ [0.15, 0.5], y ∈ [-0.3, 0.2] with margin), friction
   0.5 (block-on-table 0.5 × 0.8 = 0.4: pybullet multiplies the two bodies' coefficients).
@@ -142,8 +165,8 @@ has settled, just before the gripper closes; where the arm stopped if the trial 
 and ``reached_tcp`` (pybullet's TCP link position at that moment). ``delta_d_mm`` (eq. 22:
 reached TCP to the block's centre as placed, horizontally) and ``observed_pixel`` (the
 block-top-plane point below the reached TCP, projected through :attr:`GraspWorld.camera`) are
-computed from it, not from the commanded joints. (Unperturbed, the reached TCP lies within
-~3 µm of the commanded one on the demonstrations.)
+computed from it, not from the commanded joints. (Unperturbed, the reached TCP lies 0.061-0.062
+mm from the commanded one on the demonstrations, measured; the same with another arm.)
 
 * **success**: at the end of the hold the block's centre is ≥ ``SUCCESS_LIFT`` = 50 mm above
   where it was placed and it touches at least one finger.
@@ -157,7 +180,10 @@ computed from it, not from the commanded joints. (Unperturbed, the reached TCP l
 * **physics error**: NaN in the arm or block state, the block leaving the table area or sinking
   > 10 mm into the table, a penetration deeper than 10 mm between any two bodies. Also returned
   (without simulating; the reached pose, Δd and pixel are then NaN) for a non-finite joint
-  vector: it would blow the simulation up.
+  vector: it would blow the simulation up; and, for an arm other than the nominal one, for a
+  grasp, pre-grasp or lift pose (with the execution error) near a singularity, where no
+  nominal-equivalent joint vector lies near the arm's (*The arm*; a reference of the moves between
+  them without one ends the trial there).
 * **joint limit**: the grasp joint vector, or the pre-grasp/lift poses derived from it, lies
   outside the URDF joint limits, with or without the execution error (no motion is attempted;
   reached pose, Δd and pixel NaN), or a joint leaves its limits.
@@ -186,10 +212,13 @@ from gmm_grasp.robot.gripper import (
     compose_robot_urdf,
     gripper_spec,
 )
+from gmm_grasp.robot.ik import NoNearbySolutionError, arm_equivalent_joints, nominal_equivalent_joints
 from gmm_grasp.robot.kinematics import (
     UR3_DH,
     UR3_JOINT_LOWER,
     UR3_JOINT_UPPER,
+    DHParameters,
+    dh_equal,
     tcp_shifted,
     ur3_fk,
     within_joint_limits,
@@ -491,6 +520,11 @@ class GraspWorld:
         if self.layout.camera is None:
             raise ValueError("layout has no camera; build it with Layout.from_demonstrations()")
         self._camera = self.layout.camera if camera is None else camera
+        # the cell's true arm, when it is not the URDF's (module docstring, *The arm*): the URDF
+        # is then driven to the nominal-equivalent of every joint vector the arm is commanded
+        self._arm_dh: DHParameters | None = None if dh_equal(self.layout.dh, UR3_DH) else self.layout.dh
+        #: the URDF's joints (6,) rad with the arm at HOME_Q
+        self._home_urdf = self.urdf_joints(HOME_Q)
         #: the gripper's geometry (:class:`~gmm_grasp.robot.gripper.GripperSpec`)
         self.gripper: GripperSpec = gripper_spec(self.layout.setup.gripper if gripper is None else gripper)
         self.time_step = float(time_step)
@@ -679,11 +713,11 @@ class GraspWorld:
 
     def _reset_robot(self) -> None:
         p, c = self._p, self.client
-        for j, q in zip(self.arm_joints, HOME_Q):
+        for j, q in zip(self.arm_joints, self._home_urdf):
             p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
         for j in self.finger_joints:
             p.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
-        self._command_arm(HOME_Q, np.zeros(6))
+        self._command_arm(self._home_urdf, np.zeros(6))
         self._command_gripper(0.0)
 
     # ------------------------------------------------------------------ low-level control
@@ -716,8 +750,33 @@ class GraspWorld:
             physicsClientId=self._client,
         )
 
+    # ------------------------------------------------------------------ the arm and the URDF
+    @property
+    def arm_dh(self) -> DHParameters:
+        """The kinematic parameters of the arm this world simulates: ``layout.dh`` (module
+        docstring, *The arm*)."""
+        return self.layout.dh
+
+    def urdf_joints(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The URDF's joints (..., 6) rad that put its flange where the arm :attr:`arm_dh` puts
+        it at ``q`` (..., 6) rad: ``q`` itself for the nominal arm, else
+        :func:`~gmm_grasp.robot.ik.nominal_equivalent_joints` (raises
+        :class:`~gmm_grasp.robot.ik.NoNearbySolutionError` near a singularity)."""
+        if self._arm_dh is None:
+            return np.asarray(q, dtype=float)
+        return nominal_equivalent_joints(q, self._arm_dh)
+
+    def from_urdf_joints(self, q_urdf: ArrayLike) -> NDArray[np.float64]:
+        """The inverse of :meth:`urdf_joints`: the arm's joints (..., 6) rad - what its controller
+        reports - for the URDF's joints ``q_urdf`` (:func:`~gmm_grasp.robot.ik.arm_equivalent_joints`)."""
+        if self._arm_dh is None:
+            return np.asarray(q_urdf, dtype=float)
+        return arm_equivalent_joints(q_urdf, self._arm_dh)
+
     def arm_q(self) -> NDArray[np.float64]:
-        """Current arm joint angles (6,), rad."""
+        """Current joint angles (6,) rad of the URDF (pybullet's joint states): for an arm other
+        than the nominal one its nominal-equivalent joints (:meth:`urdf_joints`); the arm's own
+        are ``from_urdf_joints(arm_q())``."""
         states = self._p.getJointStates(self.robot, self.arm_joints, physicsClientId=self.client)
         return np.array([s[0] for s in states])
 
@@ -982,7 +1041,7 @@ class GraspWorld:
             p.getBaseVelocity(self.block, physicsClientId=c),
         )
         try:
-            for j, q in zip(self.arm_joints, HOME_Q):
+            for j, q in zip(self.arm_joints, self._home_urdf):
                 p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
             for j in self.finger_joints:
                 p.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
@@ -997,7 +1056,9 @@ class GraspWorld:
 
     def set_visual_state(self, arm_q: ArrayLike, gripper_q: ArrayLike | float, block_pose: ArrayLike) -> None:
         """Reset arm joints, finger travels and block pose (7: position + quaternion) - for
-        replaying a recorded trajectory in a viewer only. Call :meth:`place_cube` before the next
+        replaying a recorded trajectory in a viewer only. ``arm_q`` are the URDF's joints, as
+        :meth:`arm_q` and a :class:`Trajectory` give them (for an arm other than the nominal one
+        its nominal-equivalent joints, :meth:`urdf_joints`). Call :meth:`place_cube` before the next
         trial."""
         p, c = self._p, self.client
         arm_q = np.asarray(arm_q, dtype=float).reshape(6)
@@ -1023,6 +1084,10 @@ class GraspWorld:
         ``joints + joint_error``, which the result reports (``reached_joints``, with the TCP
         pybullet puts there, ``reached_tcp``); ``delta_d_mm`` and ``observed_pixel`` are computed
         from that reached TCP, the pixel through :attr:`camera`.
+
+        ``joints`` and ``joint_error`` are the joints of the layout's arm (:attr:`arm_dh`); for an
+        arm other than the nominal one the URDF is driven to the nominal-equivalent of every
+        reference (module docstring, *The arm*) and ``reached_joints`` are the arm's own.
         """
         if self.closed:
             raise WorldClosedError("this GraspWorld is closed")
@@ -1068,6 +1133,11 @@ class GraspWorld:
             return result(False, "joint limit")
         if not (within_joint_limits(plan.pre + error) and within_joint_limits(plan.lifted + error)):
             return result(False, "joint limit")
+        if self._arm_dh is not None:
+            try:  # the URDF cannot follow the arm near a singularity: no motion attempted
+                self.urdf_joints(np.stack([q_goal, plan.pre, plan.lifted]) + error)
+            except NoNearbySolutionError:
+                return result(False, "physics error")
 
         run = _TrialRun(self, placed_pos, error)
         try:
@@ -1219,6 +1289,8 @@ class _TrialRun:
         # down) must stay this high for no contact to be possible: above the block's top
         self._free_tcp_z = L.block_top_z + world.gripper.pad_height / 2 + FREE_CLEARANCE
         self._offset = L.tcp_offset
+        self._dh = L.dh
+        self._mapped = world._arm_dh is not None
 
     # -- recording
     def trajectory(self) -> Trajectory | None:
@@ -1241,12 +1313,19 @@ class _TrialRun:
         self.phases.append(_Phase(name, self.t))
 
     def state(self) -> tuple[NDArray, NDArray]:
-        """(joint angles (6,) as the controller reports them, TCP position (3,) from pybullet)."""
+        """(joint angles (6,) as the controller reports them, TCP position (3,) from pybullet).
+        For an arm other than the nominal one the controller reports the arm's joints
+        (:meth:`GraspWorld.from_urdf_joints` of the URDF's; NaN if none lies near them)."""
         w = self.w
         q = w.arm_q()
         tcp = w.tcp_pose()[:3, 3]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tcp))):
             return np.full(6, np.nan), np.full(3, np.nan)
+        if self._mapped:
+            try:
+                q = w.from_urdf_joints(q)
+            except NoNearbySolutionError:
+                q = np.full(6, np.nan)
         return q, tcp
 
     # -- one physics step + state checks
@@ -1295,12 +1374,13 @@ class _TrialRun:
         return q
 
     def _free(self, qs: NDArray) -> NDArray[np.bool_]:
-        """Per reference row (the motors' targets): can nothing touch the robot? True where the
-        TCP of this reference and of the one before stay :data:`FREE_CLEARANCE` above the height
-        at which the fingertips would reach the block's top. Always False for ``"uniform"``."""
+        """Per reference row (the arm's joint targets, rad): can nothing touch the robot? True
+        where the TCP of this reference and of the one before stay :data:`FREE_CLEARANCE` above
+        the height at which the fingertips would reach the block's top. Always False for
+        ``"uniform"``."""
         if self.uniform:
             return np.zeros(len(qs), dtype=bool)
-        T = ur3_fk(qs)
+        T = ur3_fk(qs, self._dh)  # the layout's arm (its URDF stand-in's flange is the same)
         z = T[:, 2, 3] + self._offset * T[:, 2, 2]
         high = z > self._free_tcp_z
         return high & np.r_[True, high[:-1]]
@@ -1343,6 +1423,8 @@ class _TrialRun:
         w = self.w
         targets = qs + self.error
         free = self._free(targets) if guard else np.zeros(len(targets), dtype=bool)
+        if self._mapped:
+            targets, qds = self._urdf_references(targets, qds)
         for q, qd, f in zip(targets.tolist(), qds.tolist(), free.tolist()):
             w._command_arm_lists(q, qd)
             w._set_iterations(FREE_SOLVER_ITERATIONS if f else SOLVER_ITERATIONS)
@@ -1356,6 +1438,20 @@ class _TrialRun:
             q = self.step(guard, not f)
             if max(abs(a - b) for a, b in zip(q, goal)) < _SETTLE_TOL:
                 break
+
+    def _urdf_references(self, targets: NDArray, qds: NDArray) -> tuple[NDArray, NDArray]:
+        """The URDF's references for the arm's joint targets (n, 6) and velocities (n, 6): the
+        nominal-equivalent joints (:meth:`GraspWorld.urdf_joints`), and the velocities plus the
+        rate of change of the difference (finite differences at the step :attr:`dt`), so the
+        URDF's flange also moves at the arm's speed. A reference without a nearby nominal solution
+        (near a singularity) ends the trial as a physics error."""
+        try:
+            mapped = self.w.urdf_joints(targets)
+        except NoNearbySolutionError:
+            raise _TrialAbort("physics error") from None
+        if len(targets) > 1:
+            qds = qds + np.gradient(mapped - targets, self.dt, axis=0)
+        return mapped, qds
 
     def close(self) -> bool:
         """Close the gripper until the fingers stop. Returns whether a finger touches the block."""

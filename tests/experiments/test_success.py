@@ -20,7 +20,6 @@ from gmm_grasp.model.improved import ImprovedModel
 from gmm_grasp.model.mixture import GaussianMixtureRegressor
 from gmm_grasp.model.reward import RewardParameters
 from gmm_grasp.scenario import Scenario
-from gmm_grasp.sim.layout import Layout
 from gmm_grasp.sim.trials import KinematicTrials
 
 DEMOS = load_table1()
@@ -250,23 +249,30 @@ def test_a_tighter_gripper_lowers_the_rates_but_not_the_samples(layout):
         run_experiment(0, Scenario().replace(capture_scale=0.25), layout=layout, executor="physical")
 
 
-def test_only_the_kinematic_executor_takes_an_uncalibrated_arm(layout):
+def test_both_executors_take_an_uncalibrated_arm(layout):
+    """A layout whose true arm has kinematic-parameter errors runs on the physical executor too
+    (a tiny experiment: 4 tries, 2 test points): in the original model's test trials the
+    physical tool pixel and Δd are the true arm's (the kinematic executor's for that arm at the
+    same joints and blocks), not the nominal arm's (its TCP ~3.8 mm, some 9 px, away)."""
     from dataclasses import replace
 
     from gmm_grasp.robot.kinematics import perturbed_dh
+    from gmm_grasp.sim.executor import KinematicExecutor
 
-    arm = perturbed_dh(np.random.default_rng(0), 0.5, 0.5)
-    true = Layout.from_demonstrations(DEMOS, dh=arm)
-    with pytest.raises(ValueError, match="UR3_DH"):
-        run_experiment(0, layout=true, executor="physical")
-    with pytest.raises(ValueError, match="UR3_DH"):
-        run_experiment(0, layout=replace(layout, dh=arm), executor="physical")
-    # the kinematic executor runs it: the same test blocks, grasped by the true arm
-    plain = run_experiment(0, layout=layout, n_test=30)
-    other = run_experiment(0, layout=replace(layout, dh=arm), n_test=30)
-    a, b = plain.evaluations[("original", "plain")], other.evaluations[("original", "plain")]
-    np.testing.assert_array_equal(a.outcomes.block_xy, b.outcomes.block_xy)
-    assert not np.allclose(a.outcomes.true_delta_d_mm, b.outcomes.true_delta_d_mm)
+    arm = replace(layout, dh=perturbed_dh(np.random.default_rng(3), 1.0, 1.0))
+    ph = run_experiment(5, layout=arm, executor="physical", n_test=2, max_tries=4)
+    assert ph.platforms["plain"].world.arm_dh == arm.dh
+    ev = ph.evaluations[("original", "plain")]
+    o = ev.outcomes
+    reached = o.reason != "collision"  # the arm reached the grasp pose
+    assert reached.any()
+    true_arm = KinematicExecutor(arm).run(ev.predicted_joints, o.block_xy)
+    nominal = KinematicExecutor(layout).run(ev.predicted_joints, o.block_xy)
+    np.testing.assert_allclose(o.true_delta_d_mm[reached], true_arm.delta_d_mm[reached], atol=0.15)
+    # the plain platform sees the reached TCP without noise, through the calibrated camera
+    to_arm = np.linalg.norm(o.tool_pixel - true_arm.observed_pixel, axis=1)[reached]
+    to_nominal = np.linalg.norm(o.tool_pixel - nominal.observed_pixel, axis=1)[reached]
+    assert to_arm.max() < 0.5 and to_nominal.min() > 3.0
 
 
 def test_the_scenarios_gripper_member_decides_the_kinematic_trials(layout):

@@ -11,8 +11,24 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from gmm_grasp.data import load_table1
-from gmm_grasp.robot.ik import DEMONSTRATION_REFERENCE, MAX_SOLUTIONS, ur3_ik, ur3_ik_all
-from gmm_grasp.robot.kinematics import UR3_JOINT_LOWER, UR3_JOINT_UPPER, ur3_fk
+from gmm_grasp.robot.ik import (
+    DEMONSTRATION_REFERENCE,
+    MAX_SOLUTIONS,
+    NoNearbySolutionError,
+    arm_equivalent_joints,
+    nominal_equivalent_joints,
+    ur3_ik,
+    ur3_ik_all,
+)
+from gmm_grasp.robot.kinematics import (
+    UR3_DH,
+    UR3_JOINT_LOWER,
+    UR3_JOINT_UPPER,
+    DHParameters,
+    perturbed_dh,
+    position_error_mm,
+    ur3_fk,
+)
 
 angles = st.floats(-np.pi, np.pi, allow_nan=False, allow_infinity=False)
 configs = st.lists(angles, min_size=6, max_size=6).map(np.array)
@@ -159,3 +175,118 @@ def test_bad_references_and_single_pose_misuse_are_refused():
         ur3_ik(T, reference=[np.nan] * 6)
     with pytest.raises(ValueError, match="single"):
         ur3_ik_all(T)
+
+
+# ----------------------------------------------------------------- another arm on the nominal one
+
+#: joint vectors inside the URDF limits with 0.3 rad to spare (the mapped joints must stay inside),
+#: elbow and wrist 2 clear of their singular angles (|sin| > 0.5)
+_free_joint = st.floats(-2 * np.pi + 0.3, 2 * np.pi - 0.3, allow_nan=False)
+_clear = st.floats(0.55, np.pi - 0.55, allow_nan=False)  # |sin| > 0.5
+in_limits = st.builds(
+    lambda q1, q2, e, se, q4, w, sw, turn, q6: np.array([q1, q2, se * e, q4, sw * w + turn, q6]),
+    _free_joint,
+    _free_joint,
+    _clear,
+    st.sampled_from([-1.0, 1.0]),
+    _free_joint,
+    _clear,
+    st.sampled_from([-1.0, 1.0]),
+    st.sampled_from([0.0, 2 * np.pi, -2 * np.pi]),
+    _free_joint,
+).filter(lambda q: abs(q[4]) <= 2 * np.pi - 0.3)
+#: an uncalibrated arm: a seed and a size (mm / mrad) of perturbed_dh
+arms = st.tuples(st.integers(0, 2**32 - 1), st.sampled_from([0.5, 1.0]))
+
+
+def _well_away(q: np.ndarray) -> bool:
+    """Clear of the UR's singularities (elbow, wrist 2, shoulder), where the nominal-equivalent
+    joints are within a few tens of mrad of q for these arm errors."""
+    T = ur3_fk(q)
+    wrist = T[:3, 3] - 0.0819 * T[:3, 2]
+    return abs(np.sin(q[4])) > 0.5 and abs(np.sin(q[2])) > 0.5 and np.hypot(*wrist[:2]) > 0.15
+
+
+def _arm(seed: int, sigma: float) -> DHParameters:
+    return perturbed_dh(np.random.default_rng(seed), sigma, sigma)
+
+
+@settings(max_examples=150, deadline=None)
+@given(in_limits, arms)
+def test_the_nominal_equivalent_joints_put_the_flange_where_the_other_arm_does(q, arm):
+    assume(_well_away(q))
+    dh = _arm(*arm)
+    q_eff = nominal_equivalent_joints(q, dh)
+    T_nom, T_arm = ur3_fk(q_eff), ur3_fk(q, dh)
+    assert np.abs(T_nom[:3, 3] - T_arm[:3, 3]).max() < 1e-9  # m
+    assert np.abs(T_nom[:3, :3] - T_arm[:3, :3]).max() < 1e-9  # rotation
+    # the arms really differ here, and the nominal arm had to move to follow
+    assert position_error_mm(q, dh) > 0.01
+    assert 0 < np.abs(q_eff - q).max() < 0.25
+    # the inverse gives the arm's joints back
+    np.testing.assert_allclose(arm_equivalent_joints(q_eff, dh), q, rtol=0, atol=1e-9)
+
+
+def test_the_equivalent_joints_are_vectorised_and_a_few_mrad_off_on_the_demonstrations():
+    joints = load_table1().joints
+    dh = _arm(0, 0.5)
+    q_eff = nominal_equivalent_joints(joints, dh)
+    assert q_eff.shape == joints.shape
+    np.testing.assert_allclose(ur3_fk(q_eff), ur3_fk(joints, dh), rtol=0, atol=1e-12)
+    assert 1e-4 < np.abs(q_eff - joints).max() < 0.016  # the documented ~mrad scale
+    assert nominal_equivalent_joints(joints[0], dh).shape == (6,)
+    np.testing.assert_array_equal(
+        nominal_equivalent_joints(joints.reshape(3, 4, 6), dh), q_eff.reshape(3, 4, 6)
+    )
+    np.testing.assert_allclose(arm_equivalent_joints(q_eff, dh), joints, rtol=0, atol=1e-10)
+
+
+def test_the_nominal_arm_maps_every_joint_vector_to_itself_exactly():
+    joints = load_table1().joints
+    equal = DHParameters(*(tuple(float(v) for v in field) for field in UR3_DH))  # same values, not the object
+    for dh in (UR3_DH, equal):
+        out = nominal_equivalent_joints(joints, dh)
+        assert out.tobytes() == joints.tobytes() and out is not joints
+        assert arm_equivalent_joints(joints, dh).tobytes() == joints.tobytes()
+    # near a singularity too: nothing is solved for the nominal arm
+    q = np.array([0.2, -1.0, 0.5, -1.0, 0.0, 1.0])
+    assert nominal_equivalent_joints(q, UR3_DH).tobytes() == q.tobytes()
+
+
+#: the nominal arm with its upper arm 1 mm longer: stretched, it reaches past the nominal arm
+_LONGER = UR3_DH._replace(a=(0.0, -0.24465, -0.21325, 0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("q", "dh"),
+    [
+        # wrist 2 a micro-radian from aligned: wrists 1 and 3 would have to swing round
+        ([0.2, -1.0, 0.5, -1.0, 1e-6, 1.0], _arm(0, 0.5)),
+        # elbow stretched: the longer arm reaches where the nominal one cannot
+        ([0.2, -1.0, 0.0, -1.0, 1.2, 1.0], _LONGER),
+    ],
+)
+def test_a_pose_with_no_nearby_nominal_solution_is_refused(q, dh):
+    with pytest.raises(NoNearbySolutionError, match="no nominal solution within"):
+        nominal_equivalent_joints(np.array([load_table1().joints[0], q]), dh)
+    assert issubclass(NoNearbySolutionError, ValueError)
+    # and the way back: near the wrist singularity Newton's steps leave the neighbourhood
+    if dh is not _LONGER:
+        with pytest.raises(NoNearbySolutionError):
+            arm_equivalent_joints(q, dh)
+
+
+@pytest.mark.parametrize(
+    ("q", "dh", "match"),
+    [
+        (np.zeros(5), UR3_DH, r"q must have shape \(\.\.\., 6\)"),
+        (np.zeros((3, 7)), UR3_DH, r"q must have shape"),
+        (np.full(6, np.nan), UR3_DH, "q must be finite"),
+        ("joints", UR3_DH, "q must be numeric"),
+        (np.zeros(6), DHParameters(*([(0.0,) * 5] * 4)), "dh must hold four finite parameter sets"),
+        (np.zeros(6), "UR3", "dh must"),
+    ],
+)
+def test_bad_joints_and_parameters_are_refused_with_the_reason(q, dh, match):
+    with pytest.raises(ValueError, match=match):
+        nominal_equivalent_joints(q, dh)

@@ -232,13 +232,67 @@ def test_physical_trials_refuse_a_scaled_gripper():
         PhysicalTrials(Layout.from_demonstrations(setup=CellSetup(capture_scale=0.5)))
 
 
-def test_physical_trials_refuse_an_arm_other_than_the_urdfs(layout):
+#: an uncalibrated arm (1 mm / 1 mrad) whose TCP is 3.7-3.9 mm (horizontally) from the nominal
+#: model's at every demonstration
+_ARM_SEED, _ARM_SIGMA = 3, 1.0
+
+
+def _flip_points(layout, arm_layout, joints):
+    """Per joint vector two blocks where the arm's error flips the outcome: along the line from
+    the nominal model's TCP to the true arm's (distance d apart), at the capture radius of that
+    direction minus d/2 behind the nominal TCP (the nominal arm captures it, the true arm, d/2
+    beyond its radius, does not) and plus d/2 ahead (the other way round). Returns (joints (2n, 6),
+    block positions (2n, 2) m)."""
+    from gmm_grasp.robot.kinematics import tool_yaw
+    from gmm_grasp.sim.executor import KinematicExecutor
+
+    ex = KinematicExecutor(arm_layout)
+    qs, xy = [], []
+    for q in joints:
+        tcp_nom, tcp_arm = layout.tcp_position(q)[:2], arm_layout.tcp_position(q)[:2]
+        d = np.linalg.norm(tcp_arm - tcp_nom)
+        u = (tcp_arm - tcp_nom) / d
+        for side in (-1.0, 1.0):
+            psi = np.degrees(np.arctan2(side * u[1], side * u[0]) - tool_yaw(q, arm_layout.dh)) % 360.0
+            r = float(ex.capture_radius(psi)) / 1000.0
+            qs.append(q)
+            xy.append(tcp_nom + side * u * (r + side * d / 2))
+    return np.array(qs), np.array(xy)
+
+
+def test_a_perturbed_arm_is_simulated_and_its_error_flips_the_outcomes_as_on_the_kinematic_executor(layout):
+    """A layout whose true arm has kinematic-parameter errors is accepted, and its error reaches
+    the physics: at blocks where it flips the outcome (inside the capture radius for the nominal
+    arm, outside for the true one, or the other way round, by 1.9 mm) the physical trials agree
+    with the kinematic executor of the true arm on every one (measured: 24 of 24 over the twelve
+    demonstrations), against none with the nominal arm's; the reached TCP is the true arm's."""
+    from gmm_grasp.robot.kinematics import perturbed_dh
+    from gmm_grasp.sim.executor import KinematicExecutor
+
+    arm = replace(layout, dh=perturbed_dh(np.random.default_rng(_ARM_SEED), _ARM_SIGMA, _ARM_SIGMA))
+    q, xy = _flip_points(layout, arm, DEMOS.joints[[1, 4, 7, 10]])
+    px = layout.camera.project(np.c_[xy, np.full(len(xy), layout.block_top_z)])
+    nominal = KinematicExecutor(layout).run(q, xy).success
+    fast = KinematicTrials(arm).execute(q, xy, px, None)
+    assert np.all(fast.success != nominal)  # the arm's error flips every one
+    assert 0 < fast.success.sum() < len(q)
+    with PhysicalTrials(arm) as ph:
+        o = ph.execute(q, xy, px, None)
+    np.testing.assert_array_equal(o.success, fast.success)
+    # where the arm reached the grasp pose (no protective stop on the way down), Δd of the reached
+    # TCP (pybullet's) is the true arm's, to the tracking residual, and the arm reports its joints
+    reached = o.reason != "collision"
+    assert reached.sum() >= fast.success.sum()
+    np.testing.assert_allclose(o.true_delta_d_mm[reached], fast.true_delta_d_mm[reached], atol=0.15)
+    np.testing.assert_allclose(o.reached_joints[reached], q[reached], atol=0.5e-3)
+
+
+def test_physical_trials_take_a_layout_built_for_another_arm():
     from gmm_grasp.robot.kinematics import perturbed_dh
 
-    with pytest.raises(ValueError, match="UR3_DH"):
-        PhysicalTrials(replace(layout, dh=perturbed_dh(np.random.default_rng(0), 0.5, 0.5)))
-    with pytest.raises(ValueError, match="UR3_DH"):
-        PhysicalTrials(Layout.from_demonstrations(dh=perturbed_dh(np.random.default_rng(1), 0.1, 0.0)))
+    arm = Layout.from_demonstrations(dh=perturbed_dh(np.random.default_rng(1), 0.1, 0.0))
+    with PhysicalTrials(arm) as ph:
+        assert ph.world.layout is arm and ph.world.arm_dh == arm.dh
 
 
 def test_physical_trials_grasp_with_the_layouts_gripper_member():

@@ -18,7 +18,14 @@ from gmm_grasp.data import load_table1
 from gmm_grasp.perception.camera import Camera
 from gmm_grasp.robot import assets as ra
 from gmm_grasp.robot import gripper as G
-from gmm_grasp.robot.kinematics import tcp_shifted, ur3_fk
+from gmm_grasp.robot.kinematics import (
+    UR3_DH,
+    DHParameters,
+    perturbed_dh,
+    position_error_mm,
+    tcp_shifted,
+    ur3_fk,
+)
 from gmm_grasp.sim import measured
 from gmm_grasp.sim import world as W
 from gmm_grasp.sim.layout import Layout
@@ -822,6 +829,102 @@ def test_steps_called_free_touch_nothing(world, monkeypatch):
         _varied_trial(world, *v)
     assert len(free_steps) > 20 * len(VARIED)
     assert max(free_steps) == 0
+
+
+# ----------------------------------------------------------------- another arm than the URDF's
+
+#: an uncalibrated arm (1 mm / 1 mrad): its flange 3-4 mm from the nominal model's on Table 1
+ARM = perturbed_dh(np.random.default_rng(3), 1.0, 1.0)
+
+
+@pytest.fixture(scope="module")
+def arm_world():
+    with W.GraspWorld(layout=dataclasses.replace(Layout.from_demonstrations(), dh=ARM)) as w:
+        yield w
+
+
+def _flange(world) -> np.ndarray:
+    """tool0's pose (4, 4) from pybullet's own forward kinematics of the URDF."""
+    st = p.getLinkState(
+        world.robot, world.flange_link, computeForwardKinematics=True, physicsClientId=world.client
+    )
+    return ra.pose_matrix(st[4], st[5])
+
+
+def test_the_urdf_stands_in_for_another_arm_at_its_flange(arm_world):
+    """At the nominal-equivalent joints pybullet's kinematics of the URDF (an independent
+    reference) put tool0 where the other arm's DH model puts its flange, the nominal model's
+    flange ``position_error_mm`` away; the way back gives the arm's joints; the world rests at the
+    other arm's home pose."""
+    w = arm_world
+    for q in DEMOS.joints[::3]:
+        w.set_visual_state(w.urdf_joints(q), 0.0, [0.5, 0.3, 0.015, 0, 0, 0, 1])
+        F = _flange(w)
+        np.testing.assert_allclose(F, ur3_fk(q, ARM), rtol=0, atol=1e-6)
+        miss = np.linalg.norm(F[:3, 3] - ur3_fk(q)[:3, 3]) * 1000
+        assert miss == pytest.approx(position_error_mm(q, ARM), abs=1e-3) and miss > 2.0
+        np.testing.assert_allclose(w.tcp_pose()[:3, 3], w.layout.tcp_position(q), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(w.from_urdf_joints(w.arm_q()), q, rtol=0, atol=1e-9)
+    w.place_cube([0.3, -0.1])  # home, settled for 0.05 s under the motors (micrometres of sag)
+    np.testing.assert_allclose(_flange(w), ur3_fk(W.HOME_Q, ARM), rtol=0, atol=5e-5)
+    assert position_error_mm(W.HOME_Q, ARM) > 1.0
+
+
+def test_a_trial_puts_the_other_arms_flange_at_the_grasp(arm_world, monkeypatch):
+    """Driven through a whole trial with an execution error, the URDF's tool0 (pybullet) at the
+    grasp pose is the other arm's flange for the reached joints, to the controller's tracking
+    residual (~0.06 mm), not the nominal one (``position_error_mm`` away); the result reports the
+    arm's joints, which are not the URDF's; Δd is the true arm's."""
+    w = arm_world
+    seen = []
+    close = W._TrialRun.close
+
+    def spy(self):
+        seen.append((_flange(self.w), self.w.arm_q()))  # the reached pose, as the gripper closes
+        return close(self)
+
+    monkeypatch.setattr(W._TrialRun, "close", spy)
+    q = DEMOS.joints[9]
+    e = np.array([2.0, -1.0, 1.5, -1.0, 1.0, 2.0]) * 1e-3
+    true_tcp = w.layout.tcp_position(q + e)
+    w.place_cube(true_tcp[:2])
+    r = w.grasp(q, joint_error=e)
+    assert r.success
+    ((F, q_urdf),) = seen
+    T = ur3_fk(q + e, ARM)
+    assert np.linalg.norm(F[:3, 3] - T[:3, 3]) < 1e-4
+    assert np.abs(F[:3, :3] - T[:3, :3]).max() < 5e-4
+    miss = np.linalg.norm(F[:3, 3] - ur3_fk(q + e)[:3, 3]) * 1000
+    assert miss == pytest.approx(position_error_mm(q + e, ARM), abs=0.1) and miss > 2.0
+    assert np.abs(r.reached_joints - (q + e)).max() < 0.5e-3  # the arm's joints ...
+    assert np.abs(q_urdf - (q + e)).max() > 2e-3  # ... not the URDF's
+    np.testing.assert_allclose(ur3_fk(r.reached_joints, ARM), F, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(r.reached_tcp, true_tcp, rtol=0, atol=1e-4)
+    assert r.delta_d_mm < 0.1
+
+
+def test_near_a_singularity_another_arm_has_no_stand_in_and_nothing_moves(arm_world):
+    q = DEMOS.joints[0].copy()
+    q[4] = 1e-6  # wrist 2 aligned with wrist 1: the URDF would have to swing its wrists round
+    arm_world.place_cube(arm_world.layout.tcp_position(DEMOS.joints[0])[:2])
+    r = arm_world.grasp(q)
+    assert r.reason == "physics error" and r.sim_time_s == 0.0 and np.all(np.isnan(r.reached_joints))
+
+
+def test_the_nominal_arm_drives_the_urdf_as_before(world):
+    """A layout whose arm equals UR3_DH (another object, the same values) maps nothing: the same
+    trial, bit for bit, as the default world's."""
+    equal = DHParameters(*(tuple(float(v) for v in field) for field in UR3_DH))
+    q, off = DEMOS.joints[3], (0.012, 0.005)
+
+    def trial(w):
+        _place_under(w, q, off)
+        r = w.grasp(q, joint_error=np.full(6, 1e-3))
+        return r.success, r.reason, r.reached_joints.tobytes(), r.reached_tcp.tobytes(), r.lift_mm
+
+    with W.GraspWorld(layout=dataclasses.replace(world.layout, dh=equal)) as same:
+        assert same.urdf_joints(q).tobytes() == q.tobytes()
+        assert trial(same) == trial(world)
 
 
 def test_closed_world_raises():
