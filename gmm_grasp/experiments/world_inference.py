@@ -220,18 +220,23 @@ def statistics_model(
     table2: SampleSet | None = None,
     seed: int | None = None,
     models: Sequence[str] | None = None,
+    block_yaw_deg: float = 0.0,
 ) -> dict[str, float]:
     """pyabc's model: θ -> the statistics of one simulated world (the tables'; with a
     ``scenario``, the reported outcomes' too, and with ``models`` every named model's rates,
     :func:`simulate_outcomes`). The world's seed comes from numpy's global generator (which
     :class:`SeededSampler` seeds per task) unless given. ``table1`` / ``table2`` default to the
-    paper's; callers that simulate many worlds pass them, read once."""
+    paper's; callers that simulate many worlds pass them, read once. ``block_yaw_deg`` (σ, deg)
+    turns the blocks the operator demonstrates on (:func:`~gmm_grasp.sim.true_world.realize_world`;
+    0: every block at the capture table's yaw)."""
     if seed is None:
         # pyabc's proposals come from the legacy global generator, which the sampler seeds per task
         seed = int(np.random.randint(0, 2**31 - 1))  # noqa: NPY002
     rng = np.random.default_rng(seed)
     table2 = load_table2() if table2 is None else table2
-    world = realize_world(CellUnknowns.from_mapping(parameters), rng, setup=setup, table1=table1)
+    world = realize_world(
+        CellUnknowns.from_mapping(parameters), rng, setup=setup, table1=table1, block_yaw_deg=block_yaw_deg
+    )
     out = simulate_tables(world, table2, rng)
     if scenario is not None:
         out |= simulate_outcomes(world, scenario, seed, models)
@@ -412,6 +417,7 @@ def infer_world(
     client: Any = None,
     progress: Any = sys.stderr,
     model: Callable[..., dict[str, float]] = statistics_model,
+    block_yaw_deg: float = 0.0,
 ) -> WorldPosterior:
     """ABC-SMC posterior of θ given ``observed`` statistics (the tables'; with ``scenario`` and
     the outcome statistics in ``observed``, the inverse question's).
@@ -426,7 +432,9 @@ def infer_world(
     seed : the run's seed (:class:`SeededSampler`)
     client : a :class:`distributed.Client` to run the generations' tasks on (None: here)
     model : the simulator, called as :func:`statistics_model` is (θ's mapping; ``setup``,
-        ``scenario``, and the paper's ``table1`` and ``table2``, read once per inference)
+        ``scenario``, and the paper's ``table1`` and ``table2``, read once per inference; and
+        ``block_yaw_deg`` when it is not 0)
+    block_yaw_deg : σ (deg) of the demonstrated blocks' yaw (:func:`statistics_model`)
     """
     priors = dict(PRIORS if priors is None else priors)
     fixed = dict(fixed or {})
@@ -442,6 +450,8 @@ def infer_world(
     keys = tuple(observed)
 
     tables = {"table1": load_table1(), "table2": load_table2()}  # read once, not per simulation
+    if block_yaw_deg != 0:
+        tables["block_yaw_deg"] = block_yaw_deg
 
     def pick(parameters):
         out = model(
@@ -501,12 +511,14 @@ def posterior_predictive(
     seed: int = 0,
     client: Any = None,
     models: Sequence[str] | None = None,
+    block_yaw_deg: float = 0.0,
 ) -> pd.DataFrame:
     """One simulated world per θ of ``thetas`` (each with its own seed, from ``seed``): its table
     statistics, and with a ``scenario`` the paper's experiment's outcomes in it (one Monte Carlo
     seed a world, so the spread includes the 60 trials' own chance; ``models``: every named
-    model's rates too, :func:`simulate_outcomes`). One row per world, θ's columns first. Runs on
-    ``client`` when given (the order of the rows is the order of ``thetas``)."""
+    model's rates too, :func:`simulate_outcomes`; ``block_yaw_deg``: the demonstrated blocks'
+    yaw σ, :func:`statistics_model`). One row per world, θ's columns first. Runs on ``client``
+    when given (the order of the rows is the order of ``thetas``)."""
     setup = CellSetup() if setup is None else setup
     params = [t.as_dict() for t in thetas]
     seeds = [_draw_seed(seed, j) for j in range(len(params))]
@@ -517,6 +529,7 @@ def posterior_predictive(
         models=models,
         table1=load_table1(),
         table2=load_table2(),
+        block_yaw_deg=block_yaw_deg,
     )
     if client is None:
         stats = [fn(p, seed=s) for p, s in zip(params, seeds, strict=True)]

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from gmm_grasp.cell import CellSetup
 from gmm_grasp.data import load_table2
+from gmm_grasp.experiments import world_inference as wi
 from gmm_grasp.experiments.world_inference import (
     CLAIMS,
     INCONCLUSIVE_WIDTH,
@@ -365,6 +366,46 @@ def test_fixed_holds_an_unknown_out_of_the_inference():
     lines = progress.getvalue().splitlines()
     assert [ln.split(":")[0] for ln in lines] == [f"ABC-SMC generation {t}" for t in (-1, 0, 1)]
     assert "10 particles from" in lines[-1]
+
+
+def _model_expecting(yaw):
+    """A stand-in model that insists on the demonstrated blocks' yaw (it runs unpickled in the
+    sampler's tasks, so it cannot report back: it raises instead)."""
+
+    def model(parameters, *, setup, scenario, table1, table2, block_yaw_deg=0.0):
+        if block_yaw_deg != yaw:
+            raise AssertionError(f"block_yaw_deg {block_yaw_deg}, expected {yaw}")
+        return {"t1_rms_px": 2.0 * parameters["guide_error_mm"]}
+
+    return model
+
+
+def test_the_demonstrated_blocks_yaw_reaches_every_simulated_world(monkeypatch):
+    for yaw in (0.0, 45.0):
+        post = infer_world(
+            {"t1_rms_px": 0.73},
+            population_size=4,
+            generations=1,
+            progress=None,
+            model=_model_expecting(yaw),
+            block_yaw_deg=yaw,
+        )
+        assert len(post.particles) == 4
+    with pytest.raises(AssertionError, match="expected 45"):
+        infer_world(
+            {"t1_rms_px": 0.73}, population_size=4, generations=1, progress=None, model=_model_expecting(45.0)
+        )
+    # the predictive worlds: statistics_model gets it, and realize_world from it
+    real, calls = wi.statistics_model, []
+    monkeypatch.setattr(
+        wi, "statistics_model", lambda p, **kw: calls.append(kw["block_yaw_deg"]) or real(p, **kw)
+    )
+    posterior_predictive([NOISY], seed=0, block_yaw_deg=30.0)
+    assert calls == [30.0]
+    worlds = []
+    monkeypatch.setattr(wi, "realize_world", lambda *a, **kw: worlds.append(kw) or realize_world(*a, **kw))
+    statistics_model(NOISY.as_dict(), setup=SETUP, seed=1, block_yaw_deg=30.0)
+    assert worlds[-1]["block_yaw_deg"] == 30.0
 
 
 def test_infer_world_rejects_unknown_statistics_and_outcomes_without_a_scenario():
