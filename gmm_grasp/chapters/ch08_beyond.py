@@ -7,7 +7,10 @@ sensitivity sweeps read as panels for :func:`gmm_grasp.chapters.style.sweep_pane
 (:func:`sensitivity_panels`, :func:`sensitivity_readings`), the success with demonstrations made
 by a simulated operator (:func:`model_curves`, :func:`demonstration_error_summary`), and what each
 Dask sweep ran. Figures: success against a swept quantity per model (:func:`model_success_curves`),
-the sample-efficiency curves (:func:`sample_efficiency`). Success in % where a key ends in
+the sample-efficiency curves (:func:`sample_efficiency`). The gripper as a physical family: every
+model with each member (:func:`family_curves`, :func:`gripper_family_summary`,
+:func:`gripper_family_table`), drawn on the gripper-tolerance sweep's axis
+(:func:`gripper_family_figure`, :func:`scaled_gripper_curves`). Success in % where a key ends in
 ``_pct``."""
 
 from __future__ import annotations
@@ -368,3 +371,183 @@ def sample_efficiency(
                 label=f"the paper: {paper[0]} samples, {paper[1]:g} % (V-REP)")  # fmt: skip
         ax.legend(fontsize="small", loc="lower right")
     return fig
+
+
+# --------------------------------------------------------------------------- the gripper family
+def family_curves(
+    table: pd.DataFrame, scales: Mapping[str, float], *, n_test: int
+) -> dict[str, tuple[np.ndarray, ...]]:
+    """Per model of a gripper-family sweep table (one row per seed, model and ``gripper``, plain
+    platform: :func:`~gmm_grasp.experiments.sweep.scenario_models_task`): each member's place on
+    the capture-scale axis (``scales``, :func:`gmm_grasp.chapters.style.capture_scales`) and the
+    success rate in % there (mean, 5 %, 95 % of the seeds), members in order of their scale."""
+    unknown = sorted(set(table["gripper"]) - set(scales))
+    if unknown:
+        raise ValueError(
+            f"no capture scale for member(s) {', '.join(unknown)}; scales has {', '.join(scales)}"
+        )
+    plain = table[table["platform"] == "plain"]
+    return model_curves(
+        plain.assign(member_scale=plain["gripper"].map(scales)), "member_scale", n_test=n_test
+    )
+
+
+def family_paper_words(gives: Mapping[str, tuple[bool, bool]]) -> str:
+    """Whether a member of the family gives both of the paper's numbers, in words for the prose:
+    ``gives`` maps a member to (the original model's number lies within its spread, the improved
+    model's does)."""
+    from gmm_grasp.chapters.style import member_words
+
+    both = [m for m, (o, i) in gives.items() if o and i]
+    if both:
+        verb = "gives" if len(both) == 1 else "each give"
+        return f"Yes: {member_words(both)} {verb} both."
+    original = [m for m, (o, _) in gives.items() if o]
+    improved = [m for m, (_, i) in gives.items() if i]
+    return (
+        f"No member gives both: the original model's number comes out with {member_words(original)}, "
+        f"the improved model's with {member_words(improved)}."
+    )
+
+
+def gripper_family_summary(
+    curves: Mapping[str, tuple[np.ndarray, ...]],
+    table: pd.DataFrame,
+    scales: Mapping[str, float],
+    radii_mm: Mapping[str, ArrayLike],
+    *,
+    paper: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    """What chapter 8 quotes from the gripper-family sweep (:func:`family_curves`; ``table`` its
+    sweep table): per member its open span (mm), its capture radii's smallest, median and largest
+    value (mm) and the median as a scale of the default's (``family_<member>_span_mm``,
+    ``_capture_min_mm``, ``_capture_median_mm``, ``_capture_max_mm``, ``_capture_scale``); per model and member the mean success and its 5–95 % over the seeds
+    (``family_<model>_<member>_pct``, ``_p5_pct``, ``_p95_pct``); and, given ``paper`` (model ->
+    the paper's success in %, e.g. the original and the improved model), whether a member gives
+    them: a paper number is *given* by a member if it lies within that model's 5–95 % of seeds
+    with it, the spread of one run of the paper's size (``family_paper_text``, computed words;
+    ``family_n_members_both``)."""
+    from gmm_grasp.robot.gripper import GRIPPER_FAMILY
+
+    by_scale = sorted(scales, key=scales.get)
+    out: dict[str, Any] = {"family_n_seeds": int(table["seed"].nunique())}
+    for m in scales:
+        out |= {
+            f"family_{m}_span_mm": GRIPPER_FAMILY[m].open_span_mm,
+            f"family_{m}_capture_min_mm": float(np.min(np.asarray(radii_mm[m], float))),
+            f"family_{m}_capture_median_mm": float(np.median(np.asarray(radii_mm[m], float))),
+            f"family_{m}_capture_max_mm": float(np.max(np.asarray(radii_mm[m], float))),
+            f"family_{m}_capture_scale": float(scales[m]),
+        }
+    for model, (x, mean, lo, hi) in curves.items():
+        for j, m in enumerate(by_scale):
+            if not math.isclose(float(x[j]), scales[m]):
+                raise ValueError(
+                    f"model {model!r}: no rate for member {m!r} (a member missing from its rows)"
+                )
+            out |= {
+                f"family_{model}_{m}_pct": float(mean[j]),
+                f"family_{model}_{m}_p5_pct": float(lo[j]),
+                f"family_{model}_{m}_p95_pct": float(hi[j]),
+            }
+    if paper:
+        gives = {
+            m: tuple(
+                out[f"family_{model}_{m}_p5_pct"] <= value <= out[f"family_{model}_{m}_p95_pct"]
+                for model, value in paper.items()
+            )
+            for m in scales
+        }
+        out["family_paper_text"] = family_paper_words(gives)
+        out["family_n_members_both"] = sum(all(g) for g in gives.values())
+    return out
+
+
+def gripper_family_table(
+    summary: Mapping[str, Any], models: Sequence[str], members: Sequence[str]
+) -> pd.DataFrame:
+    """The gripper-family table chapter 8 displays, from :func:`gripper_family_summary`'s numbers:
+    per model (rows) and member (columns, headed with the member's open span) the mean success
+    in the new area, plain simulation, in %."""
+    rows = []
+    for model in models:
+        row: dict[str, Any] = {"model": MODELS[model].label}
+        for m in members:
+            row[f"{m}, {summary[f'family_{m}_span_mm']:.0f} mm (%)"] = round(
+                summary[f"family_{model}_{m}_pct"], 1
+            )
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("model")
+
+
+#: Markers of the models in :func:`gripper_family_figure`, in the order of its curves: the colours
+#: are the registry's, and two of them are greys (the original model, the oracle).
+_MARKERS: tuple[str, ...] = ("o", "s", "^", "D", "v", "P")
+
+
+def gripper_family_figure(
+    curves: Mapping[str, tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
+    scales: Mapping[str, float],
+    *,
+    paper: Mapping[str, tuple[float, str]] | None = None,
+    scaled: Mapping[str, tuple[ArrayLike, ArrayLike]] | None = None,
+) -> Figure:
+    """Success in the new area with each member of the gripper family, placed on the capture-scale
+    axis: per model (model -> (member scales, mean, low, high), success in % as
+    :func:`family_curves`) its mean and 5–95 % of seeds at each member, in the model's colour
+    (:data:`~gmm_grasp.experiments.models.MODELS`; the models side by side around each member);
+    each member marked by a thin vertical line with its name
+    (:func:`~gmm_grasp.chapters.style.mark_gripper_family`); optionally ``paper`` (model -> (the
+    paper's success in %, what it is, e.g. "original model on its robot")) as dotted horizontal lines and ``scaled`` (model -> (capture scale, mean
+    success in %): the default gripper's table scaled, the sensitivity sweep) as thin dashed lines,
+    both in the model's colour."""
+    from gmm_grasp.chapters.style import mark_gripper_family
+
+    if not curves:
+        raise ValueError("curves must name at least one model")
+    fig = Figure(figsize=(8.0, 5.2), layout="constrained")
+    ax = fig.subplots()
+    width = 0.012 * max(scales.values())  # the models' side-by-side offset, in scale units
+    offsets = (np.arange(len(curves)) - (len(curves) - 1) / 2) * width
+    for k, (off, (model, (x, mean, lo, hi))) in enumerate(zip(offsets, curves.items())):
+        x, mean, lo, hi = (np.asarray(a, float) for a in (x, mean, lo, hi))
+        if not (x.shape == mean.shape == lo.shape == hi.shape):
+            raise ValueError(f"model {model!r}: x, mean, low and high must have the same shape")
+        spec = MODELS[model]  # a model missing from the registry is an error, not an uncoloured mark
+        ax.vlines(x + off, lo, hi, color=spec.colour, linewidth=1.6)
+        ax.plot(x + off, mean, marker=_MARKERS[k % len(_MARKERS)], markersize=5, linestyle="none", color=spec.colour,
+                label=f"{spec.label}: mean, 5–95 % of seeds")  # fmt: skip
+    for model, (x, mean) in (scaled or {}).items():
+        spec = MODELS[model]
+        ax.plot(np.asarray(x, float), np.asarray(mean, float), color=spec.colour, linestyle="--", linewidth=1,
+                label=f"{spec.label}: the default gripper's radii scaled (mean)")  # fmt: skip
+    for model, (value, where) in (paper or {}).items():
+        ax.axhline(value, color=MODELS[model].colour, linestyle=":", linewidth=1.4,
+                   label=f"the paper, {where}: {value:g} %")  # fmt: skip
+    right = max(
+        [*scales.values(), *(float(np.max(np.asarray(x, float))) for x, _ in (scaled or {}).values())]
+    )
+    ax.set_xlim(0, 1.1 * right)
+    mark_gripper_family(ax, scales)
+    ax.set_xlabel("gripper's capture radii (× the default gripper's; a member at its median radius)")
+    ax.set_ylabel("grasp success in the new area, plain sim. (%)")
+    ax.set_ylim(0, 102)
+    ax.grid(alpha=0.3)
+    fig.legend(loc="outside lower center", ncols=2, fontsize="small")
+    return fig
+
+
+def scaled_gripper_curves(
+    summary: pd.DataFrame, models: Sequence[str] = ("original", "improved")
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The gripper-tolerance sweep of a :func:`~gmm_grasp.experiments.sweep.sensitivity_bands`
+    (the default gripper's capture radii × ``capture_scale``, plain platform) as curves for
+    :func:`gripper_family_figure`'s ``scaled``: per model (the paper's two) the scales and the mean
+    success in %."""
+    out = {}
+    for model in models:
+        s = _quantity(summary, "capture_scale", f"success_{model}_plain")
+        if s.empty:
+            raise ValueError(f"the summary has no capture_scale sweep of success_{model}_plain")
+        out[model] = (s["capture_scale"].to_numpy(float), 100 * s["mean"].to_numpy(float))
+    return out

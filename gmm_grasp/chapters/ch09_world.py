@@ -42,6 +42,7 @@ __all__ = [
     "diagnostics_figure",
     "effect_ratio",
     "diagnostics_table",
+    "family_interval_sentence",
     "inverse_summary",
     "outcome_predictive_figure",
     "posterior_figure",
@@ -154,10 +155,19 @@ def _finish_grid(fig: Figure, axes, n_used: int, legend_title: str, title: str) 
 
 
 def posterior_figure(
-    posteriors: Mapping[str, WorldPosterior], priors: Mapping[str, Prior] = PRIORS
+    posteriors: Mapping[str, WorldPosterior],
+    priors: Mapping[str, Prior] = PRIORS,
+    *,
+    gripper_family: Mapping[str, float] | None = None,
 ) -> Figure:
     """One panel per unknown: each posterior's weighted density over the prior's range, the
-    (uniform) prior dotted."""
+    (uniform) prior dotted. ``gripper_family`` (member -> its median capture radius as a scale of
+    the default gripper's, :func:`gmm_grasp.chapters.style.capture_scales`): each member of the
+    gripper family marked in the ``capture_scale`` panel by a thin vertical line with its name
+    (:func:`~gmm_grasp.chapters.style.mark_gripper_family`), so the posterior can be read against
+    the physical grippers."""
+    from gmm_grasp.chapters.style import mark_gripper_family
+
     names = list(priors)
     fig = Figure(figsize=(11, 5.6), layout="constrained")
     axes = fig.subplots(2, 3).ravel()
@@ -177,6 +187,8 @@ def posterior_figure(
                 **_style(label),
             )
         ax.set(xlabel=UNKNOWN_LABELS.get(name, name), ylabel="density", xlim=(p.low, p.high))
+        if name == "capture_scale" and gripper_family:
+            mark_gripper_family(ax, gripper_family)
         ax.grid(alpha=0.3)
     return _finish_grid(
         fig,
@@ -184,6 +196,29 @@ def posterior_figure(
         len(names),
         "posterior given",
         "What the data say about the cell's unknowns (ABC-SMC posteriors)",
+    )
+
+
+def family_interval_sentence(
+    posteriors: Mapping[str, WorldPosterior], scales: Mapping[str, float], level: float = 0.9
+) -> str:
+    """One sentence for the prose: which members of the gripper family (member -> its median
+    capture radius as a scale of the default's, :func:`gmm_grasp.chapters.style.capture_scales`)
+    each posterior's central ``level`` interval of the gripper's tolerance (``capture_scale``)
+    contains, e.g. "The 90 % interval of the gripper's tolerance given Table 1 (0.31–1.42 ×)
+    contains the default gripper, and the one given Tables 1-2 (...) contains no member of the
+    family." A member on an interval's end counts as inside."""
+    from gmm_grasp.chapters.style import member_words
+
+    if not posteriors:
+        raise ValueError("posteriors must name at least one posterior")
+    parts = []
+    for label, post in posteriors.items():
+        r = post.summary(level).loc["capture_scale"]
+        inside = [m for m, x in scales.items() if r["low"] <= x <= r["high"]]
+        parts.append(f"given {label} ({r['low']:.2f}–{r['high']:.2f} ×) contains {member_words(inside)}")
+    return (
+        f"The {100 * level:.0f} % interval of the gripper's tolerance " + ", and the one ".join(parts) + "."
     )
 
 

@@ -7,8 +7,9 @@ grow downwards, square pixels; :func:`draw_areas`: the trained and the new area)
 figures and tables more than one chapter shows (the sweep panels of chapters 4 and 8, the success
 maps of Figs. 10-12 in chapters 6 and 8, the joint-deviation table of chapters 1 and 3, the
 failure commonality of chapters 6 and 7, the names of the (model, platform) combinations of
-chapters 6 and 7, the capture radii chapters 4, 6 and 7 quote). A helper used by one chapter lives
-in that chapter's module.
+chapters 6 and 7, the capture radii chapters 4, 6 and 7 quote, the gripper family's place on the
+capture-scale axis of chapters 8 and 9). A helper used by one chapter lives in that chapter's
+module.
 
 Figure functions take plain arrays, draw on a new :class:`matplotlib.figure.Figure` and return
 it; nothing is shown or saved here, so the notebooks decide how figures are displayed and tests
@@ -316,3 +317,73 @@ def capture_radius_summary(
             else "in some directions narrower than"
         )
     return out
+
+
+# --------------------------------------------------------------------------- the gripper family
+def family_capture_radii() -> dict[str, np.ndarray]:
+    """Each gripper-family member's measured capture radii (mm, one per direction of its table;
+    :func:`gmm_grasp.sim.executor.gripper_capture_table`), keyed by member in the family's order
+    (:data:`gmm_grasp.cell.GRIPPER_MEMBERS`: narrow, default, wide)."""
+    from gmm_grasp.cell import GRIPPER_MEMBERS
+    from gmm_grasp.sim.executor import gripper_capture_table
+
+    return {m: np.asarray(gripper_capture_table(m).radius_mm, float) for m in GRIPPER_MEMBERS}
+
+
+def capture_scales(radii_mm: Mapping[str, ArrayLike], reference: str = "default") -> dict[str, float]:
+    """Each member's median capture radius as a multiple of the ``reference`` member's: where a
+    physical member sits on the axis of ``CellSetup.capture_scale`` (which multiplies the
+    reference's table). ``radii_mm``: member -> its capture radii (mm, e.g.
+    :func:`family_capture_radii`); the reference's own scale is 1 exactly."""
+    if reference not in radii_mm:
+        raise ValueError(f"reference {reference!r} is not a member of {', '.join(radii_mm)}")
+    medians = {}
+    for name, r in radii_mm.items():
+        r = np.asarray(r, float)
+        if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError(f"member {name!r}: capture radii must be finite numbers >= 0, got {r!r}")
+        medians[name] = float(np.median(r))
+    if not medians[reference] > 0:
+        raise ValueError(f"the reference member {reference!r} has a median capture radius of 0")
+    return {name: m / medians[reference] for name, m in medians.items()}
+
+
+#: How a gripper-family member is marked on a capture-scale axis (a thin vertical line).
+FAMILY_MARK_STYLE = dict(color="0.35", linestyle="-", linewidth=0.8)
+
+
+def mark_gripper_family(ax, scales: Mapping[str, float]) -> None:
+    """Mark each member of the gripper family on ``ax``'s capture-scale x axis: a thin vertical line
+    at its scale (:func:`capture_scales`) with its name just above the axes, like a tick label on
+    the top edge (chapters 8 and 9). A member outside the axis' current x range is not drawn. The
+    lines carry no legend label: the names are on them."""
+    from matplotlib.transforms import blended_transform_factory
+
+    lo, hi = sorted(ax.get_xlim())
+    where = blended_transform_factory(ax.transData, ax.transAxes)
+    for name, x in scales.items():
+        if not lo <= x <= hi:
+            continue
+        ax.axvline(x, label="_nolegend_", **FAMILY_MARK_STYLE)
+        ax.text(
+            x,
+            1.01,
+            name,
+            transform=where,
+            ha="center",
+            va="bottom",
+            fontsize="x-small",
+            color=FAMILY_MARK_STYLE["color"],
+        )
+
+
+def member_words(members: Sequence[str]) -> str:
+    """Gripper-family members named in prose: "no member of the family" for none, "the narrow
+    gripper", "the narrow and the default gripper", "the narrow, the default and the wide
+    gripper"."""
+    names = [f"the {m}" for m in members]
+    if not names:
+        return "no member of the family"
+    if len(names) == 1:
+        return f"{names[0]} gripper"
+    return f"{', '.join(names[:-1])} and {names[-1]} gripper"

@@ -26,6 +26,11 @@ chunkings of the same seeds (``seeds_per_task``), because the Monte Carlo batche
 task into one vectorised computation, and numpy's reductions round differently for different
 batch shapes.
 
+Task functions over a scenario's flat parameters (:meth:`Scenario.to_parameters`) follow the
+engine: :func:`scenario_task` (the Monte Carlo of the paper's two models) and
+:func:`scenario_models_task` (one model of the registry on chapter 6's test), so any flat
+parameter is a sweep axis, numeric or categorical (e.g. chapter 8's ``gripper`` over the family).
+
 The second half of the module is chapter 8's sensitivity analysis built on this engine:
 :data:`SENSITIVITY_AXES` (what can be varied, and the default grid of each),
 :data:`SENSITIVITY_SIZES` (``"default"`` for ``make book``, ``"full"`` for the documented long run),
@@ -97,6 +102,7 @@ __all__ = [
     "sensitivity_bands",
     "sensitivity_task",
     "scenario_axes",
+    "scenario_models_task",
     "scenario_task",
     "sensitivity_tasks",
     "task_scenario",
@@ -884,6 +890,54 @@ def scenario_task(task: Task) -> list[dict[str, Any]]:
         if "unvalidated" not in str(w.message):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return [{**row, "unvalidated": unvalidated} for row in table.to_dict("records")]
+
+
+#: The parameters of a :func:`scenario_models_task` that are not the scenario's.
+_MODELS_TASK_KEYS: tuple[str, ...] = ("label", "model", "platforms")
+
+
+def scenario_models_task(task: Task) -> list[dict[str, Any]]:
+    """A sweep task: one model of the registry (``task.params["model"]``, e.g. ``"original"`` or
+    ``"gpr"``) on chapter 6's test (:func:`~gmm_grasp.experiments.comparison.baseline_experiment`,
+    batched over the task's seeds, without per-point records) in the scenario the task's other flat
+    parameters name (:func:`task_scenario`), on Table 1 and that scenario's cell calibrated from
+    it. So any flat parameter of the scenario is an axis for every model: e.g. ``gripper`` over
+    :data:`gmm_grasp.cell.GRIPPER_MEMBERS` (chapter 8's gripper family; the kinematic executor
+    decides each trial with that member's measured capture table). Optional ``platforms``: the
+    platforms tested, space-separated (default ``"plain perturbed"``); an optional ``label`` only
+    names the grid point.
+
+    One row per seed and platform: the columns of :attr:`BaselineResult.table` but ``model`` (a
+    parameter already) and ``unvalidated`` (how many warnings the kinematic executor gave for this
+    task that some trial lay outside the conditions its capture rule was measured in)."""
+    from gmm_grasp.experiments.comparison import baseline_experiment
+
+    p = dict(task.params)
+    if "model" not in p:
+        raise ValueError("a models task needs a 'model' parameter (a name of the model registry)")
+    platforms = str(p.get("platforms", "plain perturbed")).split()
+    scenario = task_scenario({k: v for k, v in p.items() if k not in _MODELS_TASK_KEYS})
+    layout, demos = _calibrated(scenario.cell)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        result = baseline_experiment(
+            task.seeds,
+            scenario,
+            layout=layout,
+            demos=demos,
+            models=[p["model"]],
+            platforms=platforms,
+            keep_points=False,
+        )
+    unvalidated = sum("unvalidated" in str(w.message) for w in caught)
+    for w in caught:
+        if "unvalidated" not in str(w.message):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    rows = result.table.drop(columns=["model"]).to_dict("records")
+    return [{**row, "unvalidated": unvalidated} for row in rows]
+
+
+scenario_models_task.row_keys = ("platform",)
 
 
 @dataclass(frozen=True, eq=False)

@@ -195,6 +195,63 @@ def test_posterior_figure_draws_each_posterior_over_each_prior_range(posteriors)
     assert [t.get_text() for t in legend.get_texts()] == ["prior", *posteriors]
 
 
+def test_posterior_figure_marks_each_gripper_of_the_family_in_the_tolerance_panel(posteriors):
+    from gmm_grasp.chapters.style import capture_scales, family_capture_radii
+
+    scales = capture_scales(family_capture_radii())
+    assert scales["default"] == 1.0
+    fig = posterior_figure(posteriors, gripper_family=scales)
+    render(fig)
+    k = list(PRIORS).index("capture_scale")
+    panel = fig.axes[k]
+    prior = PRIORS["capture_scale"]
+    inside = {m: x for m, x in scales.items() if prior.low <= x <= prior.high}
+    assert set(inside) == set(scales)  # the whole family lies inside the prior's range
+    assert sorted(t.get_text() for t in panel.texts) == sorted(inside)
+    marks = [line for line in panel.lines if line.get_label() == "_nolegend_"]
+    assert sorted(line.get_xdata()[0] for line in marks) == pytest.approx(sorted(inside.values()))
+    assert panel.get_xlim() == pytest.approx((prior.low, prior.high))  # the panel keeps its range
+    for j, ax in enumerate(fig.axes[: len(PRIORS)]):
+        if j != k:
+            assert not ax.texts and not [line for line in ax.lines if line.get_label() == "_nolegend_"]
+    legend = fig.axes[-1].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == ["prior", *posteriors]  # marks not in it
+    # a member outside the prior's range is left out, not drawn beyond the panel
+    far = posterior_figure(posteriors, gripper_family={"default": 1.0, "huge": 3.0}).axes[k]
+    assert [t.get_text() for t in far.texts] == ["default"]
+
+
+def _tolerance_posterior(values):
+    """A posterior whose capture_scale particles are ``values`` (equal weights)."""
+    return _hand_posterior([CellUnknowns(capture_scale=v) for v in values])
+
+
+def test_the_family_sentence_names_the_members_each_interval_contains():
+    from gmm_grasp.chapters.ch09_world import family_interval_sentence
+
+    scales = {"narrow": 0.23, "default": 1.0, "wide": 1.42}
+    none = _tolerance_posterior(np.linspace(0.4, 0.8, 41))
+    one = _tolerance_posterior(np.linspace(0.9, 1.1, 41))
+    several = _tolerance_posterior(np.linspace(0.05, 1.8, 176))
+    text = family_interval_sentence({"Table 1": none, "Tables 1-2": one}, scales)
+    (a, b), (c, d) = ((p.summary().loc["capture_scale", ["low", "high"]]) for p in (none, one))
+    assert text == (
+        f"The 90 % interval of the gripper's tolerance given Table 1 ({a:.2f}–{b:.2f} ×) contains no "
+        f"member of the family, and the one given Tables 1-2 ({c:.2f}–{d:.2f} ×) contains the default "
+        "gripper."
+    )
+    assert family_interval_sentence({"Table 1": several}, scales).endswith(
+        "contains the narrow, the default and the wide gripper."
+    )
+    wide_only = _tolerance_posterior(np.linspace(1.2, 1.5, 31))
+    assert family_interval_sentence({"x": wide_only}, scales).endswith("contains the wide gripper.")
+    assert "the default and the wide gripper" in family_interval_sentence(
+        {"x": _tolerance_posterior(np.linspace(0.8, 1.5, 71))}, scales
+    )
+    with pytest.raises(ValueError, match="at least one posterior"):
+        family_interval_sentence({}, scales)
+
+
 # ----------------------------------------------------------------------------- diagnostics
 def test_diagnostics_table_and_figure(world_posterior, posteriors):
     t = diagnostics_table(world_posterior)

@@ -595,3 +595,43 @@ def test_the_grippers_tolerance_is_a_sensitivity_axis():
     assert (tight["success_improved_plain"] <= wide["success_improved_plain"]).all()
     with pytest.raises(ValueError, match="capture_scale"):
         sensitivity_task(Task("capture_scale", {"capture_scale": 0.0}, (0,)))
+
+
+def test_a_models_sweep_runs_any_registry_model_over_a_categorical_scenario_axis():
+    """The gripper family as a sweep axis: each member's rows are the engine's own run with that
+    member, the default's are chapter 6's (the baseline table's), and only the grasps change."""
+    from gmm_grasp.experiments.comparison import baseline_experiment
+    from gmm_grasp.experiments.sweep import scenario_models_task
+    from gmm_grasp.scenario import Scenario
+
+    axes = {
+        "model": ["original", "improved"],
+        "gripper": ["narrow", "default", "wide"],
+        "platforms": ["plain"],
+    }
+    run = run_sweep(scenario_models_task, grid("g", axes, [0, 1, 2], None), serial=True, progress=False)
+    t = run.table
+    assert run.failures.empty and len(t) == 2 * 3 * 3 and set(t.platform) == {"plain"}
+    assert (t.unvalidated == 0).all()  # the plain platform keeps every block at the tables' yaw
+    for member in ("narrow", "default", "wide"):
+        ref = baseline_experiment(
+            [0, 1, 2], Scenario.from_parameters(gripper=member), models=["original", "improved"],
+            platforms=["plain"], keep_points=False,
+        ).table  # fmt: skip
+        for model in ("original", "improved"):
+            got = t[(t.gripper == member) & (t.model == model)].reset_index(drop=True)
+            want = ref[ref.model == model].reset_index(drop=True)
+            for c in ("seed", "success_rate", "within_rate", "mean_delta_d_mm", "n_new_samples"):
+                np.testing.assert_array_equal(got[c], want[c], err_msg=f"{member} {model} {c}")
+    # the self-taught run and Δd do not depend on the gripper; what counts as a grasp does
+    by = {g: t[t.gripper == g].reset_index(drop=True) for g in ("narrow", "default", "wide")}
+    for g in ("narrow", "wide"):
+        np.testing.assert_array_equal(by[g].n_new_samples, by["default"].n_new_samples)
+        np.testing.assert_array_equal(by[g].mean_delta_d_mm, by["default"].mean_delta_d_mm)
+    assert (
+        by["narrow"].success_rate.mean() < by["default"].success_rate.mean() < by["wide"].success_rate.mean()
+    )
+    with pytest.raises(ValueError, match="'model' parameter"):
+        scenario_models_task(Task("g", {"gripper": "narrow"}, (0,)))
+    with pytest.raises(ValueError, match="gripper"):
+        scenario_models_task(Task("g", {"model": "original", "gripper": "huge"}, (0,)))
