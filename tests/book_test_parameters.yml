@@ -13,6 +13,7 @@ n_compare_trials: 4                  # chapter 5: trials decided both ways (defa
 capture_directions: 2                # chapter 5: directions per capture offset (default 12)
 detection_grid: 2                    # chapter 5: blocks per side of the detection grid (default 4)
 n_seeds_efficiency: 2                # chapter 8: seeds of the sample-efficiency curve (default 10)
+n_seeds_sensitivity: 4               # chapter 8: seeds per point of the sensitivity sweeps (default 40)
 sample_counts: [0, 3, 6, 10, 20, 30] # chapter 8: the counts its prose quotes (default: 14 counts)
 focal_length_mm: 12                  # the lens, book-wide (default 8 mm)
 n_seeds_demonstrations: 2            # chapter 8: seeds of the noisy-demonstration sweep (default 20)
