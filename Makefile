@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-from-lock
 KERNEL := gmm-grasp
 UV_VERSION := 0.13.15
 
-.PHONY: all install book lab test test-fast lint format bench lock clean distclean
+.PHONY: all install book lab test test-fast test-reproducible lint format bench lock clean distclean
 
 all: book
 
@@ -41,10 +41,16 @@ WORKERS ?= auto
 PYTEST  := $(BIN)/python -m pytest -n $(WORKERS) --dist worksteal
 
 test: $(STAMP)
-	$(PYTEST)
+	$(PYTEST) -m "not reproducible"
 
 test-fast: $(STAMP)
-	$(PYTEST) -m "not slow"
+	$(PYTEST) -m "not slow and not reproducible"
+
+# The whole book built a second time with the tests' parameters and compared byte for byte with
+# the tests' shared build (tests/bookbuild/test_reproducible.py): two builds of the book, ~3 min on
+# 2 cores, so not part of `make test`; CI runs it after `make test` on every landing.
+test-reproducible: $(STAMP)
+	$(PYTEST) -m reproducible
 
 # ruff (pinned in environment.lock) lints and checks the formatting of the library, the tests, the
 # benchmarks and the notebooks; `make format` rewrites them.

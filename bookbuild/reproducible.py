@@ -233,16 +233,18 @@ def configure_kernel(shell: Any = None) -> bool:
         shell = ipython.get_ipython() if ipython is not None else None
     if shell is None:
         return False
-    from pandas.io.formats.style import Styler
-
+    # by name, so the kernel imports pandas' Styler (0.8 s) only when a chapter does
     formatters = shell.display_formatter.formatters
-    formatters["text/html"].for_type(Styler, styler_html)
-    formatters["text/plain"].for_type(Styler, _styler_text)
+    formatters["text/html"].for_type_by_name(*_STYLER, styler_html)
+    formatters["text/plain"].for_type_by_name(*_STYLER, _styler_text)
     configure_figures()
     for module in QUIET_IMPORTS:
         import_quietly(module)
     return True
 
+
+#: Where pandas defines :class:`~pandas.io.formats.style.Styler` (module, class name).
+_STYLER = ("pandas.io.formats.style", "Styler")
 
 #: C extensions that write a banner to the process's stderr when imported; :func:`configure_kernel`
 #: imports them with :func:`import_quietly` before any chapter does.

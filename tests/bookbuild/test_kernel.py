@@ -67,8 +67,8 @@ class _Formatter:
     def __init__(self):
         self.types = {}
 
-    def for_type(self, cls, func):
-        self.types[cls] = func
+    def for_type_by_name(self, module, name, func):
+        self.types[(module, name)] = func
 
 
 class _Shell:
@@ -88,7 +88,9 @@ def test_setup_configures_the_displays_and_records_after_each_cell(tmp_path, mon
     monkeypatch.setitem(matplotlib.rcParams, "svg.hashsalt", None)
     shell = _Shell()
     setup(tmp_path / "rec.json", ("bookbuild",), shell=shell)
-    assert Styler in shell.display_formatter.formatters["text/html"].types
+    # registered by the class's module and name: IPython matches them when a Styler is shown
+    for mime in ("text/html", "text/plain"):
+        assert (Styler.__module__, Styler.__name__) in shell.display_formatter.formatters[mime].types
     assert matplotlib.rcParams["svg.hashsalt"] is not None
     ((event, hook),) = shell.hooks
     assert event == "post_execute" and not (tmp_path / "rec.json").exists()

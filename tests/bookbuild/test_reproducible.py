@@ -376,6 +376,7 @@ def _without_provenance(data: bytes) -> bytes:
 
 
 @pytest.mark.slow
+@pytest.mark.reproducible
 def test_two_builds_of_the_book_give_identical_files(built_book, book_test_parameters, tmp_path, monkeypatch):
     """A second build of the book (the shared build's parameters, into a copy) gives byte-identical results
     JSONs, executed notebooks (the pipeline normalises them), figure files and HTML pages (but the
