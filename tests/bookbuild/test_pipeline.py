@@ -399,15 +399,16 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     src = tmp_path / "notebooks"
     src.mkdir()
     body = (
-        "import time\nstart = time.time()\ntime.sleep(3)\n"
+        "import time\nstart = time.time()\ntime.sleep({sleep})\n"
         "from bookbuild.results import Results\n"
         "Results('{stem}', glue=False).record_many({{'start': start, 'end': time.time()}})\n"
     )
-    for stem in "pqr":
+    # q runs long: when p has finished, w (before r in the TOC) is the first chapter that could start
+    for stem, sleep in (("p", 3), ("q", 8), ("r", 3)):
         meta = {"bookbuild": {"reads": ["p"]}} if stem == "r" else None
-        _notebook(src / f"{stem}.ipynb", body.format(stem=stem), metadata=meta)
+        _notebook(src / f"{stem}.ipynb", body.format(stem=stem, sleep=sleep), metadata=meta)
     # w starts worker processes over every core itself (pyproject's workers-parameter at 0)
-    _notebook(src / "w.ipynb", body.format(stem="w"), params="n_workers: int = 0  # one per core")
+    _notebook(src / "w.ipynb", body.format(stem="w", sleep=0), params="n_workers: int = 0  # one per core")
     book = _toc(tmp_path / "book", ["p", "q", "w", "r"])
     results = tmp_path / "results"
     timing, _ = _execute(src, book, results, jobs=2)
@@ -415,8 +416,10 @@ def test_independent_chapters_run_in_parallel_and_dependents_wait(tmp_path):
     span = {s: _results(results / f"{s}.json")["results"] for s in "pqrw"}
     assert span["p"]["start"] < span["q"]["end"] and span["q"]["start"] < span["p"]["end"]  # overlapped
     assert span["r"]["start"] >= span["p"]["end"]  # r reads p: it waited
-    # w was ready from the start, but ran with no other chapter beside it
+    # w was ready from the start and first in line when p finished, but ran with no other chapter
+    # beside it: r, after it in the TOC, went first
     assert all(span[o]["end"] <= span["w"]["start"] or span[o]["start"] >= span["w"]["end"] for o in "pqr")
+    assert span["r"]["start"] < span["w"]["start"]
 
 
 @pytest.mark.parametrize(
