@@ -17,7 +17,8 @@ closed radius, their width and height. :data:`DEFAULT_GRIPPER` is the gripper ab
 is the static file ``urdf/three_finger_gripper.urdf`` read verbatim (:func:`gripper_urdf`); any
 other spec gets that file with its numbers rewritten (fingers' travel, bar and pad positions,
 boxes, inertia). :data:`GRIPPER_FAMILY` names three members, each with its capture-radius table
-measured physically (``gmm_grasp/sim/measured/capture_radius[_<member>].json``):
+measured physically (``gmm_grasp/sim/measured/capture_radius[_<member>].json``, and at block
+yaws 15-75° ``capture_radius[_<member>]_yaw<d>.json``, which the kinematic executor interpolates):
 
 * ``"narrow"``: 44 mm open span (pads at 22 mm). Centred, a 30 mm block leaves 7 mm between
   each pad and the face it points at squarely; but with the block's yaw relative to the fingers

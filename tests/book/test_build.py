@@ -56,7 +56,7 @@ CHAPTER_FIGURES = {
     "05_simulation": 4,  # Fig. 9, vision pipeline, trial anatomy, capture curve
     "06_success_rates": 4,  # Figs. 10-12 maps, rate distributions, samples, sensitivity
     "07_failure_deviation": 7,  # Fig. 13 and the failure analyses
-    "08_beyond": 4,  # success maps, sample efficiency, two rows of sensitivity panels
+    "08_beyond": 5,  # success maps, sample efficiency, two rows of sensitivity panels, the gripper family
     "09_world": 6,  # ABC diagnostics, posteriors, tables' predictive, outcomes' predictive, every model, inverse
 }
 
