@@ -29,10 +29,40 @@ from gmm_grasp.data import JOINT_NAMES, SampleSet
 from gmm_grasp.perception.calibration import CameraFit, fit_camera, position_error
 from gmm_grasp.robot.kinematics import flange_position, tool_axis
 
+#: What each number of :func:`camera_summary` is, with its unit: the rows of the page's table
+#: ("the points": the flange positions of Table 1 the camera was fitted to, by default;
+#: :func:`~gmm_grasp.perception.calibration.fit_camera`).
+CAMERA_LABELS: dict[str, str] = {
+    "camera_rms_px": "reprojection error, RMS (px)",
+    "camera_max_px": "reprojection error, largest (px)",
+    "camera_rms_mm": "back-projection error on the points' plane, RMS (mm)",
+    "camera_max_mm": "back-projection error on the points' plane, largest (mm)",
+    "camera_focal_px": "focal length (px)",
+    "camera_height_above_plane_mm": "height above the points' plane (mm)",
+    "camera_tilt_deg": "tilt from looking straight down (deg)",
+    "camera_position_mm": "position x, y, z in the base frame (mm)",
+    "image_scale_px_per_mm": "image scale at the points' mean depth (px/mm)",
+}
 
-def summary_table(values: Mapping[str, Any], *, name: str, decimals: int) -> pd.DataFrame:
-    """A one-column table of a summary's values (rounded to ``decimals``), indexed by glue key."""
-    return pd.Series({k: np.round(v, decimals) for k, v in values.items()}, name=name).to_frame()
+
+def summary_table(
+    values: Mapping[str, Any], *, name: str, decimals: int, labels: Mapping[str, str] | None = None
+) -> pd.DataFrame:
+    """A one-column table of a summary's values, each rounded to ``decimals`` (a vector as its
+    comma-separated entries), indexed by ``labels[key]`` (default: the glue key itself). A key
+    without a label is refused (ValueError naming it)."""
+    if labels is not None:
+        missing = [k for k in values if k not in labels]
+        if missing:
+            raise ValueError(f"labels: no label for {', '.join(missing)}")
+
+    def shown(v: Any) -> Any:
+        if np.ndim(v) == 0:
+            return np.round(v, decimals)
+        return ", ".join(f"{x:.{decimals}f}" for x in np.ravel(v))
+
+    index = [labels[k] if labels is not None else k for k in values]
+    return pd.Series([shown(v) for v in values.values()], index=index, name=name).to_frame()
 
 
 def camera_summary(fit: CameraFit) -> dict[str, float | list[float]]:

@@ -11,6 +11,7 @@ from plot_checks import render
 
 from gmm_grasp.cell import PIXEL_DIMS, CellSetup
 from gmm_grasp.chapters.ch01_data import (
+    CAMERA_LABELS,
     camera_residuals,
     camera_summary,
     delta_d_comparison,
@@ -56,7 +57,18 @@ def test_summary_table_rounds_every_value_and_keeps_the_keys():
     table = summary_table({"a_mm": 1.23456, "b_px": [1.0001, 2.00049]}, name="fit", decimals=3)
     assert list(table.columns) == ["fit"] and list(table.index) == ["a_mm", "b_px"]
     assert table.loc["a_mm", "fit"] == 1.235
-    np.testing.assert_array_equal(table.loc["b_px", "fit"], [1.0, 2.0])
+    assert table.loc["b_px", "fit"] == "1.000, 2.000"  # a vector as its entries, not a list's repr
+
+
+def test_summary_table_rows_are_labels_and_every_camera_number_has_one():
+    labels = {"a_mm": "a (mm)", "b_px": "b (px)"}
+    table = summary_table({"a_mm": 1.0, "b_px": 2.0}, name="fit", decimals=1, labels=labels)
+    assert list(table.index) == ["a (mm)", "b (px)"]
+    with pytest.raises(ValueError, match="no label for b_px"):
+        summary_table({"a_mm": 1.0, "b_px": 2.0}, name="fit", decimals=1, labels={"a_mm": "a"})
+    fit = fit_camera(load_table1(), focal_px=F_PX)
+    rows = summary_table(camera_summary(fit), name="fitted camera", decimals=3, labels=CAMERA_LABELS).index
+    assert all("_" not in r and "(" in r for r in rows)  # human words with a unit, no glue keys
 
 
 def test_nearest_neighbour_distances_of_a_grid_never_count_the_point_itself():
