@@ -293,6 +293,42 @@ def sensitivity_table(table: pd.DataFrame, unvalidated: Mapping[Any, int]) -> pd
     return pd.DataFrame(rows).set_index("label")
 
 
+#: The headers the page shows for :func:`sensitivity_table`'s gap columns (percentage points).
+GAP_HEADERS: dict[str, str] = {
+    "gap_mean": "gap plain − perturbed, mean (points)",
+    "gap_p5": "gap, 5th percentile (points)",
+    "gap_p95": "gap, 95th percentile (points)",
+    "share_gap_ge_paper": "seeds with the paper's gap or more (%)",
+}
+
+
+def sensitivity_display(sens: pd.DataFrame, index_name: str, index_labels: Mapping[Any, str] | None = None):
+    """:func:`sensitivity_table` as the page shows it: rates and shares in percent, gaps in
+    percentage points, one decimal; human headers (the combinations' labels of
+    :data:`~gmm_grasp.chapters.style.COMBO_LABELS`, :data:`GAP_HEADERS`); the index named
+    ``index_name`` and its values relabelled by ``index_labels`` (else shown as numbers without
+    trailing zeros); the kinematic rule's warning as yes / no. Returns a pandas Styler."""
+    shown = sens.copy()
+    pct = [*COMBO_KEYS.values(), *GAP_HEADERS]
+    shown[pct] = shown[pct] * 100
+    shown["unvalidated"] = shown["unvalidated"].map({True: "yes", False: "no"})
+    headers = {key: f"{COMBO_LABELS[combo]} (%)" for combo, key in COMBO_KEYS.items()}
+    headers |= GAP_HEADERS | {"unvalidated": "outside the rule's validation"}
+    shown = shown.rename(columns=headers)
+    if index_labels is not None:
+        shown.index = [index_labels.get(i, str(i)) for i in shown.index]
+    else:
+        shown.index = [f"{float(i):g}" for i in shown.index]
+    shown.index.name = index_name
+    numeric = [headers[k] for k in pct]
+    return shown.style.format(_one_decimal, subset=numeric)
+
+
+def _one_decimal(value: float) -> str:
+    text = f"{value:.1f}"
+    return "0.0" if text == "-0.0" else text  # a gap that rounds to nothing has no sign
+
+
 def sensitivity_summary(sens: pd.DataFrame) -> dict[str, Any]:
     """Glue keys of :func:`sensitivity_table` over scale factors: the factors, the mean gap per
     factor, the gap at the stated magnitudes (factor 1, if swept), the smallest swept factor whose

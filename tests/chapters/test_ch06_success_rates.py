@@ -26,6 +26,7 @@ from gmm_grasp.chapters.ch06_success_rates import (
     rate_distributions,
     sample_count_distribution,
     sensitivity_curves,
+    sensitivity_display,
     sensitivity_summary,
     sensitivity_table,
     single_draw_summary,
@@ -173,6 +174,19 @@ def test_sensitivity_and_breakdown(layout):
     assert bvals["breakdown_dominant_label"] == ERROR_LABELS[bvals["breakdown_dominant_error"]]
     assert "_" not in bvals["breakdown_dominant_label"] and bvals["breakdown_dominant_reason"]
     assert values["sens_unvalidated_sentence"].endswith(".")
+    # as the page shows them: human headers, percent with one decimal, no raw keys or index floats
+    shown = sensitivity_display(sens, "× the stated magnitudes")
+    data, html = shown.data, shown.to_html()
+    assert list(data.index) == ["0", "1", "30"] and data.index.name == "× the stated magnitudes"
+    assert not any("_" in c for c in data.columns) and "0.000000" not in html and ">-0.0<" not in html
+    gap_col = "gap plain − perturbed, mean (points)"
+    assert data.loc["30", gap_col] == pytest.approx(100 * sens.loc[30.0, "gap_mean"])
+    assert f"{100 * sens.loc[30.0, 'gap_mean']:.1f}" in html
+    assert set(data["outside the rule's validation"]) <= {"yes", "no"}
+    bshown = sensitivity_display(
+        sensitivity_table(bd.table, bd.unvalidated), "error, alone", ERROR_LABELS
+    ).data
+    assert set(bshown.index) <= set(ERROR_LABELS.values())
 
 
 def test_every_error_of_the_perturbed_platform_has_a_label_and_a_reason():
