@@ -239,6 +239,21 @@ SENSITIVITY_LABELS: dict[str, tuple[str, Any]] = {
 }
 
 
+#: How chapter 8's prose names each sweep in a sentence ("the ... moves the success most"): the
+#: quantity, without the axis label's unit.
+SENSITIVITY_NAMES: dict[str, str] = {
+    "kappa": "termination threshold κ",
+    "lam": "reward's half-distance",
+    "acceptance_mm": "acceptance radius",
+    "prior_mean_strength": "prior's strength on the mean",
+    "prior_cov_strength": "prior's strength on the covariance",
+    "perturbation_scale": "size of the perturbation",
+    "new_area_shift_px": "new area's position",
+    "n_demos": "number of demonstrations",
+    "capture_scale": "gripper's tolerance",
+}
+
+
 def _quantity(summary: pd.DataFrame, sweep: str, quantity: str) -> pd.DataFrame:
     return summary[(summary["sweep"] == sweep) & (summary["quantity"] == quantity)]
 
@@ -313,7 +328,7 @@ def sensitivity_readings(summary: pd.DataFrame, sweeps: Sequence[str]) -> dict[s
         for end, pick in (("largest", max), ("smallest", min)):
             sweep = pick(pool, key=pool.get)
             out[f"sens_{end}_{name}"] = sweep
-            out[f"sens_{end}_{name}_label"] = SENSITIVITY_LABELS[sweep][0]
+            out[f"sens_{end}_{name}_label"] = SENSITIVITY_NAMES[sweep]
             out[f"sens_{end}_{name}_range_pct"] = pool[sweep]
     return out
 

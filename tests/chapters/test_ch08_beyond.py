@@ -12,6 +12,8 @@ from plot_checks import render
 
 from gmm_grasp.cell import GRIPPER_MEMBERS
 from gmm_grasp.chapters.ch08_beyond import (
+    SENSITIVITY_LABELS,
+    SENSITIVITY_NAMES,
     baseline_summary,
     baseline_table,
     family_curves,
@@ -124,6 +126,10 @@ def test_sensitivity_panels_and_readings_follow_the_summary(sensitivity):
     ranges = {s: r[f"sens_{s}_success_range_pct"] for s in sweeps}
     assert r["sens_largest_lever"] == max(ranges, key=ranges.get)
     assert r["sens_largest_constant"] in PAPER_CONSTANTS and r["sens_largest_constant"] != "new_area_shift_px"
+    # the sentences name the sweep in words, without the axis label's unit
+    assert r["sens_largest_lever_label"] == SENSITIVITY_NAMES[r["sens_largest_lever"]]
+    assert set(SENSITIVITY_NAMES) == set(SENSITIVITY_LABELS)
+    assert not any("(" in n or "_" in n for n in SENSITIVITY_NAMES.values())
     fig = sweep_panels(panels)
     assert len(fig.axes) == 2 * len(sweeps)
     labels = fig.axes[len(sweeps)].get_legend_handles_labels()[1]  # the first success panel (row 2)
