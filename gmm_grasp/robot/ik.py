@@ -154,17 +154,7 @@ def _validated_poses(poses: ArrayLike, name: str = "poses") -> NDArray[np.float6
 def _validated_reference(reference: ArrayLike | None) -> NDArray[np.float64]:
     if reference is None:
         return np.asarray(DEMONSTRATION_REFERENCE, dtype=float)
-    try:
-        ref = np.asarray(reference, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"reference must be 6 numeric joint angles (rad), got {reference!r}") from exc
-    if ref.ndim == 0 or ref.shape[-1] != N_JOINTS:
-        raise ValueError(
-            f"reference must have shape (..., {N_JOINTS}) joint angles in rad, got shape {ref.shape}"
-        )
-    if not np.all(np.isfinite(ref)):
-        raise ValueError("reference must be finite")
-    return ref
+    return _validated_q(reference, "reference")
 
 
 def ur3_ik_all(pose: ArrayLike) -> NDArray[np.float64]:
